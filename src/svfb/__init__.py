@@ -1,0 +1,25 @@
+"""svfb: teach an agent a task with evaluative feedback and unlabeled guidance signals.
+
+The core (tasks, teacher, learners, engine, metrics, studies) imports neither the
+command line, nor the web app, nor plotting.
+"""
+
+from svfb.engine import Experiment, StepRecord, simulate
+from svfb.learners import LEARNERS, make_learner
+from svfb.tasks import FiniteTask, SortingConfig, make_sorting_task
+from svfb.teacher import GuidanceProtocol, TeacherConfig
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "LEARNERS",
+    "Experiment",
+    "FiniteTask",
+    "GuidanceProtocol",
+    "SortingConfig",
+    "StepRecord",
+    "TeacherConfig",
+    "make_learner",
+    "make_sorting_task",
+    "simulate",
+]

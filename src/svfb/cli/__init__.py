@@ -1,0 +1,60 @@
+"""The ``svfb`` command. Each subcommand lives in its own module: a dataclass of flags and a ``main``.
+
+Errors a user can cause (bad values, unreadable files) end in one line on stderr and
+exit status 2, never a traceback.
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+
+# name -> (module, one-line description). Modules are imported only when their
+# subcommand runs, so ``svfb --help`` and each command stay quick.
+SUBCOMMANDS: dict[str, tuple[str, str]] = {
+    "reproduce": ("svfb.cli.reproduce", "Reproduce the paper's simulation and robot-protocol results."),
+}
+
+
+class CommandError(Exception):
+    """A user error: printed as one line, exit status 2."""
+
+
+def fail(message: str) -> None:
+    raise CommandError(message)
+
+
+def _usage() -> str:
+    lines = ["usage: svfb COMMAND [--help] [FLAGS]", "", "Teach an agent with evaluative feedback and unlabeled guidance.", "", "commands:"]
+    width = max(len(n) for n in SUBCOMMANDS)
+    lines += [f"  {name:<{width}}  {text}" for name, (_, text) in SUBCOMMANDS.items()]
+    lines += ["", "Run 'svfb COMMAND --help' for the flags of a command."]
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if not argv or argv[0] in ("-h", "--help"):
+        print(_usage())
+        return 0
+    if argv[0] == "--version":
+        from svfb import __version__
+
+        print(f"svfb {__version__}")
+        return 0
+    name, rest = argv[0], argv[1:]
+    if name not in SUBCOMMANDS:
+        print(f"svfb: error: unknown command {name!r}; choose from {', '.join(SUBCOMMANDS)}", file=sys.stderr)
+        return 2
+    module = importlib.import_module(SUBCOMMANDS[name][0])
+    try:
+        return int(module.main(rest) or 0)
+    except CommandError as error:
+        print(f"svfb {name}: error: {error}", file=sys.stderr)
+        return 2
+    except (ValueError, OSError) as error:
+        print(f"svfb {name}: error: {error}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"svfb {name}: interrupted", file=sys.stderr)
+        return 130

@@ -1,0 +1,47 @@
+"""Turning a flags dataclass into a parsed instance, with one-line errors."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import sys
+from typing import TypeVar
+
+import tyro
+
+T = TypeVar("T")
+
+
+def parse(config_type: type[T], argv: list[str], prog: str, description: str) -> T:
+    """Parse ``argv`` into ``config_type`` with tyro; ``--help`` documents every field.
+
+    A parse error becomes one line on stderr and exit status 2, instead of tyro's panel.
+    """
+    if any(a in ("-h", "--help") for a in argv):
+        return tyro.cli(config_type, args=argv, prog=prog, description=description)
+    captured = io.StringIO()
+    try:
+        with contextlib.redirect_stderr(captured), contextlib.redirect_stdout(captured):
+            return tyro.cli(config_type, args=argv, prog=prog, description=description)
+    except SystemExit as exit_:
+        if exit_.code in (0, None):
+            raise
+        print(f"{prog}: error: {_one_line(captured.getvalue())}", file=sys.stderr)
+        raise SystemExit(2) from None
+
+
+def _one_line(text: str) -> str:
+    """The gist of tyro's error panel, on one line."""
+    import re
+
+    plain = re.sub(r"\x1b\[[0-9;]*m", "", text)
+    lines = [ln.strip(" │╭╮╰╯─┃━┏┓┗┛|") for ln in plain.splitlines()]
+    kept: list[str] = []
+    for line in (ln.strip() for ln in lines):
+        if line.lower().startswith(("argument helptext", "for full helptext")):
+            break
+        if line and not set(line) <= set("─━- ") and not line.lower().startswith("usage"):
+            kept.append(line)
+    # The panel's first line is its title ("Value error"); the detail follows it.
+    message = " ".join(kept[1:] if len(kept) > 1 else kept) or "invalid arguments"
+    return re.sub(r"\s+", " ", message)[:300]

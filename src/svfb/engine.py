@@ -1,0 +1,375 @@
+"""The simulation engine: many runs x trials of (task, teacher, learner) from one seed.
+
+Each step is Algorithm 1's order: the teacher may guide, the learner recalls and
+transfers (lines 1-8), acts (line 9), the world moves, the teacher gives feedback or the
+task its reward (line 10), and the learner learns (lines 11-14). Everything that
+happened goes into a :class:`StepRecord`, from which every metric is computed.
+
+Runs are independent, so they are split into chunks that compiled, GIL-free code runs on
+all cores. A run's random streams depend only on the seed and its index.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from svfb.learners import dispatch
+from svfb.learners.base import LearnerConfig, LearnerParams, new_learner_state
+from svfb.seeding import run_seed_sequences, uniform
+from svfb.tasks.finite import FiniteTask
+from svfb.teacher import (
+    TeacherConfig,
+    TeacherParams,
+    feedback_signal,
+    guidance_signal,
+    new_teacher_state,
+    plan_intended_actions,
+)
+
+# How a step ended its trial (StepRecord.outcome).
+CONTINUES, SUCCEEDED, FAILED, TRUNCATED = 0, 1, 2, 3
+
+
+@dataclass(frozen=True)
+class StepRecord:
+    """What happened at every step of every run, runs laid end to end.
+
+    Steps of run ``i`` are ``run_offsets[i]:run_offsets[i+1]``. Signals are -1 where none
+    was given or recalled; ``feedback`` is +1, -1, or 0 where none was given; ``reward``
+    is the task's goal-based reward of the step whatever the learner used.
+    """
+
+    run_offsets: np.ndarray  # int64 [R+1]
+    trial: np.ndarray  # int32, the trial's index within its run
+    state: np.ndarray  # int32, perceived state
+    guidance: np.ndarray  # int16, signal given by the teacher this step
+    recalled: np.ndarray  # int16, signal the learner recalled (Algorithm 1, line 5)
+    action: np.ndarray  # int8
+    intended: np.ndarray  # int8, the teacher's intended action
+    feedback: np.ndarray  # int8
+    reward: np.ndarray  # float32
+    outcome: np.ndarray  # int8, CONTINUES / SUCCEEDED / FAILED / TRUNCATED
+    q_values_learned: np.ndarray  # int32 [R], Task Model entries moved from their initial value
+    n_trials: int
+
+    @property
+    def n_runs(self) -> int:
+        return len(self.run_offsets) - 1
+
+    @property
+    def n_steps(self) -> int:
+        return int(self.run_offsets[-1])
+
+    def run(self, i: int) -> dict[str, np.ndarray]:
+        """The steps of run ``i`` as a dict of arrays."""
+        lo, hi = self.run_offsets[i], self.run_offsets[i + 1]
+        return {name: getattr(self, name)[lo:hi] for name in STEP_FIELDS}
+
+
+STEP_FIELDS = ("trial", "state", "guidance", "recalled", "action", "intended", "feedback", "reward", "outcome")
+_FIELD_DTYPES = dict(
+    trial=np.int32, state=np.int32, guidance=np.int16, recalled=np.int16, action=np.int8,
+    intended=np.int8, feedback=np.int8, reward=np.float32, outcome=np.int8,
+)
+
+
+@dataclass(frozen=True)
+class RunSetup:
+    """What each run is dealt before it starts, all drawn from the seed."""
+
+    streams: np.ndarray  # uint64 [R]: the in-engine random stream of each run
+    starts: np.ndarray  # int32 [R, T]: the start world state of each trial
+    signal_tables: np.ndarray  # int32 [R, A, synonyms]: the teacher's signals for each action
+
+
+def deal_runs(
+    task: FiniteTask,
+    teacher: TeacherConfig,
+    n_runs: int,
+    n_trials: int,
+    seed: int,
+    starts: np.ndarray | None = None,
+) -> RunSetup:
+    """Draw every run's start states, signal meanings and stream from ``seed``.
+
+    Args:
+        starts: an optional ``[R, T]`` (or ``[T]``, shared by all runs) schedule of start
+            world states that replaces the task's start distribution.
+    """
+    sequences = run_seed_sequences(seed, n_runs)
+    streams = np.empty(n_runs, np.uint64)
+    tables = np.empty((n_runs, task.n_actions, 1 if teacher.shared_signal else teacher.synonyms), np.int32)
+    drawn = np.empty((n_runs, n_trials), np.int32)
+    for i, sequence in enumerate(sequences):
+        # Word 2 of the state seeds the engine stream; the Generator uses the sequence itself.
+        streams[i] = sequence.generate_state(3, np.uint64)[2]
+        rng = np.random.default_rng(sequence)
+        tables[i] = teacher.signal_table(task.n_actions, rng)
+        if starts is None:
+            drawn[i] = task.sample_starts(rng, (n_trials,))
+    if starts is not None:
+        starts = np.asarray(starts, np.int32)
+        drawn = np.broadcast_to(starts, (n_runs, n_trials)).copy()
+        if drawn.min() < 0 or drawn.max() >= task.n_worlds:
+            raise ValueError("start schedule holds a world state out of range")
+    return RunSetup(streams, drawn, tables)
+
+
+@njit(cache=True, nogil=True)
+def _simulate_runs(
+    first: int,
+    last: int,
+    streams: np.ndarray,
+    starts: np.ndarray,
+    signal_tables: np.ndarray,
+    n_signals: int,
+    next_world: np.ndarray,
+    cumulative: np.ndarray,
+    reward: np.ndarray,
+    terminal: np.ndarray,
+    success: np.ndarray,
+    observation: np.ndarray,
+    intended: np.ndarray,
+    switch_trial: int,
+    time_limit: int,
+    kind: int,
+    learner: LearnerParams,
+    told_meanings: bool,
+    uses_feedback: bool,
+    teacher_params: TeacherParams,
+    out_trial: np.ndarray,
+    out_state: np.ndarray,
+    out_guidance: np.ndarray,
+    out_recalled: np.ndarray,
+    out_action: np.ndarray,
+    out_intended: np.ndarray,
+    out_feedback: np.ndarray,
+    out_reward: np.ndarray,
+    out_outcome: np.ndarray,
+    out_steps: np.ndarray,
+    out_q_learned: np.ndarray,
+    out_overflow: np.ndarray,
+) -> None:
+    n_states = intended.shape[1]
+    n_actions = next_world.shape[2]
+    n_outcomes = next_world.shape[3]
+    n_trials = starts.shape[1]
+    capacity = out_state.shape[1]
+    for run in range(first, last):
+        row = run - first
+        stream = np.empty(1, np.uint64)
+        stream[0] = streams[run]
+        state = new_learner_state(n_states, n_actions, n_signals, learner)
+        teacher = new_teacher_state(signal_tables[run], n_states)
+        if told_meanings:
+            for a in range(n_actions):
+                for k in range(signal_tables.shape[2]):
+                    state.signal_meaning[signal_tables[run, a, k]] = a
+        t = 0
+        overflow = False
+        for trial in range(n_trials):
+            phase = 1 if trial >= switch_trial else 0
+            w = starts[run, trial]
+            for step in range(time_limit):
+                if t >= capacity:
+                    overflow = True
+                    break
+                s = observation[w]
+                wanted = intended[phase, s]
+                given = -1
+                if teacher_params.guidance != 0:
+                    given = guidance_signal(teacher_params, teacher, s, state.recalled_signal[s], wanted, stream)
+                g = dispatch.perceive(kind, learner, state, s, given)
+                a = dispatch.choose(kind, learner, state, s, stream)
+                k = 0
+                if n_outcomes > 1:
+                    u = uniform(stream)
+                    while k < n_outcomes - 1 and u >= cumulative[phase, w, a, k]:
+                        k += 1
+                w_next = next_world[phase, w, a, k]
+                ends = terminal[phase, w, a, k]
+                goal_reward = reward[phase, w, a, k]
+                fb_given, fb_value = feedback_signal(teacher_params, teacher, a, wanted, trial, stream)
+                if uses_feedback:
+                    dispatch.learn(kind, learner, state, s, g, a, fb_value, fb_given, observation[w_next], ends)
+                else:
+                    dispatch.learn(kind, learner, state, s, g, a, goal_reward, True, observation[w_next], ends)
+                out_trial[row, t] = trial
+                out_state[row, t] = s
+                out_guidance[row, t] = given
+                out_recalled[row, t] = g
+                out_action[row, t] = a
+                out_intended[row, t] = wanted
+                out_feedback[row, t] = int(fb_value) if fb_given else 0
+                out_reward[row, t] = goal_reward
+                if ends:
+                    out_outcome[row, t] = 1 if success[phase, w, a, k] else 2
+                elif step == time_limit - 1:
+                    out_outcome[row, t] = 3
+                else:
+                    out_outcome[row, t] = 0
+                t += 1
+                w = w_next
+                if ends:
+                    break
+            if overflow:
+                break
+        out_steps[row] = t
+        out_overflow[row] = overflow
+        learned = 0
+        for s in range(n_states):
+            for a in range(n_actions):
+                if state.task_values[s, a] != learner.initial_value:
+                    learned += 1
+        out_q_learned[row] = learned
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """One (task, learner, teacher) setting to simulate.
+
+    Args:
+        task: the task learned.
+        learner: the learner's config.
+        teacher: the simulated teacher.
+        n_trials: trials per run.
+        changed_task: an optional second task, same states and actions, that replaces
+            ``task`` from trial ``switch_trial`` on (the relearning study).
+        switch_trial: the first trial of ``changed_task``.
+    """
+
+    task: FiniteTask
+    learner: LearnerConfig
+    teacher: TeacherConfig = TeacherConfig()
+    n_trials: int = 200
+    changed_task: FiniteTask | None = None
+    switch_trial: int | None = None
+
+    def validate(self) -> None:
+        if self.n_trials < 1:
+            raise ValueError(f"n_trials must be at least 1, got {self.n_trials}")
+        self.learner.validate()
+        self.teacher.validate()
+        if self.changed_task is not None:
+            other = self.changed_task
+            if (other.n_states, other.n_actions, other.n_worlds) != (
+                self.task.n_states, self.task.n_actions, self.task.n_worlds
+            ):
+                raise ValueError("changed_task must have the same states, actions and world states")
+            if self.switch_trial is None or not 0 <= self.switch_trial <= self.n_trials:
+                raise ValueError("switch_trial must be a trial index when changed_task is given")
+
+    @property
+    def phases(self) -> list[FiniteTask]:
+        return [self.task] if self.changed_task is None else [self.task, self.changed_task]
+
+    def intended_actions(self) -> np.ndarray:
+        """``[phases, S]`` the teacher's intended action in each phase."""
+        return np.stack([plan_intended_actions(t, self.teacher.planning_discount) for t in self.phases])
+
+    @property
+    def n_signals(self) -> int:
+        return self.teacher.n_signals(self.task.n_actions) if self.learner.uses_guidance else 0
+
+
+def simulate(
+    experiment: Experiment,
+    n_runs: int,
+    seed: int = 0,
+    starts: np.ndarray | None = None,
+    workers: int | None = None,
+    chunk_size: int = 64,
+    progress: Callable[[int], None] | None = None,
+) -> StepRecord:
+    """Simulate ``n_runs`` independent runs and return their step record.
+
+    Args:
+        experiment: the setting.
+        n_runs: number of runs.
+        seed: the one seed every run's randomness comes from.
+        starts: an optional start-state schedule (see :func:`deal_runs`).
+        workers: threads to use (default: every core).
+        chunk_size: runs per unit of parallel work.
+        progress: called with the number of runs just finished.
+    """
+    if n_runs < 1:
+        raise ValueError(f"the number of runs must be at least 1, got {n_runs}")
+    experiment.validate()
+    task = experiment.task
+    setup = deal_runs(task, experiment.teacher, n_runs, experiment.n_trials, seed, starts)
+    phases = experiment.phases
+    tables = dict(
+        next_world=np.stack([p.next_world for p in phases]),
+        cumulative=np.stack([p.cumulative_probability for p in phases]),
+        reward=np.stack([p.reward for p in phases]),
+        terminal=np.stack([p.terminal for p in phases]),
+        success=np.stack([p.success for p in phases]),
+    )
+    intended = experiment.intended_actions()
+    learner = experiment.learner
+    switch = experiment.switch_trial if experiment.changed_task is not None else experiment.n_trials
+    teacher_params = experiment.teacher.params(learner.uses_feedback, learner.uses_guidance)
+    max_steps = experiment.n_trials * task.time_limit
+
+    def run_chunk(first: int, last: int) -> list[dict[str, np.ndarray]]:
+        capacity = min(max_steps, experiment.n_trials * 8 + 512)
+        pending = list(range(first, last))
+        done: dict[int, dict[str, np.ndarray]] = {}
+        while pending:
+            # Runs are independent and seeded by index, so a run that outgrew its buffer
+            # is simply run again, alone, with a larger one.
+            lo, hi = pending[0], pending[-1] + 1
+            buffers = {f: np.zeros((hi - lo, capacity), _FIELD_DTYPES[f]) for f in STEP_FIELDS}
+            steps = np.zeros(hi - lo, np.int64)
+            learned = np.zeros(hi - lo, np.int32)
+            overflow = np.zeros(hi - lo, np.bool_)
+            _simulate_runs(
+                lo, hi, setup.streams, setup.starts, setup.signal_tables, experiment.n_signals,
+                tables["next_world"], tables["cumulative"], tables["reward"], tables["terminal"],
+                tables["success"], task.observation, intended, switch, task.time_limit,
+                learner.kind, learner.params(), learner.told_signal_meanings, learner.uses_feedback,
+                teacher_params, buffers["trial"], buffers["state"], buffers["guidance"],
+                buffers["recalled"], buffers["action"], buffers["intended"], buffers["feedback"],
+                buffers["reward"], buffers["outcome"], steps, learned, overflow,
+            )
+            retry = []
+            for run in pending:
+                row = run - lo
+                if overflow[row]:
+                    retry.append(run)
+                    continue
+                n = steps[row]
+                done[run] = {f: buffers[f][row, :n].copy() for f in STEP_FIELDS}
+                done[run]["q_values_learned"] = learned[row]
+            pending = retry
+            capacity = min(max_steps, capacity * 4)
+        if progress is not None:
+            progress(last - first)
+        return [done[r] for r in range(first, last)]
+
+    bounds = [(lo, min(lo + chunk_size, n_runs)) for lo in range(0, n_runs, chunk_size)]
+    n_workers = workers or os.cpu_count() or 1
+    if n_workers == 1 or len(bounds) == 1:
+        chunks = [run_chunk(lo, hi) for lo, hi in bounds]
+    else:
+        with ThreadPoolExecutor(max_workers=n_workers) as pool:
+            chunks = list(pool.map(lambda b: run_chunk(*b), bounds))
+    runs = [run for chunk in chunks for run in chunk]
+    return _assemble(runs, experiment.n_trials)
+
+
+def _assemble(runs: Sequence[dict[str, np.ndarray]], n_trials: int) -> StepRecord:
+    lengths = np.array([len(r["state"]) for r in runs], np.int64)
+    offsets = np.zeros(len(runs) + 1, np.int64)
+    np.cumsum(lengths, out=offsets[1:])
+    fields = {
+        f: np.concatenate([r[f] for r in runs]) if runs else np.zeros(0, _FIELD_DTYPES[f]) for f in STEP_FIELDS
+    }
+    learned = np.array([r["q_values_learned"] for r in runs], np.int32)
+    return StepRecord(run_offsets=offsets, q_values_learned=learned, n_trials=n_trials, **fields)

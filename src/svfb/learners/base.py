@@ -1,0 +1,153 @@
+"""What every learner shares: its settings, its tables, and greedy choice with random ties.
+
+All learners keep their state in one :class:`LearnerState` so that a single compiled
+engine can drive any of them, and so can the interactive session, one step at a time.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+from typing import ClassVar, NamedTuple
+
+import numpy as np
+from numba import njit
+
+from svfb.seeding import below, uniform
+
+
+class LearnerParams(NamedTuple):
+    """A learner's settings in the flat form the compiled engine takes."""
+
+    alpha: float
+    gamma: float
+    epsilon: float
+    epsilon_decay: float
+    initial_value: float
+    consistency: float
+    temperature: float
+
+
+class LearnerState(NamedTuple):
+    """The tables one run of a learner keeps. Each learner uses the ones it needs.
+
+    task_values: ``[S, A]`` the Task Model, ``Q^S`` (or a peer's per-state table).
+    teaching_values: ``[G, A]`` the Teaching Model, ``Q^G``.
+    signal_counts: ``[S, G]`` the Contingency Model's counts of signal ``g`` in state ``s``.
+    recalled_signal: ``[S]`` the Contingency Model's most likely signal per state, -1 if none.
+    auxiliary: ``[S, A]`` a second per-state table for peers that need one.
+    signal_meaning: ``[G]`` the action each signal means, for learners that are told; else -1.
+    scalars: ``[4]`` per-run scalars; ``[0]`` is the current exploration rate.
+    """
+
+    task_values: np.ndarray
+    teaching_values: np.ndarray
+    signal_counts: np.ndarray
+    recalled_signal: np.ndarray
+    auxiliary: np.ndarray
+    signal_meaning: np.ndarray
+    scalars: np.ndarray
+
+
+EPSILON = 0  # index into LearnerState.scalars
+
+
+@njit(cache=True, nogil=True)
+def new_learner_state(n_states: int, n_actions: int, n_signals: int, params: LearnerParams) -> LearnerState:
+    scalars = np.zeros(4)
+    scalars[EPSILON] = params.epsilon
+    return LearnerState(
+        np.full((n_states, n_actions), params.initial_value),
+        np.full((max(n_signals, 1), n_actions), params.initial_value),
+        np.zeros((n_states, max(n_signals, 1)), np.int32),
+        np.full(n_states, -1, np.int32),
+        np.zeros((n_states, n_actions)),
+        np.full(max(n_signals, 1), -1, np.int32),
+        scalars,
+    )
+
+
+@njit(cache=True, nogil=True)
+def argmax_random_ties(values: np.ndarray, stream: np.ndarray) -> int:
+    """Index of the largest value; ties are broken uniformly at random (one draw, only on ties)."""
+    best = values[0]
+    count = 1
+    choice = 0
+    for i in range(1, values.shape[0]):
+        v = values[i]
+        if v > best:
+            best = v
+            count = 1
+            choice = i
+        elif v == best:
+            count += 1
+    if count == 1:
+        return choice
+    k = below(stream, count)
+    for i in range(values.shape[0]):
+        if values[i] == best:
+            if k == 0:
+                return i
+            k -= 1
+    return choice
+
+
+@njit(cache=True, nogil=True)
+def epsilon_greedy(values: np.ndarray, state: LearnerState, decay: float, stream: np.ndarray) -> int:
+    """ε-greedy choice, then ε is lowered by ``decay`` (never below 0)."""
+    epsilon = state.scalars[EPSILON]
+    if epsilon > 0.0 and uniform(stream) < epsilon:
+        action = below(stream, values.shape[0])
+    else:
+        action = argmax_random_ties(values, stream)
+    state.scalars[EPSILON] = max(0.0, epsilon - decay)
+    return action
+
+
+@njit(cache=True, nogil=True)
+def max_value(values: np.ndarray) -> float:
+    best = values[0]
+    for i in range(1, values.shape[0]):
+        if values[i] > best:
+            best = values[i]
+    return best
+
+
+@dataclass(frozen=True)
+class LearnerConfig:
+    """Settings every learner has. Subclasses set the class attributes below."""
+
+    kind: ClassVar[int]
+    """The learner's number in the compiled dispatch (see :mod:`svfb.learners.dispatch`)."""
+    name: ClassVar[str]
+    uses_feedback: ClassVar[bool] = False
+    """The teacher gives evaluative feedback (the learner's reward is the feedback)."""
+    uses_guidance: ClassVar[bool] = False
+    """The teacher gives guidance signals."""
+    told_signal_meanings: ClassVar[bool] = False
+    """The learner is told which action each signal means (preprogrammed guidance)."""
+
+    def params(self) -> LearnerParams:
+        values = {f.name: float(getattr(self, f.name)) for f in fields(self)}
+        defaults = dict(alpha=0.3, gamma=0.0, epsilon=0.0, epsilon_decay=0.0, initial_value=0.5,
+                        consistency=0.0, temperature=1.0)
+        defaults.update({k: v for k, v in values.items() if k in defaults})
+        return LearnerParams(**defaults)
+
+    def validate(self) -> None:
+        """Raise ValueError naming the first setting out of range."""
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if not np.isfinite(float(value)):
+                raise ValueError(f"{self.name}: {f.name} must be a finite number, got {value}")
+        checks = {
+            "alpha": lambda v: 0.0 < v <= 1.0,
+            "gamma": lambda v: 0.0 <= v <= 1.0,
+            "epsilon": lambda v: 0.0 <= v <= 1.0,
+            "epsilon_decay": lambda v: v >= 0.0,
+            "temperature": lambda v: v > 0.0,
+            "consistency": lambda v: 0.0 <= v <= 1.0,
+        }
+        for f in fields(self):
+            check = checks.get(f.name)
+            if check is not None and not check(float(getattr(self, f.name))):
+                raise ValueError(f"{self.name}: {f.name}={getattr(self, f.name)} is out of range")

@@ -1,0 +1,29 @@
+"""The Contingency Model: which guidance signal goes with which task state.
+
+``get_contingency(s) = argmax_g P(g|s)`` from counts. Among equally frequent signals the
+most recently given one wins, so that a teacher who corrects a wrong signal is heard at
+once (the robot protocol gives guidance again exactly when the recalled one is wrong).
+"""
+
+from __future__ import annotations
+
+from numba import njit
+
+from svfb.learners.base import LearnerState
+
+
+@njit(cache=True, nogil=True)
+def update_contingency(state: LearnerState, s: int, g: int) -> None:
+    """Algorithm 1, line 4: count signal ``g`` in state ``s``."""
+    counts = state.signal_counts
+    counts[s, g] += 1
+    best = state.recalled_signal[s]
+    # The new count ties or beats the recalled one: the newest signal is recalled.
+    if best < 0 or counts[s, g] >= counts[s, best]:
+        state.recalled_signal[s] = g
+
+
+@njit(cache=True, nogil=True)
+def get_contingency(state: LearnerState, s: int) -> int:
+    """Algorithm 1, line 5: the most likely signal for ``s``, or -1 if none was ever given."""
+    return state.recalled_signal[s]

@@ -1,0 +1,62 @@
+"""SVFB (Social Value and Feedback), Algorithm 1 of Najar, Sigaud & Chetouani (2016).
+
+Task Model ``Q^S`` over task states, Teaching Model ``Q^G`` over guidance signals, and a
+Contingency Model linking them. Feedback is the reward of both; γ = 0; greedy choice.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar
+
+from numba import njit
+
+from svfb.learners.base import LearnerConfig, LearnerParams, LearnerState, argmax_random_ties
+from svfb.learners.contingency import get_contingency, update_contingency
+
+KIND = 0
+
+
+@dataclass(frozen=True)
+class SVFBConfig(LearnerConfig):
+    """SVFB with the paper's settings."""
+
+    kind: ClassVar[int] = KIND
+    name: ClassVar[str] = "svfb"
+    uses_feedback: ClassVar[bool] = True
+    uses_guidance: ClassVar[bool] = True
+
+    alpha: float = 0.3
+    """Learning rate of the Task and Teaching Models."""
+    initial_value: float = 0.5
+    """Value every Q-value starts at."""
+
+
+@njit(cache=True, nogil=True)
+def perceive(params: LearnerParams, state: LearnerState, s: int, guidance: int) -> int:
+    """Lines 2-8: take the signal (if any), recall the state's signal, transfer its values."""
+    if guidance >= 0:
+        update_contingency(state, s, guidance)
+    g = get_contingency(state, s)
+    if g >= 0:
+        task, teaching, alpha = state.task_values, state.teaching_values, params.alpha
+        for a in range(task.shape[1]):
+            task[s, a] += alpha * (teaching[g, a] - task[s, a])
+    return g
+
+
+@njit(cache=True, nogil=True)
+def choose(params: LearnerParams, state: LearnerState, s: int, stream) -> int:
+    """Line 9: greedy on the Task Model."""
+    return argmax_random_ties(state.task_values[s], stream)
+
+
+@njit(cache=True, nogil=True)
+def learn(params: LearnerParams, state: LearnerState, s: int, g: int, a: int, r: float, has_reward: bool) -> None:
+    """Lines 10-14: the feedback updates the Task Model and, with a signal, the Teaching Model."""
+    if not has_reward:
+        return
+    alpha = params.alpha
+    state.task_values[s, a] += alpha * (r - state.task_values[s, a])
+    if g >= 0:
+        state.teaching_values[g, a] += alpha * (r - state.teaching_values[g, a])

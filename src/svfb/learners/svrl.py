@@ -1,0 +1,66 @@
+"""SVRL, the authors' earlier model (Najar et al. 2015), as docs/sorting-task.md reads it.
+
+Algorithm 1 with the goal-based reward in place of feedback and bootstrapped updates
+(γ = 0.75): the Task Model bootstraps on ``max Q^S[s']``; the Teaching Model on
+``max Q^G[g(s')]`` when ``s'`` has a recalled signal and on ``max Q^S[s']`` otherwise;
+terminal outcomes bootstrap on 0. Exploration is ε-greedy, as for Q-learning.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar
+
+from numba import njit
+
+from svfb.learners import svfb
+from svfb.learners.base import LearnerConfig, LearnerParams, LearnerState, epsilon_greedy, max_value
+from svfb.learners.contingency import get_contingency
+
+KIND = 3
+
+
+@dataclass(frozen=True)
+class SVRLConfig(LearnerConfig):
+    """SVRL with the paper's settings."""
+
+    kind: ClassVar[int] = KIND
+    name: ClassVar[str] = "svrl"
+    uses_guidance: ClassVar[bool] = True
+
+    alpha: float = 0.3
+    """Learning rate of the Task and Teaching Models."""
+    gamma: float = 0.75
+    """Discount factor."""
+    epsilon: float = 0.1
+    """Initial exploration rate."""
+    epsilon_decay: float = 0.001
+    """Subtracted from ε after every step, down to 0."""
+    initial_value: float = 0.5
+    """Value every Q-value starts at."""
+
+
+# Lines 2-8 are SVFB's own: the signal is counted, recalled and its values transferred.
+perceive = svfb.perceive
+
+
+@njit(cache=True, nogil=True)
+def choose(params: LearnerParams, state: LearnerState, s: int, stream) -> int:
+    return epsilon_greedy(state.task_values[s], state, params.epsilon_decay, stream)
+
+
+@njit(cache=True, nogil=True)
+def learn(
+    params: LearnerParams, state: LearnerState, s: int, g: int, a: int, r: float, s_next: int, terminal: bool
+) -> None:
+    alpha, gamma = params.alpha, params.gamma
+    task, teaching = state.task_values, state.teaching_values
+    future = 0.0 if terminal else max_value(task[s_next])
+    task[s, a] += alpha * (r + gamma * future - task[s, a])
+    if g >= 0:
+        if terminal:
+            signal_future = 0.0
+        else:
+            g_next = get_contingency(state, s_next)
+            signal_future = max_value(teaching[g_next]) if g_next >= 0 else max_value(task[s_next])
+        teaching[g, a] += alpha * (r + gamma * signal_future - teaching[g, a])

@@ -1,0 +1,160 @@
+"""One run driven one step at a time, its signals coming from outside (a person, a page).
+
+It calls the very learner functions the engine calls (``svfb.learners.dispatch``), in
+Algorithm 1's order, and draws its randomness from the same kind of seeded stream, so
+replaying a logged session rebuilds the learner's state exactly.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import Enum
+
+import numpy as np
+
+from svfb.engine import CONTINUES, FAILED, SUCCEEDED, TRUNCATED
+from svfb.learners import dispatch
+from svfb.learners.base import LearnerConfig, LearnerState, new_learner_state
+from svfb.seeding import run_seed_sequences, stream_from, uniform
+from svfb.tasks.finite import FiniteTask
+
+
+class SessionError(ValueError):
+    """A signal or command that does not fit the run's current phase or range."""
+
+
+class Phase(str, Enum):
+    """What the run waits for."""
+
+    OBJECT = "object"  # a trial start: the teacher places an object
+    GUIDANCE = "guidance"  # the robot is about to act: a guidance signal or none
+    FEEDBACK = "feedback"  # the robot has acted: feedback or none
+
+
+@dataclass(frozen=True)
+class ActResult:
+    """What one ``act`` did."""
+
+    state: int
+    guidance: int  # -1 for none
+    recalled: int  # -1 for none
+    action: int
+    world_before: int
+    world_after: int
+    outcome: int  # CONTINUES, SUCCEEDED, FAILED or TRUNCATED
+
+
+class InteractiveRun:
+    """A single run of a learner on a task, stepped by calls.
+
+    Args:
+        task: the task.
+        learner: the learner's config.
+        n_signals: how many distinct guidance signals the teacher can give.
+        seed: seeds the learner's tie-breaking and the task's stochastic transitions.
+    """
+
+    def __init__(self, task: FiniteTask, learner: LearnerConfig, n_signals: int, seed: int = 0) -> None:
+        learner.validate()
+        if n_signals < 0:
+            raise SessionError("n_signals must be non-negative")
+        self.task = task
+        self.learner = learner
+        self.n_signals = n_signals
+        self.params = learner.params()
+        self.stream = stream_from(run_seed_sequences(seed, 1)[0])
+        self.learner_state: LearnerState = new_learner_state(
+            task.n_states, task.n_actions, n_signals, self.params
+        )
+        self._cumulative = task.cumulative_probability
+        self.phase = Phase.OBJECT
+        self.world = -1
+        self.trial = -1
+        self.step_in_trial = 0
+        self.steps = 0
+        self._last: ActResult | None = None
+
+    @property
+    def state(self) -> int:
+        """The perceived state (-1 before the first object)."""
+        return int(self.task.observation[self.world]) if self.world >= 0 else -1
+
+    @property
+    def last_action(self) -> ActResult | None:
+        return self._last
+
+    def recalled_signal(self, s: int | None = None) -> int:
+        """The signal the Contingency Model recalls for ``s`` (default: the current state)."""
+        s = self.state if s is None else s
+        return int(self.learner_state.recalled_signal[s]) if s >= 0 else -1
+
+    def start_trial(self, world: int) -> None:
+        """The teacher places an object: a trial starts in world state ``world``."""
+        if self.phase is not Phase.OBJECT:
+            raise SessionError(f"a trial is under way; the robot waits for {self.phase.value}")
+        if not 0 <= world < self.task.n_worlds:
+            raise SessionError(f"world state {world} is out of range")
+        self.world = int(world)
+        self.trial += 1
+        self.step_in_trial = 0
+        self.phase = Phase.GUIDANCE
+
+    def act(self, guidance: int | None) -> ActResult:
+        """Algorithm 1, lines 1-9, then the world moves. ``guidance`` None is a null signal."""
+        if self.phase is not Phase.GUIDANCE:
+            raise SessionError(f"the robot is not about to act; it waits for {self.phase.value}")
+        g_in = -1 if guidance is None else int(guidance)
+        if g_in >= 0 and not self.learner.uses_guidance:
+            raise SessionError(f"the {self.learner.name} learner takes no guidance")
+        if g_in < -1 or g_in >= self.n_signals:
+            raise SessionError(f"guidance signal {g_in} is out of range (0..{self.n_signals - 1})")
+        kind, s = self.learner.kind, self.state
+        recalled = dispatch.perceive(kind, self.params, self.learner_state, s, g_in)
+        action = dispatch.choose(kind, self.params, self.learner_state, s, self.stream)
+        k = 0
+        if self._cumulative.shape[2] > 1:
+            u = uniform(self.stream)
+            row = self._cumulative[self.world, action]
+            while k < len(row) - 1 and u >= row[k]:
+                k += 1
+        before = self.world
+        after = int(self.task.next_world[before, action, k])
+        self._outcome_index = k
+        if self.task.terminal[before, action, k]:
+            outcome = SUCCEEDED if self.task.success[before, action, k] else FAILED
+        elif self.step_in_trial == self.task.time_limit - 1:
+            outcome = TRUNCATED
+        else:
+            outcome = CONTINUES
+        self._last = ActResult(s, g_in, int(recalled), int(action), before, after, outcome)
+        self.phase = Phase.FEEDBACK
+        return self._last
+
+    def give_feedback(self, feedback: float | None) -> None:
+        """Algorithm 1, lines 10-14. ``None`` is a null signal (no update from feedback)."""
+        if self.phase is not Phase.FEEDBACK or self._last is None:
+            raise SessionError("no action is waiting for feedback; the robot has not acted yet")
+        if feedback is not None and feedback not in (-1, 1, -1.0, 1.0):
+            raise SessionError(f"feedback must be +1, -1 or none, got {feedback!r}")
+        last = self._last
+        k = self._outcome_index
+        ends = bool(self.task.terminal[last.world_before, last.action, k])
+        s_next = int(self.task.observation[last.world_after])
+        if self.learner.uses_feedback:
+            reward, has_reward = (0.0, False) if feedback is None else (float(feedback), True)
+        else:
+            reward, has_reward = float(self.task.reward[last.world_before, last.action, k]), True
+        dispatch.learn(
+            self.learner.kind, self.params, self.learner_state, last.state, last.recalled,
+            last.action, reward, has_reward, s_next, ends,
+        )
+        self.steps += 1
+        self.step_in_trial += 1
+        self.world = last.world_after
+        self.phase = Phase.OBJECT if last.outcome != CONTINUES else Phase.GUIDANCE
+
+    def snapshot(self) -> dict[str, np.ndarray]:
+        """Copies of the learner's tables and random stream, to compare or to store."""
+        tables = {name: np.array(getattr(self.learner_state, name)) for name in LearnerState._fields}
+        tables["stream"] = self.stream.copy()
+        return tables

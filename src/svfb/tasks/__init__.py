@@ -1,0 +1,6 @@
+"""Finite tasks: the interface every teacher and learner is written against, and the tasks built on it."""
+
+from svfb.tasks.finite import FiniteTask, TaskError
+from svfb.tasks.sorting import Action, SortingConfig, SortingTask, make_sorting_task
+
+__all__ = ["Action", "FiniteTask", "SortingConfig", "SortingTask", "TaskError", "make_sorting_task"]

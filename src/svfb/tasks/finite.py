@@ -1,0 +1,138 @@
+"""The finite task every teacher and learner is written against.
+
+A task is a finite world model seen through a deterministic observation. The robot
+learns over *perceived states*; the world may hold more than it perceives (in the
+sorting task, the identity of an object it has not photographed yet).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+class TaskError(ValueError):
+    """A task's tables are inconsistent, or a task could not be built."""
+
+
+@dataclass(frozen=True, eq=False)
+class FiniteTask:
+    """A finite, episodic task.
+
+    Every transition of world state ``w`` under action ``a`` has ``K`` outcomes
+    (``K = 1`` for deterministic tasks); unused outcomes carry probability 0.
+
+    Attributes:
+        name: short identifier, e.g. ``"sorting-large"``.
+        state_names: a readable name for every perceived state.
+        action_names: a readable name for every action.
+        next_world: int32 ``[W, A, K]``, the world state each outcome leads to.
+        probability: float64 ``[W, A, K]``, each outcome's probability; rows sum to 1.
+        reward: float64 ``[W, A, K]``, the goal-based reward of each outcome.
+        terminal: bool ``[W, A, K]``, whether the outcome ends the trial.
+        success: bool ``[W, A, K]``, whether the outcome is a correct completion.
+        observation: int32 ``[W]``, the perceived state of each world state.
+        start_probability: float64 ``[W]``, the distribution of trial starts.
+        undesired: bool ``[S]``, perceived states a teacher would rather avoid.
+        time_limit: steps after which a trial is cut short (truncated).
+        world_names: a readable name for every world state (defaults to the
+            perceived state's name when the world is fully observed).
+    """
+
+    name: str
+    state_names: tuple[str, ...]
+    action_names: tuple[str, ...]
+    next_world: np.ndarray
+    probability: np.ndarray
+    reward: np.ndarray
+    terminal: np.ndarray
+    success: np.ndarray
+    observation: np.ndarray
+    start_probability: np.ndarray
+    undesired: np.ndarray
+    time_limit: int = 100
+    world_names: tuple[str, ...] = field(default=())
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "next_world", np.ascontiguousarray(self.next_world, np.int32))
+        for name in ("probability", "reward"):
+            object.__setattr__(self, name, np.ascontiguousarray(getattr(self, name), np.float64))
+        for name in ("terminal", "success"):
+            object.__setattr__(self, name, np.ascontiguousarray(getattr(self, name), np.bool_))
+        object.__setattr__(self, "observation", np.ascontiguousarray(self.observation, np.int32))
+        object.__setattr__(
+            self, "start_probability", np.ascontiguousarray(self.start_probability, np.float64)
+        )
+        object.__setattr__(self, "undesired", np.ascontiguousarray(self.undesired, np.bool_))
+        if not self.world_names:
+            object.__setattr__(
+                self, "world_names", tuple(self.state_names[s] for s in self.observation)
+            )
+        self.validate()
+
+    @property
+    def n_states(self) -> int:
+        """Number of perceived states (the size of the learners' tables)."""
+        return len(self.state_names)
+
+    @property
+    def n_actions(self) -> int:
+        return len(self.action_names)
+
+    @property
+    def n_worlds(self) -> int:
+        return int(self.next_world.shape[0])
+
+    @property
+    def cumulative_probability(self) -> np.ndarray:
+        """``[W, A, K]`` running sums of ``probability``, for sampling with one uniform draw."""
+        cumulative = np.cumsum(self.probability, axis=2)
+        cumulative[:, :, -1] = 1.0  # guards a draw of 1 - 1e-17 against rounding
+        return cumulative
+
+    def validate(self) -> None:
+        """Raise :class:`TaskError` naming the first inconsistency found."""
+        w, a = len(self.observation), self.n_actions
+        if self.n_states == 0 or a == 0 or w == 0:
+            raise TaskError(f"task {self.name!r} has no states or no actions")
+        if self.next_world.ndim != 3 or self.next_world.shape[:2] != (w, a):
+            raise TaskError(
+                f"task {self.name!r}: next_world must have shape [worlds={w}, actions={a}, K],"
+                f" got {self.next_world.shape}"
+            )
+        shape = self.next_world.shape
+        for name in ("probability", "reward", "terminal", "success"):
+            if getattr(self, name).shape != shape:
+                raise TaskError(f"task {self.name!r}: {name} must have shape {shape}")
+        if self.next_world.min() < 0 or self.next_world.max() >= w:
+            raise TaskError(f"task {self.name!r}: next_world holds a world state out of range")
+        if self.observation.min() < 0 or self.observation.max() >= self.n_states:
+            raise TaskError(f"task {self.name!r}: observation holds a state out of range")
+        if np.any(self.probability < 0) or not np.allclose(self.probability.sum(axis=2), 1.0):
+            raise TaskError(f"task {self.name!r}: outcome probabilities must be >= 0 and sum to 1")
+        if self.start_probability.shape != (w,) or not np.isclose(self.start_probability.sum(), 1):
+            raise TaskError(f"task {self.name!r}: start_probability must be a distribution over worlds")
+        if self.undesired.shape != (self.n_states,):
+            raise TaskError(f"task {self.name!r}: undesired must have one flag per perceived state")
+        if np.any(self.success & ~self.terminal):
+            raise TaskError(f"task {self.name!r}: a successful outcome must end the trial")
+        if self.time_limit < 1:
+            raise TaskError(f"task {self.name!r}: time_limit must be at least 1")
+        if len(self.world_names) != w:
+            raise TaskError(f"task {self.name!r}: world_names must name every world state")
+
+    def sample_starts(self, rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndarray:
+        """Draw trial start world states, int32 of the given shape."""
+        starts = rng.choice(self.n_worlds, size=shape, p=self.start_probability)
+        return starts.astype(np.int32)
+
+    def backed_states(self) -> np.ndarray:
+        """``[S]`` flags: which perceived states have at least one world state behind them."""
+        return np.bincount(self.observation, minlength=self.n_states) > 0
+
+    def describe(self) -> str:
+        return (
+            f"{self.name}: {self.n_states} perceived states, {self.n_actions} actions,"
+            f" {self.n_worlds} world states, trials of at most {self.time_limit} steps"
+        )
