@@ -4,6 +4,10 @@ The core (tasks, teacher, learners, engine, metrics, studies) imports neither th
 command line, nor the web app, nor plotting.
 """
 
+from svfb.compiled import configure_cache
+
+configure_cache()  # before any compiled function is defined
+
 from svfb.engine import Experiment, StepRecord, simulate
 from svfb.learners import LEARNERS, make_learner
 from svfb.tasks import FiniteTask, SortingConfig, make_sorting_task

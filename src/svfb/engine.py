@@ -20,7 +20,7 @@ import numpy as np
 from numba import njit
 
 from svfb.learners import dispatch
-from svfb.learners.base import LearnerConfig, LearnerParams, new_learner_state
+from svfb.learners.base import LearnerConfig, new_learner_state
 from svfb.seeding import run_seed_sequences, uniform
 from svfb.tasks.finite import FiniteTask
 from svfb.teacher import (
@@ -138,8 +138,9 @@ def _simulate_runs(
     intended: np.ndarray,
     switch_trial: int,
     time_limit: int,
-    kind: int,
-    learner: LearnerParams,
+    learner: tuple,
+    initial_value: float,
+    initial_epsilon: float,
     told_meanings: bool,
     uses_feedback: bool,
     teacher_params: TeacherParams,
@@ -165,7 +166,7 @@ def _simulate_runs(
         row = run - first
         stream = np.empty(1, np.uint64)
         stream[0] = streams[run]
-        state = new_learner_state(n_states, n_actions, n_signals, learner)
+        state = new_learner_state(n_states, n_actions, n_signals, initial_value, initial_epsilon)
         teacher = new_teacher_state(signal_tables[run], n_states)
         if told_meanings:
             for a in range(n_actions):
@@ -185,8 +186,8 @@ def _simulate_runs(
                 given = -1
                 if teacher_params.guidance != 0:
                     given = guidance_signal(teacher_params, teacher, s, state.recalled_signal[s], wanted, stream)
-                g = dispatch.perceive(kind, learner, state, s, given)
-                a = dispatch.choose(kind, learner, state, s, stream)
+                g = dispatch.perceive(learner, state, s, given)
+                a = dispatch.choose(learner, state, s, stream)
                 k = 0
                 if n_outcomes > 1:
                     u = uniform(stream)
@@ -197,9 +198,9 @@ def _simulate_runs(
                 goal_reward = reward[phase, w, a, k]
                 fb_given, fb_value = feedback_signal(teacher_params, teacher, a, wanted, trial, stream)
                 if uses_feedback:
-                    dispatch.learn(kind, learner, state, s, g, a, fb_value, fb_given, observation[w_next], ends)
+                    dispatch.learn(learner, state, s, g, a, fb_value, fb_given, observation[w_next], ends)
                 else:
-                    dispatch.learn(kind, learner, state, s, g, a, goal_reward, True, observation[w_next], ends)
+                    dispatch.learn(learner, state, s, g, a, goal_reward, True, observation[w_next], ends)
                 out_trial[row, t] = trial
                 out_state[row, t] = s
                 out_guidance[row, t] = given
@@ -225,7 +226,7 @@ def _simulate_runs(
         learned = 0
         for s in range(n_states):
             for a in range(n_actions):
-                if state.task_values[s, a] != learner.initial_value:
+                if state.task_values[s, a] != initial_value:
                     learned += 1
         out_q_learned[row] = learned
 
@@ -333,7 +334,7 @@ def simulate(
                 lo, hi, setup.streams, setup.starts, setup.signal_tables, experiment.n_signals,
                 tables["next_world"], tables["cumulative"], tables["reward"], tables["terminal"],
                 tables["success"], task.observation, intended, switch, task.time_limit,
-                learner.kind, learner.params(), learner.told_signal_meanings, learner.uses_feedback,
+                learner.params(), learner.initial_value, learner.initial_epsilon, learner.told_signal_meanings, learner.uses_feedback,
                 teacher_params, buffers["trial"], buffers["state"], buffers["guidance"],
                 buffers["recalled"], buffers["action"], buffers["intended"], buffers["feedback"],
                 buffers["reward"], buffers["outcome"], steps, learned, overflow,

@@ -64,7 +64,7 @@ class InteractiveRun:
         self.params = learner.params()
         self.stream = stream_from(run_seed_sequences(seed, 1)[0])
         self.learner_state: LearnerState = new_learner_state(
-            task.n_states, task.n_actions, n_signals, self.params
+            task.n_states, task.n_actions, n_signals, learner.initial_value, learner.initial_epsilon
         )
         self._cumulative = task.cumulative_probability
         self.phase = Phase.OBJECT
@@ -108,9 +108,9 @@ class InteractiveRun:
             raise SessionError(f"the {self.learner.name} learner takes no guidance")
         if g_in < -1 or g_in >= self.n_signals:
             raise SessionError(f"guidance signal {g_in} is out of range (0..{self.n_signals - 1})")
-        kind, s = self.learner.kind, self.state
-        recalled = dispatch.perceive(kind, self.params, self.learner_state, s, g_in)
-        action = dispatch.choose(kind, self.params, self.learner_state, s, self.stream)
+        s = self.state
+        recalled = dispatch.perceive(self.params, self.learner_state, s, g_in)
+        action = dispatch.choose(self.params, self.learner_state, s, self.stream)
         k = 0
         if self._cumulative.shape[2] > 1:
             u = uniform(self.stream)
@@ -145,7 +145,7 @@ class InteractiveRun:
         else:
             reward, has_reward = float(self.task.reward[last.world_before, last.action, k]), True
         dispatch.learn(
-            self.learner.kind, self.params, self.learner_state, last.state, last.recalled,
+            self.params, self.learner_state, last.state, last.recalled,
             last.action, reward, has_reward, s_next, ends,
         )
         self.steps += 1

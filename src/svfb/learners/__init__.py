@@ -1,16 +1,31 @@
-"""The learners: SVFB, its baselines, and a registry by name."""
+"""The learners: SVFB, its baselines, and a registry by name.
+
+A learner is a module with a config dataclass, a params NamedTuple and three compiled
+step functions (``perceive``, ``choose``, ``learn``); it is listed in ``LEARNERS`` and
+its functions are registered with :mod:`svfb.learners.dispatch`.
+"""
 
 from __future__ import annotations
 
-from svfb.learners.base import LearnerConfig, LearnerParams, LearnerState
+from svfb.learners import dispatch, feedback, qlearning, svfb, svrl
+from svfb.learners.base import LearnerConfig, LearnerState
 from svfb.learners.feedback import FeedbackConfig
 from svfb.learners.qlearning import QLearningConfig
 from svfb.learners.svfb import SVFBConfig
 from svfb.learners.svrl import SVRLConfig
 
-LEARNERS: dict[str, type[LearnerConfig]] = {
-    cls.name: cls for cls in (SVFBConfig, FeedbackConfig, QLearningConfig, SVRLConfig)
-}
+LEARNERS: dict[str, type[LearnerConfig]] = {}
+
+
+def _add(config: type[LearnerConfig], module) -> None:
+    LEARNERS[config.name] = config
+    dispatch.register(config.params_type, module.perceive, module.choose, module.learn)
+
+
+_add(SVFBConfig, svfb)
+_add(FeedbackConfig, feedback)
+_add(QLearningConfig, qlearning)
+_add(SVRLConfig, svrl)
 
 
 def make_learner(name: str, **settings: float) -> LearnerConfig:
@@ -32,7 +47,6 @@ __all__ = [
     "LEARNERS",
     "FeedbackConfig",
     "LearnerConfig",
-    "LearnerParams",
     "LearnerState",
     "QLearningConfig",
     "SVFBConfig",

@@ -15,18 +15,6 @@ from numba import njit
 from svfb.seeding import below, uniform
 
 
-class LearnerParams(NamedTuple):
-    """A learner's settings in the flat form the compiled engine takes."""
-
-    alpha: float
-    gamma: float
-    epsilon: float
-    epsilon_decay: float
-    initial_value: float
-    consistency: float
-    temperature: float
-
-
 class LearnerState(NamedTuple):
     """The tables one run of a learner keeps. Each learner uses the ones it needs.
 
@@ -52,12 +40,15 @@ EPSILON = 0  # index into LearnerState.scalars
 
 
 @njit(cache=True, nogil=True)
-def new_learner_state(n_states: int, n_actions: int, n_signals: int, params: LearnerParams) -> LearnerState:
+def new_learner_state(
+    n_states: int, n_actions: int, n_signals: int, initial_value: float, epsilon: float
+) -> LearnerState:
+    """Fresh tables: every value at ``initial_value``, no signal counted, exploration at ``epsilon``."""
     scalars = np.zeros(4)
-    scalars[EPSILON] = params.epsilon
+    scalars[EPSILON] = epsilon
     return LearnerState(
-        np.full((n_states, n_actions), params.initial_value),
-        np.full((max(n_signals, 1), n_actions), params.initial_value),
+        np.full((n_states, n_actions), initial_value),
+        np.full((max(n_signals, 1), n_actions), initial_value),
         np.zeros((n_states, max(n_signals, 1)), np.int32),
         np.full(n_states, -1, np.int32),
         np.zeros((n_states, n_actions)),
@@ -116,8 +107,6 @@ def max_value(values: np.ndarray) -> float:
 class LearnerConfig:
     """Settings every learner has. Subclasses set the class attributes below."""
 
-    kind: ClassVar[int]
-    """The learner's number in the compiled dispatch (see :mod:`svfb.learners.dispatch`)."""
     name: ClassVar[str]
     uses_feedback: ClassVar[bool] = False
     """The teacher gives evaluative feedback (the learner's reward is the feedback)."""
@@ -126,12 +115,18 @@ class LearnerConfig:
     told_signal_meanings: ClassVar[bool] = False
     """The learner is told which action each signal means (preprogrammed guidance)."""
 
-    def params(self) -> LearnerParams:
-        values = {f.name: float(getattr(self, f.name)) for f in fields(self)}
-        defaults = dict(alpha=0.3, gamma=0.0, epsilon=0.0, epsilon_decay=0.0, initial_value=0.5,
-                        consistency=0.0, temperature=1.0)
-        defaults.update({k: v for k, v in values.items() if k in defaults})
-        return LearnerParams(**defaults)
+    initial_value: ClassVar[float]
+    """Every learner has a field of this name: the value its tables start at."""
+    params_type: ClassVar[type]
+    """The learner's NamedTuple of settings; its type selects the learner's compiled code."""
+
+    def params(self) -> tuple:
+        """The settings as ``params_type``, the form the compiled functions take."""
+        return self.params_type(**{f.name: float(getattr(self, f.name)) for f in fields(self)})
+
+    @property
+    def initial_epsilon(self) -> float:
+        return float(getattr(self, "epsilon", 0.0))
 
     def validate(self) -> None:
         """Raise ValueError naming the first setting out of range."""

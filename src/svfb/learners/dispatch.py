@@ -1,59 +1,58 @@
-"""One compiled entry point per step phase, switching on the learner's kind.
+"""How the engine and the interactive session reach a learner's code, by the type of its params.
 
-The engine and the interactive session both call these three functions, so every
-learner has exactly one implementation, reached the same way from both.
-A new learner adds its module's functions here and its config to ``svfb.learners``.
+Each learner module defines ``perceive``, ``choose`` and ``learn`` (compiled) and a
+NamedTuple of settings; :func:`register` files them under that NamedTuple's type.
+Compiled callers (the engine) get the learner's functions inlined at compile time,
+chosen by the params' type, so one engine specialises to each learner with no
+per-step branching. Python callers (the session) get the same functions by lookup.
 """
 
 from __future__ import annotations
 
-from numba import njit
+from numba.extending import overload
 
-from svfb.learners import feedback, qlearning, svfb, svrl
-from svfb.learners.base import LearnerParams, LearnerState
-
-SVFB, FB, QLEARNING, SVRL = svfb.KIND, feedback.KIND, qlearning.KIND, svrl.KIND
+_REGISTRY: dict[type, tuple] = {}
 
 
-@njit(cache=True, nogil=True)
-def perceive(kind: int, params: LearnerParams, state: LearnerState, s: int, guidance: int) -> int:
-    """Before acting: take the guidance signal (-1 for none); return the recalled signal."""
-    if kind == SVFB or kind == SVRL:
-        return svfb.perceive(params, state, s, guidance)
-    return -1
+def register(params_type: type, perceive, choose, learn) -> None:
+    """File a learner's three compiled step functions under its params type."""
+    _REGISTRY[params_type] = (perceive, choose, learn)
 
 
-@njit(cache=True, nogil=True)
-def choose(kind: int, params: LearnerParams, state: LearnerState, s: int, stream) -> int:
+def _functions(params_type: type) -> tuple:
+    try:
+        return _REGISTRY[params_type]
+    except KeyError:
+        raise TypeError(f"no learner is registered for {params_type.__name__}") from None
+
+
+def perceive(params, state, s, guidance):
+    """Before acting: take the guidance signal (-1 for none); return the recalled signal (-1 for none)."""
+    return _functions(type(params))[0](params, state, s, guidance)
+
+
+def choose(params, state, s, stream):
     """Pick the action for perceived state ``s``."""
-    if kind == SVFB:
-        return svfb.choose(params, state, s, stream)
-    if kind == FB:
-        return feedback.choose(params, state, s, stream)
-    if kind == QLEARNING:
-        return qlearning.choose(params, state, s, stream)
-    return svrl.choose(params, state, s, stream)
+    return _functions(type(params))[1](params, state, s, stream)
 
 
-@njit(cache=True, nogil=True)
-def learn(
-    kind: int,
-    params: LearnerParams,
-    state: LearnerState,
-    s: int,
-    g: int,
-    a: int,
-    r: float,
-    has_reward: bool,
-    s_next: int,
-    terminal: bool,
-) -> None:
+def learn(params, state, s, g, a, r, has_reward, s_next, terminal):
     """After acting: learn from the reward (feedback or goal-based) of action ``a`` in ``s``."""
-    if kind == SVFB:
-        svfb.learn(params, state, s, g, a, r, has_reward)
-    elif kind == FB:
-        feedback.learn(params, state, s, a, r, has_reward)
-    elif kind == QLEARNING:
-        qlearning.learn(params, state, s, a, r, s_next, terminal)
-    else:
-        svrl.learn(params, state, s, g, a, r, s_next, terminal)
+    return _functions(type(params))[2](params, state, s, g, a, r, has_reward, s_next, terminal)
+
+
+# The overloads compile each learner's own Python function as the implementation, so the
+# engine calls the learner directly, with no wrapper in between.
+@overload(perceive)
+def _perceive_compiled(params, state, s, guidance):
+    return _functions(params.instance_class)[0].py_func
+
+
+@overload(choose)
+def _choose_compiled(params, state, s, stream):
+    return _functions(params.instance_class)[1].py_func
+
+
+@overload(learn)
+def _learn_compiled(params, state, s, g, a, r, has_reward, s_next, terminal):
+    return _functions(params.instance_class)[2].py_func

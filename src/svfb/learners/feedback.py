@@ -7,21 +7,24 @@ A tabular Q-function with γ = 0, so ``Q[s,a] += α (r - Q[s,a])`` with the feed
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import ClassVar, NamedTuple
 
 from numba import njit
 
-from svfb.learners.base import LearnerConfig, LearnerParams, LearnerState, argmax_random_ties
+from svfb.learners.base import LearnerConfig, LearnerState, argmax_random_ties
 
-KIND = 1
+
+class FeedbackParams(NamedTuple):
+    alpha: float
+    initial_value: float
 
 
 @dataclass(frozen=True)
 class FeedbackConfig(LearnerConfig):
     """FB with the paper's settings."""
 
-    kind: ClassVar[int] = KIND
     name: ClassVar[str] = "fb"
+    params_type: ClassVar[type] = FeedbackParams
     uses_feedback: ClassVar[bool] = True
 
     alpha: float = 0.3
@@ -31,11 +34,16 @@ class FeedbackConfig(LearnerConfig):
 
 
 @njit(cache=True, nogil=True)
-def choose(params: LearnerParams, state: LearnerState, s: int, stream) -> int:
+def perceive(params, state, s, guidance):
+    return -1
+
+
+@njit(cache=True, nogil=True)
+def choose(params, state, s, stream):
     return argmax_random_ties(state.task_values[s], stream)
 
 
 @njit(cache=True, nogil=True)
-def learn(params: LearnerParams, state: LearnerState, s: int, a: int, r: float, has_reward: bool) -> None:
+def learn(params, state, s, g, a, r, has_reward, s_next, terminal):
     if has_reward:
         state.task_values[s, a] += params.alpha * (r - state.task_values[s, a])

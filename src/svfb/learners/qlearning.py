@@ -3,21 +3,27 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import ClassVar, NamedTuple
 
 from numba import njit
 
-from svfb.learners.base import LearnerConfig, LearnerParams, LearnerState, epsilon_greedy, max_value
+from svfb.learners.base import LearnerConfig, LearnerState, epsilon_greedy, max_value
 
-KIND = 2
+
+class QLearningParams(NamedTuple):
+    alpha: float
+    gamma: float
+    epsilon: float
+    epsilon_decay: float
+    initial_value: float
 
 
 @dataclass(frozen=True)
 class QLearningConfig(LearnerConfig):
     """Q-learning with the paper's settings."""
 
-    kind: ClassVar[int] = KIND
     name: ClassVar[str] = "q-learning"
+    params_type: ClassVar[type] = QLearningParams
 
     alpha: float = 0.3
     """Learning rate."""
@@ -32,11 +38,16 @@ class QLearningConfig(LearnerConfig):
 
 
 @njit(cache=True, nogil=True)
-def choose(params: LearnerParams, state: LearnerState, s: int, stream) -> int:
+def perceive(params, state, s, guidance):
+    return -1
+
+
+@njit(cache=True, nogil=True)
+def choose(params, state, s, stream):
     return epsilon_greedy(state.task_values[s], state, params.epsilon_decay, stream)
 
 
 @njit(cache=True, nogil=True)
-def learn(params: LearnerParams, state: LearnerState, s: int, a: int, r: float, s_next: int, terminal: bool) -> None:
+def learn(params, state, s, g, a, r, has_reward, s_next, terminal):
     future = 0.0 if terminal else max_value(state.task_values[s_next])
     state.task_values[s, a] += params.alpha * (r + params.gamma * future - state.task_values[s, a])

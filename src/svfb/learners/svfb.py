@@ -7,22 +7,25 @@ Contingency Model linking them. Feedback is the reward of both; γ = 0; greedy c
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import ClassVar, NamedTuple
 
 from numba import njit
 
-from svfb.learners.base import LearnerConfig, LearnerParams, LearnerState, argmax_random_ties
+from svfb.learners.base import LearnerConfig, LearnerState, argmax_random_ties
 from svfb.learners.contingency import get_contingency, update_contingency
 
-KIND = 0
+
+class SVFBParams(NamedTuple):
+    alpha: float
+    initial_value: float
 
 
 @dataclass(frozen=True)
 class SVFBConfig(LearnerConfig):
     """SVFB with the paper's settings."""
 
-    kind: ClassVar[int] = KIND
     name: ClassVar[str] = "svfb"
+    params_type: ClassVar[type] = SVFBParams
     uses_feedback: ClassVar[bool] = True
     uses_guidance: ClassVar[bool] = True
 
@@ -33,7 +36,7 @@ class SVFBConfig(LearnerConfig):
 
 
 @njit(cache=True, nogil=True)
-def perceive(params: LearnerParams, state: LearnerState, s: int, guidance: int) -> int:
+def perceive(params, state, s, guidance):
     """Lines 2-8: take the signal (if any), recall the state's signal, transfer its values."""
     if guidance >= 0:
         update_contingency(state, s, guidance)
@@ -46,13 +49,13 @@ def perceive(params: LearnerParams, state: LearnerState, s: int, guidance: int) 
 
 
 @njit(cache=True, nogil=True)
-def choose(params: LearnerParams, state: LearnerState, s: int, stream) -> int:
+def choose(params, state, s, stream):
     """Line 9: greedy on the Task Model."""
     return argmax_random_ties(state.task_values[s], stream)
 
 
 @njit(cache=True, nogil=True)
-def learn(params: LearnerParams, state: LearnerState, s: int, g: int, a: int, r: float, has_reward: bool) -> None:
+def learn(params, state, s, g, a, r, has_reward, s_next, terminal):
     """Lines 10-14: the feedback updates the Task Model and, with a signal, the Teaching Model."""
     if not has_reward:
         return

@@ -9,23 +9,29 @@ terminal outcomes bootstrap on 0. Exploration is ε-greedy, as for Q-learning.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import ClassVar, NamedTuple
 
 from numba import njit
 
+from svfb.learners.base import LearnerConfig, LearnerState, epsilon_greedy, max_value
 from svfb.learners import svfb
-from svfb.learners.base import LearnerConfig, LearnerParams, LearnerState, epsilon_greedy, max_value
 from svfb.learners.contingency import get_contingency
 
-KIND = 3
+
+class SVRLParams(NamedTuple):
+    alpha: float
+    gamma: float
+    epsilon: float
+    epsilon_decay: float
+    initial_value: float
 
 
 @dataclass(frozen=True)
 class SVRLConfig(LearnerConfig):
     """SVRL with the paper's settings."""
 
-    kind: ClassVar[int] = KIND
     name: ClassVar[str] = "svrl"
+    params_type: ClassVar[type] = SVRLParams
     uses_guidance: ClassVar[bool] = True
 
     alpha: float = 0.3
@@ -40,19 +46,17 @@ class SVRLConfig(LearnerConfig):
     """Value every Q-value starts at."""
 
 
-# Lines 2-8 are SVFB's own: the signal is counted, recalled and its values transferred.
+# Lines 2-8 of Algorithm 1 are exactly SVFB's.
 perceive = svfb.perceive
 
 
 @njit(cache=True, nogil=True)
-def choose(params: LearnerParams, state: LearnerState, s: int, stream) -> int:
+def choose(params, state, s, stream):
     return epsilon_greedy(state.task_values[s], state, params.epsilon_decay, stream)
 
 
 @njit(cache=True, nogil=True)
-def learn(
-    params: LearnerParams, state: LearnerState, s: int, g: int, a: int, r: float, s_next: int, terminal: bool
-) -> None:
+def learn(params, state, s, g, a, r, has_reward, s_next, terminal):
     alpha, gamma = params.alpha, params.gamma
     task, teaching = state.task_values, state.teaching_values
     future = 0.0 if terminal else max_value(task[s_next])

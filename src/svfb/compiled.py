@@ -1,0 +1,36 @@
+"""Where compiled code is cached.
+
+Numba checks a cached function against its own source file only, so an edit to a learner
+would leave a stale engine in the cache. Keying the cache folder by a digest of the
+whole package's source makes any edit recompile everything once.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from pathlib import Path
+
+
+def configure_cache() -> None:
+    """Point numba's cache at a folder keyed by the package source, unless the user chose one."""
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return
+    package = Path(__file__).resolve().parent
+    digest = hashlib.sha1()
+    for path in sorted(package.rglob("*.py")):
+        digest.update(path.relative_to(package).as_posix().encode())
+        digest.update(path.read_bytes())
+    folder = _cache_root() / digest.hexdigest()[:16]
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return  # numba falls back to __pycache__ beside the sources
+    import numba
+
+    numba.config.CACHE_DIR = str(folder)
+
+
+def _cache_root() -> Path:
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "svfb" / "numba"
