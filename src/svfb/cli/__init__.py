@@ -13,6 +13,11 @@ import sys
 # subcommand runs, so ``svfb --help`` and each command stay quick.
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "reproduce": ("svfb.cli.reproduce", "Reproduce the paper's simulation and robot-protocol results."),
+    "run": ("svfb.cli.run", "Run one experiment on any finite task (sorting or a Gymnasium toy-text task)."),
+    "study": ("svfb.cli.study", "Run a study beyond the paper: robustness, relearning, cost, wrong-feedback."),
+    "teach": ("svfb.cli.teach", "Open the teaching console: teach the robot in a browser."),
+    "sessions": ("svfb.cli.sessions", "List the teaching sessions stored in a database."),
+    "report": ("svfb.cli.report", "Table I and Fig. 6 for a stored teaching session."),
 }
 
 
