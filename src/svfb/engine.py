@@ -196,7 +196,7 @@ def _simulate_runs(
                 w_next = next_world[phase, w, a, k]
                 ends = terminal[phase, w, a, k]
                 goal_reward = reward[phase, w, a, k]
-                fb_given, fb_value = feedback_signal(teacher_params, teacher, a, wanted, trial, stream)
+                fb_given, fb_value = feedback_signal(teacher_params, teacher, s, a, wanted, trial, stream)
                 if uses_feedback:
                     dispatch.learn(learner, state, s, g, a, fb_value, fb_given, observation[w_next], ends)
                 else:

@@ -47,10 +47,12 @@ class TeacherConfig:
     """Probability that a state due for guidance is left unguided."""
     synonyms: int = 1
     """Signals per action; the teacher picks one of them at random each time."""
-    shared_signal: bool = False
-    """Two actions (drawn per run) share one signal."""
-    late_feedback: bool = False
-    """Feedback lands one step late, on the robot's next action."""
+    shared_signal: int = 0
+    """Signals each used for two actions (pairs of actions drawn per run); ``True`` means 1."""
+    late_feedback: int = 0
+    """Steps by which feedback lands late: 1 puts it on the robot's next action; ``True`` means 1."""
+    punish_first_correct: bool = False
+    """The first time the intended action is taken in each state, its feedback is -1 (wrong-feedback study)."""
     planning_discount: float = 0.99
     """Discount the teacher plans its intended actions with (shortest paths for goal tasks)."""
 
@@ -64,8 +66,14 @@ class TeacherConfig:
             raise ValueError(f"teacher: feedback_decay must be in [0, 1], got {self.feedback_decay}")
         if self.synonyms < 1:
             raise ValueError(f"teacher: synonyms must be at least 1, got {self.synonyms}")
+        if self.shared_signal < 0:
+            raise ValueError(f"teacher: shared_signal must be a count of signals, got {self.shared_signal}")
         if self.shared_signal and self.synonyms != 1:
             raise ValueError("teacher: shared_signal and synonyms > 1 cannot be combined")
+        if not 0 <= self.late_feedback <= MAX_FEEDBACK_DELAY:
+            raise ValueError(
+                f"teacher: late_feedback must be a delay of 0 to {MAX_FEEDBACK_DELAY} steps, got {self.late_feedback}"
+            )
         if not 0.0 < self.planning_discount < 1.0:
             raise ValueError("teacher: planning_discount must be in (0, 1)")
         try:
@@ -76,7 +84,7 @@ class TeacherConfig:
     def n_signals(self, n_actions: int) -> int:
         """How many distinct guidance signals this teacher uses."""
         if self.shared_signal:
-            return n_actions - 1
+            return n_actions - int(self.shared_signal)
         return n_actions * self.synonyms
 
     def params(self, gives_feedback: bool, gives_guidance: bool) -> TeacherParams:
@@ -88,7 +96,8 @@ class TeacherConfig:
             feedback_decay=self.feedback_decay,
             wrong_guidance=self.wrong_guidance,
             missing_guidance=self.missing_guidance,
-            late_feedback=self.late_feedback,
+            late_feedback=int(self.late_feedback),
+            punish_first_correct=bool(self.punish_first_correct),
         )
 
     def signal_table(self, n_actions: int, rng: np.random.Generator) -> np.ndarray:
@@ -98,13 +107,19 @@ class TeacherConfig:
         """
         n_signals = self.n_signals(n_actions)
         permutation = rng.permutation(n_signals).astype(np.int32)
-        if self.shared_signal:
-            first, second = rng.choice(n_actions, size=2, replace=False)
-            order = [a for a in range(n_actions) if a != second]
+        shared = int(self.shared_signal)
+        if shared:
+            if 2 * shared > n_actions:
+                raise ValueError(f"teacher: {shared} shared signals need {2 * shared} actions, the task has {n_actions}")
+            paired = rng.choice(n_actions, size=2 * shared, replace=False)
+            firsts, seconds = paired[:shared], paired[shared:]
+            order = [a for a in range(n_actions) if a not in set(seconds.tolist())]
             table = np.empty((n_actions, 1), np.int32)
             for i, a in enumerate(order):
                 table[a, 0] = permutation[i]
-            table[second, 0] = table[first, 0]
+            # The second action of each pair borrows its partner's signal.
+            for first, second in zip(firsts, seconds):
+                table[second, 0] = table[first, 0]
             return table
         return permutation.reshape(n_actions, self.synonyms)
 
@@ -123,20 +138,33 @@ class TeacherParams(NamedTuple):
     feedback_decay: float
     wrong_guidance: float
     missing_guidance: float
-    late_feedback: bool
+    late_feedback: int
+    punish_first_correct: bool
+
+
+MAX_FEEDBACK_DELAY = 8
+"""The longest feedback delay, in steps, the teacher's queue holds."""
 
 
 class TeacherState(NamedTuple):
     """What one run's teacher remembers."""
 
     signal_of: np.ndarray  # [A, synonyms] int32: the signals that mean each action
-    visited: np.ndarray  # [S] bool: states met before
-    pending: np.ndarray  # [2] float64: a late feedback waiting to land (given flag, value)
+    guided_for: np.ndarray  # [S] int32: the intended action when the state was last met, -1 if never
+    punished: np.ndarray  # [S] bool: the intended action has been taken (and punished) in this state
+    pending: np.ndarray  # [MAX_FEEDBACK_DELAY, 2] float64: late feedback waiting to land (given, value)
+    clock: np.ndarray  # [1] int64: feedback steps so far, which indexes the queue
 
 
 @njit(cache=True, nogil=True)
 def new_teacher_state(signal_of: np.ndarray, n_states: int) -> TeacherState:
-    return TeacherState(signal_of, np.zeros(n_states, np.bool_), np.zeros(2))
+    return TeacherState(
+        signal_of,
+        np.full(n_states, -1, np.int32),
+        np.zeros(n_states, np.bool_),
+        np.zeros((MAX_FEEDBACK_DELAY, 2)),
+        np.zeros(1, np.int64),
+    )
 
 
 @njit(cache=True, nogil=True)
@@ -151,11 +179,16 @@ def _means(teacher: TeacherState, signal: int, action: int) -> bool:
 def guidance_signal(
     params: TeacherParams, teacher: TeacherState, s: int, recalled: int, intended: int, stream
 ) -> int:
-    """The guidance signal for state ``s`` (-1 for none), given what the robot recalls for it."""
-    first_visit = not teacher.visited[s]
-    teacher.visited[s] = True
+    """The guidance signal for state ``s`` (-1 for none), given what the robot recalls for it.
+
+    Under NEW_STATES a state is due the first time it is met, and again when the teacher's
+    intended action for it has changed since (the task changed): the teacher re-guides
+    only what it knows the robot must relearn.
+    """
+    new_to_teacher = teacher.guided_for[s] != intended
+    teacher.guided_for[s] = intended
     if params.guidance == 1:
-        due = first_visit
+        due = new_to_teacher
     elif params.guidance == 2:
         due = recalled < 0 or not _means(teacher, recalled, intended)
     else:
@@ -177,9 +210,12 @@ def guidance_signal(
 
 @njit(cache=True, nogil=True)
 def feedback_signal(
-    params: TeacherParams, teacher: TeacherState, action: int, intended: int, trial: int, stream
+    params: TeacherParams, teacher: TeacherState, s: int, action: int, intended: int, trial: int, stream
 ) -> tuple[bool, float]:
-    """The feedback on ``action``: (given, +1 or -1). A late teacher returns the previous one."""
+    """The feedback on ``action`` in state ``s``: (given, +1 or -1).
+
+    A late teacher returns the feedback it meant for the action ``late_feedback`` steps ago.
+    """
     if not params.gives_feedback:
         return False, 0.0
     given = True
@@ -189,12 +225,19 @@ def feedback_signal(
         give_rate *= params.feedback_decay**trial
     if give_rate < 1.0 and uniform(stream) >= give_rate:
         given = False
+    if params.punish_first_correct and action == intended and not teacher.punished[s]:
+        teacher.punished[s] = True
+        if given:
+            value = -1.0
     if given and params.wrong_feedback > 0.0 and uniform(stream) < params.wrong_feedback:
         value = -value
-    if params.late_feedback:
-        landed, landed_value = teacher.pending[0] > 0.5, teacher.pending[1]
-        teacher.pending[0] = 1.0 if given else 0.0
-        teacher.pending[1] = value
+    delay = params.late_feedback
+    if delay > 0:
+        slot = teacher.clock[0] % delay
+        teacher.clock[0] += 1
+        landed, landed_value = teacher.pending[slot, 0] > 0.5, teacher.pending[slot, 1]
+        teacher.pending[slot, 0] = 1.0 if given else 0.0
+        teacher.pending[slot, 1] = value
         return landed, landed_value
     return given, value
 
