@@ -1,0 +1,146 @@
+"""Everything ``svfb reproduce`` writes: figures, JSON and ``report.md``."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from svfb.metrics import summarize
+from svfb.report.figures import plot_convergence, plot_fig6
+from svfb.report.paper_tables import (
+    direction_checks,
+    number,
+    ordering_checks,
+    robot_table,
+    simulation_tables,
+)
+from svfb.studies.paper import PAPER_MAX_STEPS, TABLE_ONE_LABELS, RobotResult, SimulationResult
+
+
+def write_json(path: Path, payload: object) -> None:
+    """Write JSON atomically: a reader never sees half a file."""
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text(json.dumps(payload, indent=1))
+    tmp.replace(path)
+
+
+def write_reproduction(sim: SimulationResult, robot: RobotResult, out: Path, seconds: float) -> list[Path]:
+    """Write fig5.png, fig6.png, simulation.json, robot.json and report.md into ``out``."""
+    out.mkdir(parents=True, exist_ok=True)
+    fig5 = plot_convergence(
+        {m: v.steps_to_convergence for m, v in sim.metrics.items()}, out / "fig5.png",
+        title="Probability to converge before n steps (large, no TakePicture)", paper_max=PAPER_MAX_STEPS,
+    )
+    panels = {
+        condition: {
+            model: (robot.guidance_curves[condition][model], robot.negative_feedback_curves[condition][model])
+            for model in models
+        }
+        for condition, models in robot.metrics.items()
+    }
+    fig6 = plot_fig6(panels, out / "fig6.png")
+    write_json(out / "simulation.json", sim.to_json())
+    write_json(out / "robot.json", robot.to_json())
+    report = out / "report.md"
+    tmp = report.with_suffix(".md.tmp")
+    tmp.write_text(render_report(sim, robot, seconds))
+    tmp.replace(report)
+    return [fig5, fig6, out / "simulation.json", out / "robot.json", report]
+
+
+def render_report(sim: SimulationResult, robot: RobotResult, seconds: float) -> str:
+    s = sim.study
+    parts = [
+        "# svfb reproduce: the paper's results, simulated",
+        "",
+        f"Seed {s.seed}; simulation: {s.runs} runs x {s.trials} trials per model; robot protocol:"
+        f" 4 presentation orders x {robot.study.replicates} runs per model and condition."
+        f" Finished in {seconds:.1f} s.",
+        "",
+        "## Simulation (Section IV, Fig. 5)",
+        "",
+        "Large state space, no TakePicture, each trial's object drawn uniformly from the six;"
+        " feedback on every step, guidance the first time each state is met.",
+        "",
+        "![Fig. 5](fig5.png)",
+        "",
+    ]
+    for table in simulation_tables(sim):
+        parts += [f"### {table.title}", "", table.markdown(), ""]
+    parts += ["### The paper's orderings", ""]
+    for claim, held, numbers in ordering_checks(sim):
+        parts.append(f"- {'held' if held else 'did NOT hold'}: {claim} ({numbers})")
+    parts += [
+        "",
+        "## Robot protocol (Section V, Table I, Fig. 6)",
+        "",
+        "TakePicture included, both conditions; the six objects in four random orders fixed"
+        " beforehand (the same for both models), each presented twice (small) or three times"
+        " (large); feedback on every step; guidance when the robot recalls no signal for a state"
+        " or the wrong one. The paper's teacher was a person and ours is perfect, so our counts"
+        " are lower; the question is whether every row keeps the paper's direction.",
+        "",
+        "![Fig. 6](fig6.png)",
+        "",
+        robot_table(robot).markdown(),
+        "",
+        "### Does SVFB vs FB go the paper's way in every row?",
+        "",
+    ]
+    for condition, row, same, mine, paper in direction_checks(robot):
+        verdict = "same direction" if same else "DIFFERENT direction"
+        parts.append(
+            f"- {condition}, {TABLE_ONE_LABELS[row]}: {verdict} (SVFB - FB: ours {mine:+.1f}, paper {paper:+.0f})"
+        )
+    parts += ["", "## Where our numbers differ from the paper's, and why", ""]
+    parts += differences(sim, robot)
+    parts += [
+        "",
+        "## Decisions",
+        "",
+        "Where the paper and the task specification are silent, the choices made are listed in"
+        " `docs/decisions.md` of the project.",
+        "",
+    ]
+    return "\n".join(parts)
+
+
+def differences(sim: SimulationResult, robot: RobotResult) -> list[str]:
+    """Plain statements of where we differ, with the numbers, and the causes we found."""
+    lines = []
+    for model, m in sim.metrics.items():
+        summary = summarize(m.steps_to_convergence)
+        paper = PAPER_MAX_STEPS.get(model)
+        if paper is None:
+            continue
+        if summary.n_converged < summary.n:
+            lines.append(
+                f"- **{model}**: {summary.n - summary.n_converged} of {summary.n} runs had not converged"
+                f" after {sim.study.trials} trials (the paper reports a maximum of {paper} steps)."
+                f" Its median is {number(summary.median)} steps."
+            )
+        elif not 0.75 * paper <= summary.maximum <= 1.25 * paper:
+            side = "below" if summary.maximum < paper else "above"
+            lines.append(
+                f"- **{model}**: our maximum, {number(summary.maximum)} steps, is {side} the paper's {paper}"
+                f" (median {number(summary.median)})."
+            )
+    lines += [
+        "",
+        "Causes we identified:",
+        "",
+        "- The maximum over 100 runs is an extreme statistic: with another seed it moves by tens"
+        " of percent (compare `svfb reproduce --seed 1`). Medians and IQMs, with their intervals,"
+        " are the stable figures.",
+        "- Convergence asks every action of a trial to be the teacher's intended one, the first"
+        " action in the paper's order that starts a shortest path. Q-learning and SVRL learn from"
+        " the goal-based reward alone, so they must find that exact path through ε-greedy"
+        " exploration that ends after 100 steps, and with all values starting at 0.5, above the"
+        " discounted value of every path (0.75³ ≈ 0.42 three steps out), they keep revisiting"
+        " untried actions; the slowest runs need more than the 200 trials given.",
+        "- The paper gives SVRL only its settings. We implement the reading of the task"
+        " specification (Algorithm 1 with the goal-based reward and bootstrapped updates).",
+    ]
+    return lines
