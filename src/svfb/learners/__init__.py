@@ -7,7 +7,11 @@ its functions are registered with :mod:`svfb.learners.dispatch`.
 
 from __future__ import annotations
 
-from svfb.learners import dispatch, feedback, qlearning, svfb, svrl
+from svfb.learners import advise, coach, dispatch, feedback, preprogrammed, qlearning, svfb, svrl, tamer
+from svfb.learners.advise import AdviseConfig, AdviseGuidedConfig
+from svfb.learners.coach import CoachConfig
+from svfb.learners.preprogrammed import PreprogrammedConfig
+from svfb.learners.tamer import TamerConfig
 from svfb.learners.base import LearnerConfig, LearnerState
 from svfb.learners.feedback import FeedbackConfig
 from svfb.learners.qlearning import QLearningConfig
@@ -26,6 +30,12 @@ _add(SVFBConfig, svfb)
 _add(FeedbackConfig, feedback)
 _add(QLearningConfig, qlearning)
 _add(SVRLConfig, svrl)
+# Peers for the studies beyond the paper.
+_add(TamerConfig, tamer)
+_add(AdviseConfig, advise)
+_add(AdviseGuidedConfig, advise)
+_add(CoachConfig, coach)
+_add(PreprogrammedConfig, preprogrammed)
 
 
 def make_learner(name: str, **settings: float) -> LearnerConfig:
@@ -45,6 +55,11 @@ def make_learner(name: str, **settings: float) -> LearnerConfig:
 
 __all__ = [
     "LEARNERS",
+    "AdviseConfig",
+    "AdviseGuidedConfig",
+    "CoachConfig",
+    "PreprogrammedConfig",
+    "TamerConfig",
     "FeedbackConfig",
     "LearnerConfig",
     "LearnerState",

@@ -1,0 +1,104 @@
+"""Advise, policy shaping (Griffith, Subramanian, Scholz, Isbell & Thomaz 2013).
+
+Advise treats each feedback as a label on the action taken: with ``Δ(s,a)`` the number
+of positive minus negative labels and ``C`` the teacher's consistency (the probability
+that a label is right), the probability that ``a`` is optimal in ``s`` is
+``C^Δ / (C^Δ + (1 - C)^Δ)``. Independent sources of evidence multiply.
+
+Two readings share this code:
+
+* ``advise``: feedback alone. Griffith et al. multiply this policy with Bayesian
+  Q-learning's on the environment reward; with feedback as the only signal that factor
+  is uniform and drops out.
+* ``advise-guided``: the learner is told what each guidance signal means, and a
+  signal given in ``s`` is advice, one positive label on its action with its own
+  consistency ``C_g``.
+
+The action is the one most likely optimal (ties at random). Sampling it in proportion
+instead, as Griffith et al. do with BQL's sharp factor alongside, leaves the
+probability of eight near-equal actions too flat to ever converge on feedback alone.
+Tables: ``task_values`` holds ``Δ`` from feedback, ``auxiliary`` ``Δ`` from advice.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import ClassVar, NamedTuple
+
+from numba import njit
+
+from svfb.learners.base import LearnerConfig, LearnerState, argmax_random_ties
+from svfb.learners.contingency import get_contingency, update_contingency
+
+
+class AdviseParams(NamedTuple):
+    consistency: float
+    advice_consistency: float
+    initial_value: float
+
+
+@dataclass(frozen=True)
+class AdviseConfig(LearnerConfig):
+    """Advise on feedback alone (Griffith et al. 2013)."""
+
+    name: ClassVar[str] = "advise"
+    params_type: ClassVar[type] = AdviseParams
+    uses_feedback: ClassVar[bool] = True
+
+    consistency: float = 0.8
+    """C: the probability that a feedback label is right (Griffith et al. study 0.55-1.0)."""
+    advice_consistency: float = 0.8
+    """C_g: the probability that a guidance signal names the optimal action (advise-guided only)."""
+    initial_value: float = 0.0
+    """Every label count starts at 0."""
+
+
+@dataclass(frozen=True)
+class AdviseGuidedConfig(AdviseConfig):
+    """Advise with guidance as advice whose meaning the learner is told (Griffith et al. 2013)."""
+
+    name: ClassVar[str] = "advise-guided"
+    uses_guidance: ClassVar[bool] = True
+    told_signal_meanings: ClassVar[bool] = True
+
+
+@njit(cache=True, nogil=True)
+def optimal_probability(consistency, delta):
+    """``C^Δ / (C^Δ + (1-C)^Δ)`` in logistic form, finite for C = 1 and large |Δ|."""
+    c = min(max(consistency, 1e-12), 1.0 - 1e-12)
+    return 1.0 / (1.0 + math.exp(-delta * math.log(c / (1.0 - c))))
+
+
+@njit(cache=True, nogil=True)
+def perceive(params, state, s, guidance):
+    """A guidance signal with a known meaning is one advice label on its action in ``s``."""
+    if guidance >= 0:
+        update_contingency(state, s, guidance)
+        meaning = state.signal_meaning[guidance]
+        if meaning >= 0:
+            state.auxiliary[s, meaning] += 1.0
+    return get_contingency(state, s)
+
+
+@njit(cache=True, nogil=True)
+def action_probabilities(params, state, s, out):
+    """The probability that each action is optimal in ``s``, feedback and advice combined."""
+    for a in range(out.shape[0]):
+        out[a] = optimal_probability(params.consistency, state.task_values[s, a]) * optimal_probability(
+            params.advice_consistency, state.auxiliary[s, a]
+        )
+
+
+@njit(cache=True, nogil=True)
+def choose(params, state, s, stream):
+    scores = state.task_values[s].copy()
+    action_probabilities(params, state, s, scores)
+    return argmax_random_ties(scores, stream)
+
+
+@njit(cache=True, nogil=True)
+def learn(params, state, s, g, a, r, has_reward, s_next, terminal):
+    """A feedback is a label: +1 to ``Δ(s,a)`` if positive, -1 if negative."""
+    if has_reward:
+        state.task_values[s, a] += 1.0 if r > 0 else -1.0

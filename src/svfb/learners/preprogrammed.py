@@ -1,0 +1,66 @@
+"""Preprogrammed guidance: FB plus guidance signals whose meaning the robot is told.
+
+This is the setting of the paper's refs [16] (Suay & Chernova 2011) and [18] (Thomaz &
+Breazeal 2006): guidance restricts exploration to the action it names, and feedback
+does the rest. The robot recalls a state's signal as SVFB does (the Contingency Model);
+it takes the signal's action unless feedback has already valued some other action
+above it, so a wrong signal is overruled by the teacher's own negative feedback.
+Learning is FB's (γ = 0, α = 0.3). It is the upper bound SVFB should approach: SVFB
+must learn what its signals mean, this learner is told.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar, NamedTuple
+
+from numba import njit
+
+from svfb.learners.base import LearnerConfig, LearnerState, argmax_random_ties, max_value
+from svfb.learners.contingency import get_contingency, update_contingency
+
+
+class PreprogrammedParams(NamedTuple):
+    alpha: float
+    initial_value: float
+
+
+@dataclass(frozen=True)
+class PreprogrammedConfig(LearnerConfig):
+    """Feedback with preprogrammed guidance (Suay & Chernova 2011; Thomaz & Breazeal 2006)."""
+
+    name: ClassVar[str] = "preprogrammed"
+    params_type: ClassVar[type] = PreprogrammedParams
+    uses_feedback: ClassVar[bool] = True
+    uses_guidance: ClassVar[bool] = True
+    told_signal_meanings: ClassVar[bool] = True
+
+    alpha: float = 0.3
+    """Learning rate."""
+    initial_value: float = 0.5
+    """Value every Q-value starts at."""
+
+
+@njit(cache=True, nogil=True)
+def perceive(params, state, s, guidance):
+    if guidance >= 0:
+        update_contingency(state, s, guidance)
+    return get_contingency(state, s)
+
+
+@njit(cache=True, nogil=True)
+def choose(params, state, s, stream):
+    """The guided action while no other action is valued above it; else greedy."""
+    values = state.task_values[s]
+    g = state.recalled_signal[s]
+    if g >= 0:
+        guided = state.signal_meaning[g]
+        if guided >= 0 and values[guided] >= max_value(values):
+            return guided
+    return argmax_random_ties(values, stream)
+
+
+@njit(cache=True, nogil=True)
+def learn(params, state, s, g, a, r, has_reward, s_next, terminal):
+    if has_reward:
+        state.task_values[s, a] += params.alpha * (r - state.task_values[s, a])
