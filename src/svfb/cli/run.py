@@ -1,0 +1,225 @@
+"""``svfb run``: one experiment (task x learner x runs) from the command line.
+
+Writes ``run.json`` (the config and per-run lists, shaped like ``simulation.json`` of
+``svfb reproduce``) and ``convergence.png``, and prints a summary table.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from svfb.cli import CommandError
+from svfb.cli.args import parse
+
+DESCRIPTION = (
+    "Teach one finite task with one or more learners, many independent runs each, and report"
+    " how fast each converged. Tasks: gymnasium:ENV_ID (a Gymnasium environment with a"
+    " transition model, e.g. gymnasium:Taxi-v4, gymnasium:FrozenLake-v1) or"
+    " sorting:small, sorting:large, sorting:small-picture, sorting:large-picture."
+    " Writes OUT/run.json and OUT/convergence.png."
+)
+
+SORTING_VARIANTS = {
+    "small": dict(condition="small", take_picture=False),
+    "large": dict(condition="large", take_picture=False),
+    "small-picture": dict(condition="small", take_picture=True),
+    "large-picture": dict(condition="large", take_picture=True),
+}
+
+METRIC_LABELS = {"steps_to_convergence": "steps", "teaching_signals": "teaching signals"}
+
+
+@dataclass
+class RunFlags:
+    """Flags of ``svfb run``."""
+
+    task: str = "gymnasium:Taxi-v4"
+    """The task: gymnasium:ENV_ID (e.g. gymnasium:FrozenLake-v1) or sorting:VARIANT (small, large, small-picture, large-picture)."""
+    task_kwargs: tuple[str, ...] = ()
+    """The task's keyword arguments as NAME=VALUE, e.g. is_slippery=false map_name=8x8 (true/false, none, numbers or text)."""
+    learner: tuple[str, ...] = ("svfb",)
+    """Learner(s) to teach, by name in svfb.learners.LEARNERS (e.g. svfb fb); several share the seeds and one plot."""
+    runs: int = 50
+    """Independent runs per learner."""
+    trials: int = 500
+    """Trials (episodes) per run; a run whose last trial is still incorrect has not converged."""
+    seed: int = 0
+    """Seed every run's randomness comes from; the same seed gives the same results."""
+    time_limit: int | None = None
+    """Steps per trial; default the task's own (a Gymnasium environment's max_episode_steps)."""
+    out: Path = Path("results/run")
+    """Folder run.json and convergence.png are written to (created if missing)."""
+
+
+def parse_task_kwargs(pairs: tuple[str, ...] | list[str]) -> dict[str, Any]:
+    """``("is_slippery=false", "map_name=8x8")`` -> ``{"is_slippery": False, "map_name": "8x8"}``."""
+    kwargs: dict[str, Any] = {}
+    for pair in pairs:
+        name, sep, text = pair.partition("=")
+        name = name.strip()
+        if not sep or not name.isidentifier():
+            raise CommandError(f"--task-kwargs: expected NAME=VALUE, got {pair!r}")
+        if name in kwargs:
+            raise CommandError(f"--task-kwargs: {name} is given twice")
+        kwargs[name] = _value(text.strip())
+    return kwargs
+
+
+def _value(text: str) -> Any:
+    lowered = text.lower()
+    if lowered in ("true", "false"):
+        return lowered == "true"
+    if lowered in ("none", "null"):
+        return None
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return text
+
+
+def make_task(spec: str, kwargs: dict[str, Any], time_limit: int | None = None):
+    """The :class:`FiniteTask` a ``--task`` value names."""
+    kind, sep, name = spec.partition(":")
+    if not sep or not name:
+        raise CommandError(f"--task must be gymnasium:ENV_ID or sorting:VARIANT, got {spec!r}")
+    if kind == "gymnasium":
+        from svfb.tasks.gym import finite_task_from_gymnasium
+
+        return finite_task_from_gymnasium(name, time_limit=time_limit, **kwargs)
+    if kind == "sorting":
+        from svfb.tasks.finite import TaskError
+        from svfb.tasks.sorting import make_sorting_task
+
+        if name not in SORTING_VARIANTS:
+            raise CommandError(f"unknown sorting variant {name!r}; choose from {', '.join(SORTING_VARIANTS)}")
+        settings = {**SORTING_VARIANTS[name], **kwargs}
+        if time_limit is not None:
+            settings["time_limit"] = time_limit
+        try:
+            return make_sorting_task(**settings)
+        except TypeError as error:
+            raise TaskError(f"sorting:{name}: bad task arguments {kwargs}: {error}") from None
+    raise CommandError(f"unknown task kind {kind!r} in {spec!r}; use gymnasium:ENV_ID or sorting:VARIANT")
+
+
+def _nullable(values: np.ndarray) -> list[float | None]:
+    return [None if math.isnan(v) else float(v) for v in np.asarray(values, float)]
+
+
+def main(argv: list[str]) -> int:
+    flags = parse(RunFlags, argv, prog="svfb run", description=DESCRIPTION)
+    for name in ("runs", "trials"):
+        if getattr(flags, name) < 1:
+            raise CommandError(f"--{name} must be a positive integer, got {getattr(flags, name)}")
+    if flags.seed < 0:
+        raise CommandError(f"--seed must be a non-negative integer, got {flags.seed}")
+    if flags.time_limit is not None and flags.time_limit < 1:
+        raise CommandError(f"--time-limit must be a positive integer, got {flags.time_limit}")
+    if not flags.learner:
+        raise CommandError("--learner needs at least one learner name")
+
+    from svfb.learners import make_learner
+
+    learners = {name: make_learner(name) for name in dict.fromkeys(flags.learner)}
+    task_kwargs = parse_task_kwargs(flags.task_kwargs)
+    started = time.perf_counter()
+    task = make_task(flags.task, task_kwargs, flags.time_limit)
+    try:
+        flags.out.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise CommandError(f"cannot create output folder {str(flags.out)!r}: {error.strerror}") from None
+
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from svfb.engine import Experiment, simulate
+    from svfb.metrics import run_metrics, summarize
+    from svfb.report.convergence import plot_convergence
+
+    console = Console()
+    console.print(task.describe())
+    metrics = {}
+    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
+    with Progress(*columns, console=console, transient=True) as progress:
+        for name, learner in learners.items():
+            bar = progress.add_task(f"{name}: simulating runs (first use compiles the engine)", total=flags.runs)
+            experiment = Experiment(task, learner, n_trials=flags.trials)
+            record = simulate(
+                experiment, flags.runs, seed=flags.seed, progress=lambda n, bar=bar: progress.advance(bar, n)
+            )
+            metrics[name] = run_metrics(record, task.undesired)
+    seconds = time.perf_counter() - started
+
+    result: dict[str, Any] = {
+        "command": "run",
+        "config": {**asdict(flags), "out": str(flags.out), "task_kwargs": task_kwargs},
+        "task": {
+            "name": task.name, "states": task.n_states, "actions": task.n_actions,
+            "world_states": task.n_worlds, "time_limit": task.time_limit,
+        },
+        "seconds": round(seconds, 3),
+    }
+    summaries = {}
+    for name, m in metrics.items():
+        summaries[name] = {
+            "steps_to_convergence": summarize(m.steps_to_convergence, seed=flags.seed),
+            "teaching_signals": summarize(m.teaching_signals, seed=flags.seed),
+        }
+        result[name] = {
+            "converged": int(m.converged.sum()),
+            "steps_to_convergence": _nullable(m.steps_to_convergence),
+            "teaching_signals": _nullable(m.teaching_signals),
+            "feedback": _nullable(m.feedback),
+            "guidance": _nullable(m.guidance),
+            "summary": {metric: s.as_dict() for metric, s in summaries[name].items()},
+        }
+    run_json = flags.out / "run.json"
+    run_json.write_text(json.dumps(result, indent=1) + "\n")
+    plot = plot_convergence(
+        {name: m.steps_to_convergence for name, m in metrics.items()},
+        flags.out / "convergence.png",
+        title=f"{task.name}\nprobability of converging before n steps ({flags.runs} runs per learner)",
+    )
+    console.print(_summary_table(summaries, flags.trials))
+    for name, m in metrics.items():
+        missing = int((~m.converged).sum())
+        if missing:
+            console.print(
+                f"[yellow]{name}: {missing} of {m.n_runs} runs did not converge within {flags.trials}"
+                " trials[/] (their last trial was still incorrect); they count as infinite above."
+            )
+    console.print(f"Done in {seconds:.1f} s. Wrote {run_json} and {plot}")
+    return 0
+
+
+def _summary_table(summaries: dict[str, dict[str, Any]], trials: int):
+    from rich.table import Table
+
+    def number(x: float) -> str:
+        return "inf" if not math.isfinite(x) else f"{x:.1f}".removesuffix(".0")
+
+    def interval(ci: tuple[float, float]) -> str:
+        return f"{number(ci[0])} - {number(ci[1])}"
+
+    table = Table(
+        title=f"Up to convergence within {trials} trials; 95% bootstrap CIs; inf: not converged",
+        title_justify="left",
+    )
+    for column in ("learner", "up to convergence", "converged", "median", "CI", "IQM", "CI", "max"):
+        table.add_column(column, justify="left" if column in ("learner", "up to convergence") else "right")
+    for name, by_metric in summaries.items():
+        for metric, s in by_metric.items():
+            table.add_row(
+                name, METRIC_LABELS[metric], f"{s.n_converged}/{s.n}", number(s.median),
+                interval(s.median_ci), number(s.iqm), interval(s.iqm_ci), number(s.maximum),
+            )
+    return table
