@@ -1,0 +1,150 @@
+"""``svfb teach``: serve the teaching console for a new or resumed session."""
+
+from __future__ import annotations
+
+import errno
+import fcntl
+import secrets
+import socket
+import sys
+import webbrowser
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+from svfb.cli import CommandError
+from svfb.cli.args import parse
+
+
+@dataclass(frozen=True)
+class TeachFlags:
+    """Flags of ``svfb teach``."""
+
+    learner: Literal["svfb", "fb"] = "svfb"
+    """svfb learns from feedback and unlabeled guidance; fb from feedback only."""
+    condition: Literal["small", "large"] = "large"
+    """small: the robot perceives only the object's type; large: type, colour and size."""
+    picture: bool = True
+    """Trials start with the object unseen; the robot has a TakePicture action (the paper's robot)."""
+    port: int = 8765
+    """Port to serve on (0 picks a free one)."""
+    host: str = "127.0.0.1"
+    """Address to bind; the default keeps the console on this machine."""
+    db: Path = Path("teaching.db")
+    """SQLite file that stores every session's events."""
+    open: bool = False
+    """Open the console in the default browser."""
+    gestures: int = 12
+    """How many gesture symbols the palette offers."""
+    seed: int | None = None
+    """Seed of the learner's tie-breaking (drawn at random and stored if not given)."""
+    pace: Literal["timed", "teacher"] = "timed"
+    """timed: the robot waits a short window for each signal; teacher: it waits for the teacher every step."""
+    guidance_window: float = 4.0
+    """Seconds the robot waits for guidance before it acts (timed pace)."""
+    feedback_window: float = 4.0
+    """Seconds the robot waits for feedback after it acts (timed pace)."""
+    resume: Literal["ask", "yes", "no"] = "ask"
+    """Continue the database's latest session: ask (on a terminal; otherwise resume), yes, or no (start a new one)."""
+    session: int | None = None
+    """Resume this session instead of the latest."""
+
+
+def main(argv: list[str]) -> int:
+    flags = parse(TeachFlags, argv, prog="svfb teach", description="Open the teaching console: teach the robot in a browser.")
+    # The web stack is imported only here, so the rest of svfb stays free of it.
+    import uvicorn
+
+    from svfb.teach.live import LiveSession
+    from svfb.teach.replay import ReplayError, SessionSettings
+    from svfb.teach.server import create_app
+    from svfb.teach.store import EventStore, StoreError
+
+    lock = _lock_database(flags.db)
+    try:
+        store = EventStore(flags.db)
+    except StoreError as error:
+        raise CommandError(str(error)) from None
+    listener = _listen(flags.host, flags.port)
+    try:
+        session = flags.session if flags.session is not None else store.latest_session()
+        resume = session is not None and flags.resume != "no"
+        if flags.session is not None and flags.resume == "no":
+            raise CommandError("--session names a session to resume; it cannot be combined with --resume no")
+        if resume and flags.resume == "ask" and flags.session is None and sys.stdin.isatty():
+            resume = _ask_to_resume(store, session)
+        try:
+            if resume:
+                live = LiveSession.resume(store, session)
+                print(f"svfb teach: resuming session {live.session} ({len(live.steps)} steps so far; "
+                      f"its stored settings: {_describe(live.settings)})", flush=True)
+            else:
+                settings = SessionSettings(
+                    learner=flags.learner, condition=flags.condition, picture=flags.picture,
+                    gestures=flags.gestures, seed=secrets.randbelow(2**31) if flags.seed is None else flags.seed,
+                    pace=flags.pace, guidance_window=flags.guidance_window, feedback_window=flags.feedback_window,
+                )
+                live = LiveSession.start(store, settings)
+                print(f"svfb teach: new session {live.session} ({_describe(settings)})", flush=True)
+        except (StoreError, ReplayError) as error:
+            raise CommandError(str(error)) from None
+        host, port = listener.getsockname()[:2]
+        address = f"http://{host}:{port}/"
+        print(f"svfb teach: console at {address}  (Ctrl+C stops; every event is already saved in {flags.db})", flush=True)
+        if flags.open:
+            webbrowser.open(address)
+        server = uvicorn.Server(uvicorn.Config(create_app(live), log_level="warning", lifespan="off"))
+        server.run(sockets=[listener])
+        store.close()
+    finally:
+        listener.close()
+        lock.close()
+    return 0
+
+
+def _describe(settings) -> str:
+    picture = "with TakePicture" if settings.picture else "without TakePicture"
+    return f"learner {settings.learner}, {settings.condition} condition, {picture}, {settings.gestures} gestures, seed {settings.seed}"
+
+
+def _ask_to_resume(store, session: int) -> bool:
+    summary = next(s for s in store.sessions() if s.id == session)
+    answer = input(f"Resume session {session} ({summary.steps} steps, learner {summary.settings.get('learner')})? [Y/n] ")
+    return answer.strip().lower() not in ("n", "no")
+
+
+def _lock_database(path: Path):
+    """One server per database: a second would interleave two sessions' commands.
+
+    The lock is an advisory lock on a side file; the system drops it when the process
+    dies, even by SIGKILL, so a restart after a crash is never blocked.
+    """
+    lock_path = path.with_name(path.name + ".lock")
+    try:
+        handle = open(lock_path, "a")
+    except OSError as error:
+        raise CommandError(f"cannot create {lock_path}: {error.strerror}") from None
+    try:
+        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        handle.close()
+        raise CommandError(f"another svfb teach is already serving {path}; open its address instead") from None
+    return handle
+
+
+def _listen(host: str, port: int) -> socket.socket:
+    if not 0 <= port <= 65535:
+        raise CommandError(f"port must be 0..65535, got {port}")
+    listener = socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET, socket.SOCK_STREAM)
+    # Lets a restarted server take its port back at once; on Linux it never lets two
+    # servers listen on one port, so a port in use is still refused.
+    listener.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    try:
+        listener.bind((host, port))
+        listener.listen(64)
+    except OSError as error:
+        listener.close()
+        if error.errno == errno.EADDRINUSE:
+            raise CommandError(f"port {port} on {host} is already in use; pick another with --port (0 picks a free one)") from None
+        raise CommandError(f"cannot listen on {host}:{port}: {error.strerror}") from None
+    return listener
