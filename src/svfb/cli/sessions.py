@@ -1,0 +1,46 @@
+"""``svfb sessions``: list the teaching sessions a database holds."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from svfb.cli import CommandError
+from svfb.cli.args import parse
+
+
+@dataclass(frozen=True)
+class SessionsFlags:
+    """Flags of ``svfb sessions``."""
+
+    db: Path = Path("teaching.db")
+    """SQLite file written by ``svfb teach``."""
+
+
+def main(argv: list[str]) -> int:
+    flags = parse(SessionsFlags, argv, prog="svfb sessions", description="List the teaching sessions stored in a database.")
+    from svfb.teach.store import EventStore, StoreError
+
+    if not flags.db.exists():
+        raise CommandError(f"{flags.db} does not exist; `svfb teach --db {flags.db}` creates it")
+    try:
+        store = EventStore(flags.db)
+        sessions = store.sessions()
+    except StoreError as error:
+        raise CommandError(str(error)) from None
+    if not sessions:
+        print(f"no sessions in {flags.db}")
+        return 0
+    print(f"{'session':>7}  {'started':<16}  {'last event':<16}  {'learner':<7}  {'condition':<9}  {'picture':<7}  {'trials':>6}  {'steps':>6}")
+    for s in sessions:
+        print(
+            f"{s.id:>7}  {_when(s.created):<16}  {_when(s.last_time):<16}  {s.settings.get('learner', '?'):<7}  "
+            f"{s.settings.get('condition', '?'):<9}  {'yes' if s.settings.get('picture') else 'no':<7}  {s.trials:>6}  {s.steps:>6}"
+        )
+    store.close()
+    return 0
+
+
+def _when(seconds: float) -> str:
+    return time.strftime("%Y-%m-%d %H:%M", time.localtime(seconds))

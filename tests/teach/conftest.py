@@ -1,0 +1,64 @@
+"""Fixtures of the teaching-console tests: a store in a temporary folder, a live app."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+from fastapi.testclient import TestClient
+
+from svfb.teach.live import LiveSession
+from svfb.teach.replay import SessionSettings
+from svfb.teach.server import create_app
+from svfb.teach.store import EventStore
+
+CHROMIUM = Path("/usr/bin/chromium")
+
+
+@pytest.fixture
+def store(tmp_path):
+    store = EventStore(tmp_path / "teaching.db")
+    yield store
+    store.close()
+
+
+def make_client(store: EventStore, **settings) -> tuple[TestClient, LiveSession]:
+    live = LiveSession.start(store, SessionSettings(**{"seed": 3, "pace": "teacher", **settings}))
+    return TestClient(create_app(live)), live
+
+
+class Tab:
+    """One WebSocket tab: sends commands, collects replies until its own answer."""
+
+    def __init__(self, socket) -> None:
+        self.socket = socket
+        self.next_id = 1
+        self.welcome = self.receive()
+        self.view = self.receive()
+
+    def receive(self) -> dict:
+        return json.loads(self.socket.receive_text())
+
+    def send(self, message: dict) -> dict:
+        """Send a command; return the ack or error it got, keeping the latest view."""
+        message = {**message, "id": self.next_id}
+        self.next_id += 1
+        self.socket.send_text(json.dumps(message))
+        return self.answer(message["id"])
+
+    def answer(self, wanted_id) -> dict:
+        while True:
+            reply = self.receive()
+            if reply["type"] == "view":
+                self.view = reply
+                continue
+            if reply.get("id") == wanted_id or reply.get("id") is None and reply["type"] == "error":
+                if reply["type"] == "ack":
+                    self.view = self.receive()  # every change is followed by the new view
+                return reply
+
+
+def have_chromium() -> bool:
+    return CHROMIUM.exists() and shutil.which(str(CHROMIUM)) is not None
