@@ -1,0 +1,91 @@
+"""``svfb reproduce`` end to end at a tiny budget, and its answers to bad arguments."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+from svfb.cli import main
+
+
+def svfb(*args, **kwargs):
+    return subprocess.run(
+        [sys.executable, "-m", "svfb.cli", *args], capture_output=True, text=True, timeout=300, **kwargs
+    )
+
+
+def test_reproduce_smoke(tmp_path):
+    out = tmp_path / "results"
+    done = svfb("reproduce", "--runs", "5", "--out", str(out))
+    assert done.returncode == 0, done.stderr
+    for name in ("fig5.png", "fig6.png", "simulation.json", "robot.json", "report.md"):
+        assert (out / name).stat().st_size > 0, name
+    simulation = json.loads((out / "simulation.json").read_text())
+    for model in ("svfb", "fb", "q-learning", "svrl"):
+        for key in ("steps_to_convergence", "teaching_signals", "feedback", "guidance"):
+            assert len(simulation[model][key]) == 5
+    robot = json.loads((out / "robot.json").read_text())
+    rows = {"steps", "feedback", "negative_feedback", "guidance", "states", "undesired_states",
+            "steps_in_undesired_states", "q_values"}
+    for condition in ("small", "large"):
+        for model in ("svfb", "fb"):
+            assert set(robot["conditions"][condition][model]) == rows
+    report = (out / "report.md").read_text()
+    for section in ("## Simulation", "## Robot protocol", "![Fig. 5](fig5.png)", "![Fig. 6](fig6.png)",
+                    "paper: max", "Where our numbers differ"):
+        assert section in report
+    assert "Table I" in done.stdout and "Done in" in done.stdout
+
+
+def test_reproduce_is_deterministic(tmp_path):
+    for name in ("a", "b"):
+        assert main(["reproduce", "--runs", "3", "--seed", "9", "--out", str(tmp_path / name)]) == 0
+    for name in ("simulation.json", "robot.json"):
+        assert (tmp_path / "a" / name).read_text() == (tmp_path / "b" / name).read_text()
+
+
+@pytest.mark.parametrize(
+    "args,message",
+    [
+        (["--runs", "-3"], "--runs must be a positive integer"),
+        (["--runs", "many"], "--runs"),
+        (["--seed", "-1"], "--seed"),
+        (["--bogus"], "Unrecognized"),
+    ],
+)
+def test_reproduce_bad_arguments_give_one_line(args, message, tmp_path):
+    done = svfb("reproduce", *args, "--out", str(tmp_path))
+    assert done.returncode == 2
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0] and "Traceback" not in done.stderr
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root can write anywhere")
+def test_reproduce_unwritable_out_non_root(tmp_path):
+    locked = tmp_path / "locked"
+    locked.mkdir(mode=0o500)
+    done = svfb("reproduce", "--runs", "1", "--out", str(locked / "x"))
+    assert done.returncode == 2 and len(done.stderr.strip().splitlines()) == 1
+
+
+def test_reproduce_out_is_a_file(tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    done = svfb("reproduce", "--runs", "1", "--out", str(blocker / "results"))
+    assert done.returncode == 2
+    assert len(done.stderr.strip().splitlines()) == 1 and "cannot create output folder" in done.stderr
+
+
+def test_unknown_command_and_help():
+    done = svfb("frobnicate")
+    assert done.returncode == 2 and "unknown command" in done.stderr
+    top = svfb("--help")
+    assert top.returncode == 0 and "reproduce" in top.stdout
+    sub = svfb("reproduce", "--help")
+    assert sub.returncode == 0
+    for flag in ("--out", "--runs", "--seed", "--trials"):
+        assert flag in sub.stdout

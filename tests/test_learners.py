@@ -1,0 +1,138 @@
+"""Each learner's updates on small hand-worked traces, checked against exact numbers.
+
+alpha = 0.3 and every value starts at 0.5 throughout, so each expected number below can
+be followed by hand: 0.5 + 0.3 * (-1 - 0.5) = 0.05, and so on.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from svfb.learners import dispatch, make_learner
+from svfb.learners.base import EPSILON, new_learner_state
+from svfb.learners.contingency import get_contingency, update_contingency
+
+
+def fresh(name, n_states=2, n_actions=3, n_signals=2):
+    config = make_learner(name)
+    state = new_learner_state(n_states, n_actions, n_signals, config.initial_value, config.initial_epsilon)
+    return config.params(), state
+
+
+def stream():
+    return np.array([12345], np.uint64)
+
+
+def test_svfb_three_step_trace():
+    params, st = fresh("svfb")
+    # Step 1: state 0 is new and gets signal 1; nothing is known of signal 1 yet.
+    g = dispatch.perceive(params, st, 0, 1)
+    assert g == 1
+    np.testing.assert_allclose(st.task_values[0], [0.5, 0.5, 0.5])  # line 8 moves 0.5 towards 0.5
+    dispatch.learn(params, st, 0, g, 2, -1.0, True, 1, False)  # action 2 is punished
+    assert st.task_values[0, 2] == pytest.approx(0.05)  # line 12
+    assert st.teaching_values[1, 2] == pytest.approx(0.05)  # line 14
+    # Step 2: state 1 is new and gets the same signal: line 8 transfers what signal 1 taught.
+    g = dispatch.perceive(params, st, 1, 1)
+    np.testing.assert_allclose(st.task_values[1], [0.5, 0.5, 0.365])
+    dispatch.learn(params, st, 1, g, 0, 1.0, True, 0, False)  # action 0 is rewarded
+    assert st.task_values[1, 0] == pytest.approx(0.65)
+    assert st.teaching_values[1, 0] == pytest.approx(0.65)
+    # Step 3: back in state 0, no signal given: the recalled one transfers both lessons.
+    g = dispatch.perceive(params, st, 0, -1)
+    assert g == 1
+    np.testing.assert_allclose(st.task_values[0], [0.545, 0.5, 0.05])
+    assert dispatch.choose(params, st, 0, stream()) == 0  # a unique maximum: no random draw
+    dispatch.learn(params, st, 0, g, 0, 0.0, False, 0, False)  # a null reward changes nothing
+    np.testing.assert_allclose(st.task_values[0], [0.545, 0.5, 0.05])
+    np.testing.assert_allclose(st.teaching_values[1], [0.65, 0.5, 0.05])
+    np.testing.assert_allclose(st.teaching_values[0], [0.5, 0.5, 0.5])
+
+
+def test_svfb_step_without_guidance_or_reward_changes_nothing():
+    params, st = fresh("svfb")
+    assert dispatch.perceive(params, st, 0, -1) == -1
+    dispatch.learn(params, st, 0, -1, 1, 0.0, False, 0, False)
+    assert np.all(st.task_values == 0.5) and np.all(st.teaching_values == 0.5)
+    assert np.all(st.signal_counts == 0)
+
+
+def test_svfb_reward_without_signal_updates_only_task_model():
+    params, st = fresh("svfb")
+    dispatch.learn(params, st, 0, -1, 1, 1.0, True, 0, False)
+    assert st.task_values[0, 1] == pytest.approx(0.65)
+    assert np.all(st.teaching_values == 0.5)
+
+
+def test_feedback_learner_two_punishments():
+    params, st = fresh("fb")
+    assert dispatch.perceive(params, st, 0, 1) == -1  # FB ignores guidance
+    dispatch.learn(params, st, 0, -1, 1, -1.0, True, 0, False)
+    assert st.task_values[0, 1] == pytest.approx(0.05)
+    dispatch.learn(params, st, 0, -1, 1, -1.0, True, 0, False)
+    assert st.task_values[0, 1] == pytest.approx(-0.265)
+    assert np.all(st.signal_counts == 0)
+
+
+def test_q_learning_three_step_trace():
+    params, st = fresh("q-learning")
+    dispatch.learn(params, st, 0, -1, 1, 0.0, True, 1, False)  # 0.5 + 0.3 (0 + 0.75 * 0.5 - 0.5)
+    assert st.task_values[0, 1] == pytest.approx(0.4625)
+    dispatch.learn(params, st, 1, -1, 2, 1.0, True, 0, True)  # terminal: no bootstrap
+    assert st.task_values[1, 2] == pytest.approx(0.65)
+    dispatch.learn(params, st, 0, -1, 1, 0.0, True, 1, False)  # bootstraps on max Q[1] = 0.65
+    assert st.task_values[0, 1] == pytest.approx(0.47)
+
+
+def test_svrl_three_step_trace():
+    params, st = fresh("svrl")
+    g = dispatch.perceive(params, st, 0, 0)
+    dispatch.learn(params, st, 0, g, 1, 0.0, True, 1, False)
+    assert st.task_values[0, 1] == pytest.approx(0.4625)
+    assert st.teaching_values[0, 1] == pytest.approx(0.4625)  # state 1 has no signal: bootstrap on Q^S[1]
+    g = dispatch.perceive(params, st, 1, 0)
+    np.testing.assert_allclose(st.task_values[1], [0.5, 0.48875, 0.5])
+    dispatch.learn(params, st, 1, g, 2, 1.0, True, 0, True)
+    assert st.task_values[1, 2] == pytest.approx(0.65)
+    assert st.teaching_values[0, 2] == pytest.approx(0.65)
+    g = dispatch.perceive(params, st, 0, -1)
+    np.testing.assert_allclose(st.task_values[0], [0.5, 0.4625, 0.545])
+    dispatch.learn(params, st, 0, g, 1, 0.0, True, 1, False)
+    assert st.task_values[0, 1] == pytest.approx(0.47)  # on max Q^S[1] = 0.65
+    assert st.teaching_values[0, 1] == pytest.approx(0.47)  # on max Q^G[g(1)] = 0.65
+
+
+def test_epsilon_decays_to_zero_after_100_steps():
+    params, st = fresh("q-learning")
+    s = stream()
+    for _ in range(100):
+        dispatch.choose(params, st, 0, s)
+    assert st.scalars[EPSILON] == pytest.approx(0.0, abs=1e-12)
+    dispatch.choose(params, st, 0, s)
+    assert st.scalars[EPSILON] == 0.0
+
+
+def test_contingency_recalls_most_frequent_then_most_recent():
+    _, st = fresh("svfb", n_signals=3)
+    assert get_contingency(st, 0) == -1
+    update_contingency(st, 0, 0)
+    assert get_contingency(st, 0) == 0
+    update_contingency(st, 0, 1)  # 1 vs 1: the newest signal wins the tie
+    assert get_contingency(st, 0) == 1
+    update_contingency(st, 0, 0)  # 2 vs 1
+    assert get_contingency(st, 0) == 0
+    update_contingency(st, 0, 2)  # 2, 1, 1: still the most frequent
+    assert get_contingency(st, 0) == 0
+    update_contingency(st, 0, 1)  # 2 vs 2: the newest
+    assert get_contingency(st, 0) == 1
+
+
+def test_ties_are_broken_uniformly():
+    params, st = fresh("fb", n_actions=4)
+    st.task_values[0] = [0.5, 0.7, 0.7, 0.7]
+    s = stream()
+    picks = np.bincount([dispatch.choose(params, st, 0, s) for _ in range(6000)], minlength=4)
+    assert picks[0] == 0
+    # Each of three tied actions: 2000 expected, sd ~ 36.5; 5 sd margins.
+    assert np.all(np.abs(picks[1:] - 2000) < 185)

@@ -1,0 +1,85 @@
+"""Metrics on small hand-made step records, and summaries on hand-computed samples."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from svfb.engine import StepRecord
+from svfb.metrics import interquartile_mean, run_metrics, steps_to_convergence, summarize, trial_correctness
+
+
+def record_of(runs, n_trials):
+    """runs: per run, a list of trials, each a list of (action, intended, feedback, guidance, state)."""
+    cols = {k: [] for k in ("trial", "state", "guidance", "recalled", "action", "intended", "feedback", "reward", "outcome")}
+    offsets = [0]
+    for run in runs:
+        for t, trial in enumerate(run):
+            for a, want, fb, g, s in trial:
+                for k, v in zip(("trial", "action", "intended", "feedback", "guidance", "state"), (t, a, want, fb, g, s)):
+                    cols[k].append(v)
+                cols["recalled"].append(-1)
+                cols["reward"].append(0.0)
+                cols["outcome"].append(0)
+        offsets.append(len(cols["trial"]))
+    dtypes = dict(trial=np.int32, state=np.int32, guidance=np.int16, recalled=np.int16, action=np.int8,
+                  intended=np.int8, feedback=np.int8, reward=np.float32, outcome=np.int8)
+    return StepRecord(
+        run_offsets=np.array(offsets, np.int64), q_values_learned=np.zeros(len(runs), np.int32),
+        n_trials=n_trials, **{k: np.array(v, dtypes[k]) for k, v in cols.items()},
+    )
+
+
+OK, BAD = (1, 1, 1, -1, 0), (0, 1, -1, -1, 0)
+
+
+def test_convergence_on_hand_made_runs():
+    record = record_of(
+        [
+            [[OK, OK], [OK], [OK]],  # every trial correct: 0 steps
+            [[BAD, OK], [OK, OK], [OK]],  # last incorrect trial is the first: 2 steps
+            [[OK], [BAD, OK, OK], [OK]],  # through the end of trial 1: 1 + 3 = 4 steps
+            [[OK], [OK], [OK, BAD]],  # last trial incorrect: not converged
+            [[OK], [OK]],  # its third trial never happened: counted incorrect, not converged
+        ],
+        n_trials=3,
+    )
+    stc = steps_to_convergence(record)
+    assert stc[0] == 0 and stc[1] == 2 and stc[2] == 4
+    assert math.isnan(stc[3]) and math.isnan(stc[4])
+    correct = trial_correctness(record)
+    assert correct.tolist()[2] == [True, False, True]
+
+
+def test_teaching_signals_count_up_to_convergence():
+    guided_bad = (0, 1, -1, 5, 0)
+    record = record_of([[[guided_bad, OK], [OK, (1, 1, 1, 2, 1)]]], n_trials=2)
+    m = run_metrics(record, undesired=np.array([False, True]))
+    assert m.steps_to_convergence[0] == 2
+    assert m.feedback[0] == 2 and m.negative_feedback[0] == 1 and m.guidance[0] == 1
+    assert m.teaching_signals[0] == 3
+    assert m.total_guidance[0] == 2 and m.total_steps[0] == 4
+    assert m.states[0] == 2 and m.undesired_states[0] == 1 and m.steps_in_undesired_states[0] == 1
+
+
+def test_iqm_by_hand():
+    assert interquartile_mean(np.array([1.0, 2, 3, 4, 5, 6, 7, 100])) == pytest.approx(4.5)
+    assert interquartile_mean(np.array([1.0, 2, 3, np.inf])) == pytest.approx(2.5)
+
+
+def test_summary_counts_unconverged_runs_as_infinite():
+    s = summarize(np.array([10.0, 20, 30, np.nan]))
+    assert s.n == 4 and s.n_converged == 3
+    assert s.median == 25 and math.isinf(s.maximum)
+    assert s.median_ci[0] <= 25 <= s.median_ci[1]
+    assert s.as_dict()["max"] is None
+
+
+def test_bootstrap_interval_covers_the_median_of_a_tight_sample():
+    rng = np.random.default_rng(0)
+    values = rng.normal(100, 5, size=400)
+    s = summarize(values)
+    assert s.median_ci[0] < np.median(values) < s.median_ci[1]
+    assert s.median_ci[1] - s.median_ci[0] < 3  # 95% CI of a median of 400 N(100, 5): width ~1.5
