@@ -94,6 +94,9 @@ def make_task(spec: str, kwargs: dict[str, Any], time_limit: int | None = None):
     if kind == "gymnasium":
         from svfb.tasks.gym import finite_task_from_gymnasium
 
+        if name.startswith("svfb/Sorting"):
+            raise CommandError(f"{name} has no transition model P; use --task sorting:large (or small, -picture)")
+
         return finite_task_from_gymnasium(name, time_limit=time_limit, **kwargs)
     if kind == "sorting":
         from svfb.tasks.finite import TaskError
