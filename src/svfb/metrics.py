@@ -260,3 +260,28 @@ def summarize(values: np.ndarray, seed: int = 0, n_resamples: int = 2000) -> Sum
         mean=float(np.mean(as_inf)),
         maximum=float(np.max(as_inf)),
     )
+
+
+def trials_between(record: StepRecord, first: int, last: int | None = None) -> StepRecord:
+    """The steps of trials ``first..last-1`` of every run, as a record of their own.
+
+    Trials are renumbered from 0, so convergence, steps and teaching signals computed on
+    it count from trial ``first`` on: relearning after a task changes at ``first``.
+    """
+    last = record.n_trials if last is None else last
+    if not 0 <= first < last <= record.n_trials:
+        raise ValueError(f"trials {first}..{last} are not inside 0..{record.n_trials}")
+    keep = (record.trial >= first) & (record.trial < last)
+    run_of_step = _run_of_step(record)
+    lengths = np.bincount(run_of_step[keep], minlength=record.n_runs)
+    offsets = np.zeros(record.n_runs + 1, np.int64)
+    np.cumsum(lengths, out=offsets[1:])
+    fields = {name: getattr(record, name)[keep] for name in
+              ("state", "guidance", "recalled", "action", "intended", "feedback", "reward", "outcome")}
+    return StepRecord(
+        run_offsets=offsets,
+        trial=(record.trial[keep] - first).astype(np.int32),
+        q_values_learned=record.q_values_learned,
+        n_trials=last - first,
+        **fields,
+    )
