@@ -1,0 +1,83 @@
+"""Each study runs end to end at a small budget, and its report has every section."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import svfb.cli
+from svfb.engine import Experiment, simulate
+from svfb.learners import make_learner
+from svfb.metrics import run_metrics, trials_between
+from svfb.studies.beyond import StudySettings, run_study, study_module
+from svfb.tasks.sorting import make_sorting_task
+
+SMALL = StudySettings(runs=4, trials=30, seed=1)
+
+
+def test_svfb_study_command_writes_json_figures_and_report(tmp_path):
+    assert svfb.cli.main(["study", "wrong-feedback", "--runs", "3", "--trials", "20", "--out", str(tmp_path)]) == 0
+    data = json.loads((tmp_path / "wrong-feedback.json").read_text())
+    assert set(data["learners"]) >= {"svfb", "fb", "advise", "advise-guided", "coach", "preprogrammed"}
+    report = (tmp_path / "report.md").read_text()
+    assert "## The paper's claim" in report and "## Figures" in report
+    assert (tmp_path / "wrong-feedback.png").stat().st_size > 0
+
+
+@pytest.mark.parametrize("argv", [["study", "nope"], ["study", "cost", "--runs", "-1"], ["study", "cost", "--out", "/proc/no/such"]])
+def test_svfb_study_user_errors_are_one_line(argv, capsys):
+    with pytest.raises(SystemExit) if argv[1] == "nope" else _no_raise():
+        assert svfb.cli.main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert err and "\n" not in err
+
+
+class _no_raise:
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False
+
+
+@pytest.mark.parametrize(
+    "name, sections",
+    [
+        ("relearning", ["# Relearning", "## The paper's claim", "| svfb |", "| fb |"]),
+        ("cost", ["# Teaching cost", "## The paper's claims", "| large | 864 | 945 | 7776 |"]),
+        ("wrong-feedback", ["# Correcting wrong feedback", "## The paper's claim", "| coach |"]),
+    ],
+)
+def test_study_reports_have_every_section(name, sections):
+    report = study_module(name).report(run_study(name, SMALL))
+    for section in sections:
+        assert section in report
+
+
+def test_robustness_covers_every_imperfection_and_learner():
+    from svfb.studies.robustness import IMPERFECTIONS
+
+    data = run_study("robustness", StudySettings(runs=2, trials=10))
+    assert set(data["imperfections"]) == set(IMPERFECTIONS)
+    for entry in data["imperfections"].values():
+        assert len(entry["levels"]) == 5
+        assert all(len(rows) == 5 for rows in entry["learners"].values())
+        assert set(entry["learners"]) == set(data["learners"])
+    report = study_module("robustness").report(data)
+    for imperfection in IMPERFECTIONS:
+        assert f"## {imperfection}" in report
+    assert "## Where the paper's advantage held" in report
+
+
+def test_trials_between_counts_from_the_first_trial_kept():
+    task = make_sorting_task()
+    record = simulate(Experiment(task, make_learner("fb"), n_trials=40), 3, seed=2)
+    whole = run_metrics(record)
+    tail = trials_between(record, 20)
+    assert tail.n_trials == 20 and tail.trial.min() == 0
+    np.testing.assert_array_equal(tail.state, record.state[record.trial >= 20])
+    # Converged before trial 20 means the tail converged at once.
+    early = whole.converged & (whole.steps_to_convergence <= np.diff(record.run_offsets) - tail.run_offsets[1:] + tail.run_offsets[:-1])
+    assert np.all(run_metrics(tail).steps_to_convergence[early] == 0)
