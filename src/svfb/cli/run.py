@@ -217,8 +217,8 @@ def _summary_table(summaries: dict[str, dict[str, Any]], trials: int):
         title=f"Up to convergence within {trials} trials; 95% bootstrap CIs; inf: not converged",
         title_justify="left",
     )
-    for column in ("learner", "up to convergence", "converged", "median", "CI", "IQM", "CI", "max"):
-        table.add_column(column, justify="left" if column in ("learner", "up to convergence") else "right")
+    for column in ("learner", "metric", "converged", "median", "CI", "IQM", "CI", "max"):
+        table.add_column(column, justify="left" if column in ("learner", "metric") else "right")
     for name, by_metric in summaries.items():
         for metric, s in by_metric.items():
             table.add_row(
