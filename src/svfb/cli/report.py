@@ -10,6 +10,8 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
+import tyro
+
 from svfb.cli import CommandError
 from svfb.cli.args import parse
 
@@ -18,7 +20,7 @@ from svfb.cli.args import parse
 class ReportFlags:
     """Flags of ``svfb report``."""
 
-    session: int
+    session: tyro.conf.Positional[int]
     """The session to report (see ``svfb sessions``)."""
     db: Path = Path("teaching.db")
     """SQLite file written by ``svfb teach``."""

@@ -6,7 +6,7 @@
 // up to the teacher, and the robot learns it from the feedback.
 const SYMBOLS = ["▲", "▼", "◀", "▶", "●", "■", "◆", "★", "✚", "✖", "♥", "☾",
                  "△", "▽", "◁", "▷", "○", "□", "◇", "☆", "♣", "♠", "♪", "☀"];
-const GESTURE_KEYS = "1234567890qwertuiopasdf";
+const GESTURE_KEYS = "1234567890qwetuiopasdfgh";  // not y, n, r: nod, shake, random object
 const COLOURS = { Red: "#d33", Green: "#2a2", Blue: "#36d" };
 const ZONE_X = { z3: 100, z2: 300, z1: 500 };  // robot's left to right
 
@@ -191,7 +191,7 @@ function drawTable(view) {
   else if (w.location === "rh") { x = ZONE_X[w.right_hand] + 22; y = 95; }
   else { x = ZONE_X[w.location === "unknown" ? "z2" : w.location]; y = 210; }
   layer.innerHTML = objectShape(o, x, y) +
-    `<text x="${x}" y="${y + 52}" class="object-label">${o.size} ${o.colour} ${o.type === "Plain" ? "Plain (unicolour)" : "Pattern"}` +
+    `<text x="${x}" y="${y - 38}" class="object-label">${o.size} ${o.colour} ${o.type === "Plain" ? "Plain (unicolour)" : "Pattern"}` +
     `${w.photographed ? "" : " · not yet photographed"}</text>`;
 }
 

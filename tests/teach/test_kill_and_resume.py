@@ -1,0 +1,166 @@
+"""`svfb teach` as a real process: start, teach over the WebSocket, SIGKILL, resume; and the CLIs."""
+
+from __future__ import annotations
+
+import json
+import re
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+
+import pytest
+from websockets.sync.client import connect
+
+from svfb.tasks.sorting import make_sorting_task
+from svfb.teacher import plan_intended_actions
+
+CLI = "import sys; from svfb.cli import main; sys.exit(main(sys.argv[1:]))"
+
+
+def svfb(*args: str, timeout: float = 60) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-c", CLI, *args], capture_output=True, text=True, timeout=timeout)
+
+
+class Server:
+    """``svfb teach`` in a subprocess, on a free port of 127.0.0.1."""
+
+    def __init__(self, *args: str) -> None:
+        self.process = subprocess.Popen(
+            [sys.executable, "-u", "-c", CLI, "teach", "--port", "0", *args],
+            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, stdin=subprocess.DEVNULL,
+        )
+        self.lines = []
+        deadline = time.time() + 60
+        while time.time() < deadline:
+            line = self.process.stdout.readline()
+            if not line:
+                break
+            self.lines.append(line)
+            found = re.search(r"http://127\.0\.0\.1:(\d+)/", line)
+            if found:
+                self.port = int(found.group(1))
+                return
+        self.process.kill()
+        raise AssertionError("svfb teach did not print its address:\n" + "".join(self.lines))
+
+    def tab(self):
+        return connect(f"ws://127.0.0.1:{self.port}/ws", open_timeout=10)
+
+    def stop(self, sig=signal.SIGTERM) -> None:
+        self.process.send_signal(sig)
+        self.process.wait(timeout=20)
+
+
+def exchange(ws, message: dict) -> tuple[dict, dict | None]:
+    """Send; return (answer, the view that follows an ack)."""
+    ws.send(json.dumps(message))
+    while True:
+        reply = json.loads(ws.recv(timeout=10))
+        if reply["type"] in ("ack", "error", "digest"):
+            break
+    view = json.loads(ws.recv(timeout=10)) if reply["type"] == "ack" else None
+    return reply, view
+
+
+def opening(ws) -> dict:
+    welcome = json.loads(ws.recv(timeout=10))
+    assert welcome["type"] == "welcome"
+    return json.loads(ws.recv(timeout=10))
+
+
+def test_a_killed_server_resumes_with_the_same_learner_and_every_acknowledged_event(tmp_path):
+    db = tmp_path / "teaching.db"
+    task = make_sorting_task(condition="large", take_picture=True)
+    intended = plan_intended_actions(task)
+    server = Server("--db", str(db), "--pace", "teacher", "--seed", "11", "--resume", "no")
+    acked: list[int] = []
+    try:
+        with server.tab() as ws:
+            view = opening(ws)
+            for i in range(40):
+                if view["phase"] == "object":
+                    message = {"type": "place", "object": i % 6, "id": i}
+                elif view["phase"] == "guidance":
+                    message = {"type": "guide", "gesture": int(intended[view["perceived"]["index"]]), "id": i}
+                else:
+                    right = view["last"]["action"] == intended[view["last"]["state"]]
+                    message = {"type": "feedback", "value": 1 if right else -1, "id": i}
+                reply, view = exchange(ws, message)
+                assert reply["type"] == "ack", reply
+                acked.append(reply["seq"])
+            before, _ = exchange(ws, {"type": "digest", "id": "d"})
+            phase_before = view["phase"]
+    finally:
+        server.stop(signal.SIGKILL)
+    assert server.process.returncode == -signal.SIGKILL
+
+    # Every acknowledged event is in the file the killed server left.
+    with sqlite3.connect(db) as raw:
+        stored = {seq for (seq,) in raw.execute("SELECT seq FROM events WHERE session = 1")}
+    assert set(acked) <= stored
+
+    server = Server("--db", str(db), "--pace", "teacher")  # not a terminal: resumes the latest session
+    try:
+        assert any("resuming session 1" in line for line in server.lines), server.lines
+        with server.tab() as ws:
+            view = opening(ws)
+            after, _ = exchange(ws, {"type": "digest", "id": "d"})
+            assert after["digest"] == before["digest"] and after["steps"] == before["steps"]
+            assert view["phase"] == phase_before
+            # It carries on from where it was.
+            if view["phase"] == "feedback":
+                reply, view = exchange(ws, {"type": "feedback", "value": 1})
+                assert reply["type"] == "ack"
+    finally:
+        server.stop()
+
+    listing = svfb("sessions", "--db", str(db))
+    assert listing.returncode == 0, listing.stderr
+    assert re.search(r"^\s+1\s.*svfb\s+large\s+yes", listing.stdout, re.M), listing.stdout
+
+    out = tmp_path / "report"
+    report = svfb("report", "1", "--db", str(db), "--out", str(out))
+    assert report.returncode == 0, report.stderr
+    robot = json.loads((out / "robot.json").read_text())
+    row = robot["conditions"]["large"]["svfb"]
+    assert row["steps"] == after["steps"] + (1 if phase_before == "feedback" else 0)
+    assert row["training_time_minutes"] > 0
+    assert set(row) >= {"steps", "feedback", "negative_feedback", "guidance", "states", "undesired_states",
+                        "steps_in_undesired_states", "q_values", "training_time_minutes"}
+    assert (out / "fig6.png").stat().st_size > 1000
+    assert "#negative feedback" in (out / "report.md").read_text()
+
+
+def test_a_second_server_on_one_database_and_a_port_in_use_are_refused(tmp_path):
+    db = tmp_path / "teaching.db"
+    server = Server("--db", str(db), "--pace", "teacher")
+    try:
+        with server.tab() as ws:
+            opening(ws)
+            reply, view = exchange(ws, {"type": "place", "object": "random", "id": 1})
+            assert reply["type"] == "ack" and view["phase"] == "guidance"
+        second = svfb("teach", "--db", str(db), "--port", "0")
+        assert second.returncode == 2 and "already serving" in second.stderr, second.stderr
+        busy = svfb("teach", "--db", str(tmp_path / "other.db"), "--port", str(server.port))
+        assert busy.returncode == 2 and "already in use" in busy.stderr, busy.stderr
+        assert "Traceback" not in busy.stderr + second.stderr
+    finally:
+        server.stop()
+
+
+@pytest.mark.parametrize("content", [b"this is not a database at all" * 100, "foreign"])
+def test_a_corrupt_or_foreign_database_gets_one_line(tmp_path, content, capsys):
+    from svfb.cli import main
+
+    db = tmp_path / "teaching.db"
+    if content == "foreign":
+        with sqlite3.connect(db) as raw:
+            raw.execute("CREATE TABLE invoices (id INTEGER)")
+    else:
+        db.write_bytes(content)
+    for command in (["teach", "--port", "0"], ["sessions"], ["report", "1"]):
+        assert main([*command, "--db", str(db)]) == 2, command
+        lines = capsys.readouterr().err.strip().splitlines()
+        assert len(lines) == 1 and ("not a usable SQLite" in lines[0] or "something else" in lines[0]), lines
