@@ -52,6 +52,7 @@ def plot_convergence(
         if paper_max and model in paper_max:
             ax.axvline(paper_max[model], color=colour, ls=":", lw=1)
     ax.set_xscale("symlog", linthresh=10)
+    ax.set_xlim(0, grid[-1])
     ax.set_xlabel("steps n (cumulated over trials)")
     ax.set_ylabel("P(converged before n steps)")
     ax.set_ylim(0, 1.02)
@@ -61,7 +62,7 @@ def plot_convergence(
     if paper_max:
         handles.append(plt.Line2D([], [], color="grey", ls=":"))
         labels.append("paper's maximum")
-    ax.legend(handles, labels, loc="lower right")
+    ax.legend(handles, labels, loc="upper left")
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
@@ -86,7 +87,8 @@ def plot_fig6(
         for model, (guidance, negative) in models.items():
             style = "-" if model == "svfb" else "--"
             steps = np.arange(1, len(guidance) + 1)
-            ax.plot(steps, guidance, style, color="#1f77b4", lw=2, label=f"{model}: guidance")
+            if np.any(guidance):  # a feedback-only learner gets none: no flat line at zero
+                ax.plot(steps, guidance, style, color="#1f77b4", lw=2, label=f"{model}: guidance")
             ax.plot(steps, negative, style, color="#d62728", lw=2, label=f"{model}: negative feedback")
         ax.set_title(f"{condition} state space")
         ax.set_xlabel(x_label)
