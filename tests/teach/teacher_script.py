@@ -43,7 +43,7 @@ class ScriptedTeacher:
         return (
             view["phase"] == "object"
             and len(self.trial_clean) >= self.n_objects
-            and all(self.trial_clean[-self.n_objects:])
+            and all(self.trial_clean[-self.n_objects :])
             and view["last_outcome"] == "sorted"
         )
 

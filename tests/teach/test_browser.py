@@ -19,13 +19,21 @@ from svfb.teach.store import OPEN, SETTINGS
 
 SCREENSHOT = Path(__file__).resolve().parents[2] / "docs" / "images" / "console.png"
 CHROMIUM_ARGS = [
-    "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-    "--disable-background-networking", "--disable-component-update", "--disable-sync",
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
 ]
 
 pytestmark = [
     pytest.mark.browser,
-    pytest.mark.skipif(not have_chromium(), reason=f"{CHROMIUM} is not installed (apt-get install chromium)"),
+    pytest.mark.skipif(
+        not have_chromium(), reason=f"{CHROMIUM} is not installed (apt-get install chromium)"
+    ),
 ]
 
 # What the scripted teacher reads off the page, in one round trip.
@@ -41,8 +49,12 @@ READ_PAGE = """() => ({
 
 @pytest.fixture
 def served(store):
-    live = LiveSession.start(store, SessionSettings(learner="svfb", condition="small", picture=True,
-                                                    gestures=12, seed=5, pace="teacher"))
+    live = LiveSession.start(
+        store,
+        SessionSettings(
+            learner="svfb", condition="small", picture=True, gestures=12, seed=5, pace="teacher"
+        ),
+    )
     listener = socket.socket()
     listener.bind(("127.0.0.1", 0))
     listener.listen(16)
@@ -67,7 +79,9 @@ def test_a_scripted_teacher_teaches_the_robot_through_the_page(served, store):
     started = time.time()
     sent = 0
     with sync_playwright() as playwright:
-        browser = playwright.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS, headless=True)
+        browser = playwright.chromium.launch(
+            executable_path=str(CHROMIUM), args=CHROMIUM_ARGS, headless=True
+        )
         page = browser.new_page(viewport={"width": 1440, "height": 900})
         page.goto(address)
         page.wait_for_selector("body[data-role=teacher][data-busy=false]")

@@ -20,7 +20,9 @@ CLI = "import sys; from svfb.cli import main; sys.exit(main(sys.argv[1:]))"
 
 
 def svfb(*args: str, timeout: float = 60) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-c", CLI, *args], capture_output=True, text=True, timeout=timeout)
+    return subprocess.run(
+        [sys.executable, "-c", CLI, *args], capture_output=True, text=True, timeout=timeout
+    )
 
 
 class Server:
@@ -29,7 +31,10 @@ class Server:
     def __init__(self, *args: str) -> None:
         self.process = subprocess.Popen(
             [sys.executable, "-u", "-c", CLI, "teach", "--port", "0", *args],
-            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, stdin=subprocess.DEVNULL,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+            stdin=subprocess.DEVNULL,
         )
         self.lines = []
         deadline = time.time() + 60
@@ -83,7 +88,11 @@ def test_a_killed_server_resumes_with_the_same_learner_and_every_acknowledged_ev
                 if view["phase"] == "object":
                     message = {"type": "place", "object": i % 6, "id": i}
                 elif view["phase"] == "guidance":
-                    message = {"type": "guide", "gesture": int(intended[view["perceived"]["index"]]), "id": i}
+                    message = {
+                        "type": "guide",
+                        "gesture": int(intended[view["perceived"]["index"]]),
+                        "id": i,
+                    }
                 else:
                     right = view["last"]["action"] == intended[view["last"]["state"]]
                     message = {"type": "feedback", "value": 1 if right else -1, "id": i}
@@ -101,7 +110,9 @@ def test_a_killed_server_resumes_with_the_same_learner_and_every_acknowledged_ev
         stored = {seq for (seq,) in raw.execute("SELECT seq FROM events WHERE session = 1")}
     assert set(acked) <= stored
 
-    server = Server("--db", str(db), "--pace", "teacher")  # not a terminal: resumes the latest session
+    server = Server(
+        "--db", str(db), "--pace", "teacher"
+    )  # not a terminal: resumes the latest session
     try:
         assert any("resuming session 1" in line for line in server.lines), server.lines
         with server.tab() as ws:
@@ -127,8 +138,17 @@ def test_a_killed_server_resumes_with_the_same_learner_and_every_acknowledged_ev
     row = robot["conditions"]["large"]["svfb"]
     assert row["steps"] == after["steps"] + (1 if phase_before == "feedback" else 0)
     assert row["training_time_minutes"] > 0
-    assert set(row) >= {"steps", "feedback", "negative_feedback", "guidance", "states", "undesired_states",
-                        "steps_in_undesired_states", "q_values", "training_time_minutes"}
+    assert set(row) >= {
+        "steps",
+        "feedback",
+        "negative_feedback",
+        "guidance",
+        "states",
+        "undesired_states",
+        "steps_in_undesired_states",
+        "q_values",
+        "training_time_minutes",
+    }
     assert (out / "fig6.png").stat().st_size > 1000
     assert "#negative feedback" in (out / "report.md").read_text()
 
@@ -163,4 +183,6 @@ def test_a_corrupt_or_foreign_database_gets_one_line(tmp_path, content, capsys):
     for command in (["teach", "--port", "0"], ["sessions"], ["report", "1"]):
         assert main([*command, "--db", str(db)]) == 2, command
         lines = capsys.readouterr().err.strip().splitlines()
-        assert len(lines) == 1 and ("not a usable SQLite" in lines[0] or "something else" in lines[0]), lines
+        assert len(lines) == 1 and (
+            "not a usable SQLite" in lines[0] or "something else" in lines[0]
+        ), lines

@@ -92,7 +92,11 @@ def test_bad_input_gets_one_line_and_stores_nothing(store):
             reply = tab.send(message)
             assert reply["type"] == "error" and words in reply["message"], (message, reply)
         assert tab.send({"type": "guide", "gesture": 4})["type"] == "ack"
-        for message in ({"type": "feedback", "value": 2}, {"type": "feedback", "value": "yes"}, {"type": "feedback"}):
+        for message in (
+            {"type": "feedback", "value": 2},
+            {"type": "feedback", "value": "yes"},
+            {"type": "feedback"},
+        ):
             assert tab.send(message)["type"] == "error"
         assert tab.send({"type": "act"})["type"] == "error"
         assert tab.send({"type": "feedback", "value": -1})["type"] == "ack"
@@ -104,7 +108,11 @@ def test_bad_input_gets_one_line_and_stores_nothing(store):
 
 def test_a_second_tab_is_read_only(store):
     client, live = make_client(store)
-    with client, client.websocket_connect("/ws") as first, client.websocket_connect("/ws") as second:
+    with (
+        client,
+        client.websocket_connect("/ws") as first,
+        client.websocket_connect("/ws") as second,
+    ):
         teacher, viewer = Tab(first), Tab(second)
         assert teacher.welcome["role"] == "teacher"
         assert viewer.welcome["role"] == "viewer" and "read-only" in viewer.welcome["message"]
@@ -120,7 +128,12 @@ def test_the_timed_pace_gives_null_signals_when_its_windows_close(store):
     with client, client.websocket_connect("/ws") as socket:
         tab = Tab(socket)
         assert tab.send({"type": "place", "object": 0})["type"] == "ack"
-        assert tab.send({"type": "pace", "pace": "timed", "guidance_window": 0.2, "feedback_window": 0.2})["type"] == "ack"
+        assert (
+            tab.send(
+                {"type": "pace", "pace": "timed", "guidance_window": 0.2, "feedback_window": 0.2}
+            )["type"]
+            == "ack"
+        )
         deadline = time.time() + 10
         while tab.view["counters"]["steps"] < 2 and time.time() < deadline:
             tab.view = tab.receive()

@@ -29,7 +29,12 @@ class ReportFlags:
 
 
 def main(argv: list[str]) -> int:
-    flags = parse(ReportFlags, argv, prog="svfb report", description="Table I and Fig. 6 for a stored teaching session.")
+    flags = parse(
+        ReportFlags,
+        argv,
+        prog="svfb report",
+        description="Table I and Fig. 6 for a stored teaching session.",
+    )
     from svfb.teach.replay import ReplayError
     from svfb.teach.store import EventStore, StoreError
 
@@ -42,7 +47,9 @@ def main(argv: list[str]) -> int:
     except (StoreError, ReplayError) as error:
         raise CommandError(str(error)) from None
     written = write_session_report(flags.session, table, flags.out)
-    print(f"svfb report: session {flags.session}: {table['row']['steps']:.0f} steps; wrote {', '.join(str(p) for p in written)}")
+    print(
+        f"svfb report: session {flags.session}: {table['row']['steps']:.0f} steps; wrote {', '.join(str(p) for p in written)}"
+    )
     return 0
 
 
@@ -57,13 +64,19 @@ def session_table(events) -> dict:
 
     rebuilt = replay(events)
     task = rebuilt.run.task
-    record = step_record(rebuilt.steps, task, plan_intended_actions(task), q_values_learned(rebuilt.run))
+    record = step_record(
+        rebuilt.steps, task, plan_intended_actions(task), q_values_learned(rebuilt.run)
+    )
     row = table_one(run_metrics(record, task.undesired))
     row["training_time_minutes"] = training_minutes(events)
     curves = (
-        cumulative_by_step(record, (record.guidance >= 0).astype(float)),
-        cumulative_by_step(record, (record.feedback < 0).astype(float)),
-    ) if record.n_steps else (np.zeros(0), np.zeros(0))
+        (
+            cumulative_by_step(record, (record.guidance >= 0).astype(float)),
+            cumulative_by_step(record, (record.feedback < 0).astype(float)),
+        )
+        if record.n_steps
+        else (np.zeros(0), np.zeros(0))
+    )
     return {"settings": rebuilt.settings, "row": row, "curves": curves, "trials": record.n_trials}
 
 
@@ -75,7 +88,11 @@ def write_session_report(session: int, table: dict, out: Path) -> list[Path]:
     condition, learner, row = settings.condition, settings.learner, table["row"]
     out.mkdir(parents=True, exist_ok=True)
     robot = out / "robot.json"
-    payload = {"session": session, "settings": settings.to_dict(), "conditions": {condition: {learner: row}}}
+    payload = {
+        "session": session,
+        "settings": settings.to_dict(),
+        "conditions": {condition: {learner: row}},
+    }
     temporary = robot.with_suffix(".json.tmp")
     temporary.write_text(json.dumps(payload, indent=1))
     temporary.replace(robot)
@@ -92,10 +109,16 @@ def write_session_report(session: int, table: dict, out: Path) -> list[Path]:
         f"| | this session | paper ({condition} {learner}, mean of 4) |",
         "|---|---|---|",
     ]
-    for key in ("training_time_minutes", *[k for k in TABLE_ONE_LABELS if k != "training_time_minutes"]):
+    for key in (
+        "training_time_minutes",
+        *[k for k in TABLE_ONE_LABELS if k != "training_time_minutes"],
+    ):
         value = row[key]
-        lines.append(f"| {TABLE_ONE_LABELS[key]} | {value:.1f} | {paper[key]} |" if key == "training_time_minutes"
-                     else f"| {TABLE_ONE_LABELS[key]} | {value:.0f} | {paper[key]} |")
+        lines.append(
+            f"| {TABLE_ONE_LABELS[key]} | {value:.1f} | {paper[key]} |"
+            if key == "training_time_minutes"
+            else f"| {TABLE_ONE_LABELS[key]} | {value:.0f} | {paper[key]} |"
+        )
     lines += ["", "## Fig. 6", "", "![cumulative guidance and negative feedback](fig6.png)", ""]
     report = out / "report.md"
     report.write_text("\n".join(lines))

@@ -19,7 +19,12 @@ class SessionsFlags:
 
 
 def main(argv: list[str]) -> int:
-    flags = parse(SessionsFlags, argv, prog="svfb sessions", description="List the teaching sessions stored in a database.")
+    flags = parse(
+        SessionsFlags,
+        argv,
+        prog="svfb sessions",
+        description="List the teaching sessions stored in a database.",
+    )
     from svfb.teach.store import EventStore, StoreError
 
     if not flags.db.exists():
@@ -32,7 +37,9 @@ def main(argv: list[str]) -> int:
     if not sessions:
         print(f"no sessions in {flags.db}")
         return 0
-    print(f"{'session':>7}  {'started':<16}  {'last event':<16}  {'learner':<7}  {'condition':<9}  {'picture':<7}  {'trials':>6}  {'steps':>6}")
+    print(
+        f"{'session':>7}  {'started':<16}  {'last event':<16}  {'learner':<7}  {'condition':<9}  {'picture':<7}  {'trials':>6}  {'steps':>6}"
+    )
     for s in sessions:
         print(
             f"{s.id:>7}  {_when(s.created):<16}  {_when(s.last_time):<16}  {s.settings.get('learner', '?'):<7}  "

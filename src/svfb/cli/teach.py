@@ -51,7 +51,12 @@ class TeachFlags:
 
 
 def main(argv: list[str]) -> int:
-    flags = parse(TeachFlags, argv, prog="svfb teach", description="Open the teaching console: teach the robot in a browser.")
+    flags = parse(
+        TeachFlags,
+        argv,
+        prog="svfb teach",
+        description="Open the teaching console: teach the robot in a browser.",
+    )
     # The web stack is imported only here, so the rest of svfb stays free of it.
     import uvicorn
 
@@ -70,19 +75,29 @@ def main(argv: list[str]) -> int:
         session = flags.session if flags.session is not None else store.latest_session()
         resume = session is not None and flags.resume != "no"
         if flags.session is not None and flags.resume == "no":
-            raise CommandError("--session names a session to resume; it cannot be combined with --resume no")
+            raise CommandError(
+                "--session names a session to resume; it cannot be combined with --resume no"
+            )
         if resume and flags.resume == "ask" and flags.session is None and sys.stdin.isatty():
             resume = _ask_to_resume(store, session)
         try:
             if resume:
                 live = LiveSession.resume(store, session)
-                print(f"svfb teach: resuming session {live.session} ({len(live.steps)} steps so far; "
-                      f"its stored settings: {_describe(live.settings)})", flush=True)
+                print(
+                    f"svfb teach: resuming session {live.session} ({len(live.steps)} steps so far; "
+                    f"its stored settings: {_describe(live.settings)})",
+                    flush=True,
+                )
             else:
                 settings = SessionSettings(
-                    learner=flags.learner, condition=flags.condition, picture=flags.picture,
-                    gestures=flags.gestures, seed=secrets.randbelow(2**31) if flags.seed is None else flags.seed,
-                    pace=flags.pace, guidance_window=flags.guidance_window, feedback_window=flags.feedback_window,
+                    learner=flags.learner,
+                    condition=flags.condition,
+                    picture=flags.picture,
+                    gestures=flags.gestures,
+                    seed=secrets.randbelow(2**31) if flags.seed is None else flags.seed,
+                    pace=flags.pace,
+                    guidance_window=flags.guidance_window,
+                    feedback_window=flags.feedback_window,
                 )
                 live = LiveSession.start(store, settings)
                 print(f"svfb teach: new session {live.session} ({_describe(settings)})", flush=True)
@@ -90,10 +105,15 @@ def main(argv: list[str]) -> int:
             raise CommandError(str(error)) from None
         host, port = listener.getsockname()[:2]
         address = f"http://{host}:{port}/"
-        print(f"svfb teach: console at {address}  (Ctrl+C stops; every event is already saved in {flags.db})", flush=True)
+        print(
+            f"svfb teach: console at {address}  (Ctrl+C stops; every event is already saved in {flags.db})",
+            flush=True,
+        )
         if flags.open:
             webbrowser.open(address)
-        server = uvicorn.Server(uvicorn.Config(create_app(live), log_level="warning", lifespan="off"))
+        server = uvicorn.Server(
+            uvicorn.Config(create_app(live), log_level="warning", lifespan="off")
+        )
         server.run(sockets=[listener])
         store.close()
     finally:
@@ -109,7 +129,9 @@ def _describe(settings) -> str:
 
 def _ask_to_resume(store, session: int) -> bool:
     summary = next(s for s in store.sessions() if s.id == session)
-    answer = input(f"Resume session {session} ({summary.steps} steps, learner {summary.settings.get('learner')})? [Y/n] ")
+    answer = input(
+        f"Resume session {session} ({summary.steps} steps, learner {summary.settings.get('learner')})? [Y/n] "
+    )
     return answer.strip().lower() not in ("n", "no")
 
 
@@ -128,7 +150,9 @@ def _lock_database(path: Path):
         fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except OSError:
         handle.close()
-        raise CommandError(f"another svfb teach is already serving {path}; open its address instead") from None
+        raise CommandError(
+            f"another svfb teach is already serving {path}; open its address instead"
+        ) from None
     return handle
 
 
@@ -145,6 +169,8 @@ def _listen(host: str, port: int) -> socket.socket:
     except OSError as error:
         listener.close()
         if error.errno == errno.EADDRINUSE:
-            raise CommandError(f"port {port} on {host} is already in use; pick another with --port (0 picks a free one)") from None
+            raise CommandError(
+                f"port {port} on {host} is already in use; pick another with --port (0 picks a free one)"
+            ) from None
         raise CommandError(f"cannot listen on {host}:{port}: {error.strerror}") from None
     return listener

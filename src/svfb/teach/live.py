@@ -23,7 +23,12 @@ from svfb.teach.replay import (
 )
 from svfb.teach.store import ACT, FEEDBACK, OBJECT, OPEN, PACE, Event, EventStore
 
-OUTCOME_NAMES = {CONTINUES: "continues", SUCCEEDED: "sorted", FAILED: "wrong zone", TRUNCATED: "time limit"}
+OUTCOME_NAMES = {
+    CONTINUES: "continues",
+    SUCCEEDED: "sorted",
+    FAILED: "wrong zone",
+    TRUNCATED: "time limit",
+}
 
 
 class CommandError(ValueError):
@@ -87,11 +92,20 @@ class LiveSession:
         else:
             raise CommandError(f"object must be 0..{n_objects - 1} or 'random', got {choice!r}")
         if self.run.phase is not Phase.OBJECT:
-            raise CommandError(f"an object is already on the table; the robot waits for {self.run.phase.value}")
+            raise CommandError(
+                f"an object is already on the table; the robot waits for {self.run.phase.value}"
+            )
         world = self.task.start_world(index)
         self.run.start_trial(world)
         event = self.store.append(
-            self.session, OBJECT, {"object": index, "world": world, "trial": self.run.trial, "random": choice == "random"}
+            self.session,
+            OBJECT,
+            {
+                "object": index,
+                "world": world,
+                "trial": self.run.trial,
+                "random": choice == "random",
+            },
         )
         self.objects_placed += 1
         self.last_outcome = None
@@ -100,13 +114,17 @@ class LiveSession:
     def act(self, gesture: Any) -> Event:
         """The robot acts, after guidance ``gesture`` (an int) or none (``None``)."""
         if gesture is not None and (not isinstance(gesture, int) or isinstance(gesture, bool)):
-            raise CommandError(f"a gesture is a number 0..{self.settings.gestures - 1}, got {gesture!r}")
+            raise CommandError(
+                f"a gesture is a number 0..{self.settings.gestures - 1}, got {gesture!r}"
+            )
         if self.run.phase is Phase.OBJECT:
             raise CommandError("no object is on the table: place one first")
         if self.run.phase is Phase.FEEDBACK:
             raise CommandError("the robot has acted and waits for feedback (nod or shake)")
         if gesture is not None and not 0 <= gesture < self.settings.gestures:
-            raise CommandError(f"gesture {gesture} does not exist (0..{self.settings.gestures - 1})")
+            raise CommandError(
+                f"gesture {gesture} does not exist (0..{self.settings.gestures - 1})"
+            )
         trial = self.run.trial
         try:
             result = self.run.act(gesture)
@@ -144,8 +162,17 @@ class LiveSession:
         a = self._pending.payload
         self.steps.append(
             LoggedStep(
-                a["trial"], a["state"], a["guidance"], a["recalled"], a["action"], a["world_before"],
-                a["world_after"], a["outcome"], stored, self._pending.time, event.time,
+                a["trial"],
+                a["state"],
+                a["guidance"],
+                a["recalled"],
+                a["action"],
+                a["world_before"],
+                a["world_after"],
+                a["outcome"],
+                stored,
+                self._pending.time,
+                event.time,
             )
         )
         self._pending = None
@@ -161,9 +188,17 @@ class LiveSession:
         event = self.store.append(
             self.session,
             PACE,
-            {"pace": pace, "guidance_window": float(guidance_window), "feedback_window": float(feedback_window)},
+            {
+                "pace": pace,
+                "guidance_window": float(guidance_window),
+                "feedback_window": float(feedback_window),
+            },
         )
-        self.pace, self.guidance_window, self.feedback_window = pace, float(guidance_window), float(feedback_window)
+        self.pace, self.guidance_window, self.feedback_window = (
+            pace,
+            float(guidance_window),
+            float(feedback_window),
+        )
         return event
 
     # --- what the page shows ----------------------------------------------------------
@@ -195,7 +230,12 @@ class LiveSession:
                 "right_hand": w.right_hand,
                 "location": w.location,
                 "photographed": w.photographed,
-                "object": {"index": w.object_index, "type": obj.type, "colour": obj.colour, "size": obj.size},
+                "object": {
+                    "index": w.object_index,
+                    "type": obj.type,
+                    "colour": obj.colour,
+                    "size": obj.size,
+                },
             }
             perceived = _perceived(task, run.state)
         last = None
@@ -232,7 +272,11 @@ class LiveSession:
                 {"index": i, "type": o.type, "colour": o.colour, "size": o.size, "label": o.label}
                 for i, o in enumerate(config.objects)
             ],
-            "pace": {"pace": self.pace, "guidance_window": self.guidance_window, "feedback_window": self.feedback_window},
+            "pace": {
+                "pace": self.pace,
+                "guidance_window": self.guidance_window,
+                "feedback_window": self.feedback_window,
+            },
             "phase": run.phase.value,
             "world": world,
             "perceived": perceived,

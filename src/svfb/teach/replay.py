@@ -117,7 +117,12 @@ def replay(events: list[Event]) -> Replayed:
             elif event.kind == ACT:
                 guidance = int(p["guidance"])
                 result = run.act(None if guidance < 0 else guidance)
-                logged = (int(p["state"]), int(p["recalled"]), int(p["action"]), int(p["world_after"]))
+                logged = (
+                    int(p["state"]),
+                    int(p["recalled"]),
+                    int(p["action"]),
+                    int(p["world_after"]),
+                )
                 replayed = (result.state, result.recalled, result.action, result.world_after)
                 if logged != replayed:
                     raise ReplayError(
@@ -131,9 +136,17 @@ def replay(events: list[Event]) -> Replayed:
                 a = pending.payload
                 steps.append(
                     LoggedStep(
-                        int(a["trial"]), int(a["state"]), int(a["guidance"]), int(a["recalled"]), int(a["action"]),
-                        int(a["world_before"]), int(a["world_after"]), int(a["outcome"]), value,
-                        pending.time, event.time,
+                        int(a["trial"]),
+                        int(a["state"]),
+                        int(a["guidance"]),
+                        int(a["recalled"]),
+                        int(a["action"]),
+                        int(a["world_before"]),
+                        int(a["world_after"]),
+                        int(a["outcome"]),
+                        value,
+                        pending.time,
+                        event.time,
                     )
                 )
                 pending = None
@@ -142,7 +155,9 @@ def replay(events: list[Event]) -> Replayed:
         except (KeyError, TypeError) as error:
             raise ReplayError(f"event {event.seq} ({event.kind}) is malformed: {error}") from None
         except SessionError as error:
-            raise ReplayError(f"event {event.seq} ({event.kind}) does not fit the session: {error}") from None
+            raise ReplayError(
+                f"event {event.seq} ({event.kind}) does not fit the session: {error}"
+            ) from None
     return Replayed(settings, run, steps, pending, events)
 
 
@@ -167,7 +182,9 @@ def training_minutes(events: list[Event]) -> float:
     return total / 60.0
 
 
-def step_record(steps: list[LoggedStep], task: SortingTask, intended: np.ndarray, q_values_learned: int) -> StepRecord:
+def step_record(
+    steps: list[LoggedStep], task: SortingTask, intended: np.ndarray, q_values_learned: int
+) -> StepRecord:
     """The session as a one-run :class:`StepRecord`, for the simulation's metrics code.
 
     ``intended`` is the reference teacher's intended action per state: a person's

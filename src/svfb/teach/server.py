@@ -77,8 +77,15 @@ class TeachingConsole:
         reply_id = message.get("id")
         kind = message["type"]
         if kind == "digest":
-            await self.send(socket, {"type": "digest", "id": reply_id, "digest": self.live.digest(),
-                                     "steps": len(self.live.steps)})
+            await self.send(
+                socket,
+                {
+                    "type": "digest",
+                    "id": reply_id,
+                    "digest": self.live.digest(),
+                    "steps": len(self.live.steps),
+                },
+            )
             return
         if kind == "view":
             await self.send(socket, self.view())
@@ -96,7 +103,9 @@ class TeachingConsole:
                 await self.send(socket, {"type": "error", "id": reply_id, "message": str(error)})
                 return
             except StoreError as error:
-                self.broken = f"The session could not be saved ({error}); restart svfb teach to resume it."
+                self.broken = (
+                    f"The session could not be saved ({error}); restart svfb teach to resume it."
+                )
                 await self.send(socket, {"type": "error", "id": reply_id, "message": self.broken})
                 return
             await self.send(socket, {"type": "ack", "id": reply_id, **(done or {})})
@@ -138,7 +147,9 @@ class TeachingConsole:
 
     def view(self) -> dict[str, Any]:
         view = self.live.view()
-        view["deadline_in"] = None if self.deadline is None else max(0.0, self.deadline - time.time())
+        view["deadline_in"] = (
+            None if self.deadline is None else max(0.0, self.deadline - time.time())
+        )
         view["broken"] = self.broken
         return view
 
@@ -159,8 +170,15 @@ class TeachingConsole:
         role = "teacher" if self.teacher is None else "viewer"
         if role == "teacher":
             self.teacher = socket
-        await self.send(socket, {"type": "welcome", "role": role, "session": self.live.session,
-                                 "message": READ_ONLY if role == "viewer" else None})
+        await self.send(
+            socket,
+            {
+                "type": "welcome",
+                "role": role,
+                "session": self.live.session,
+                "message": READ_ONLY if role == "viewer" else None,
+            },
+        )
         if role == "teacher":
             async with self.lock:
                 self.schedule()
@@ -186,7 +204,9 @@ def _parse(text: str | None) -> dict[str, Any]:
     if not isinstance(message, dict) or not isinstance(message.get("type"), str):
         raise CommandError("malformed message: expected an object with a 'type'")
     if message["type"] not in COMMANDS:
-        raise CommandError(f"unknown message type {message['type']!r}; known: {', '.join(COMMANDS)}")
+        raise CommandError(
+            f"unknown message type {message['type']!r}; known: {', '.join(COMMANDS)}"
+        )
     if "id" in message and not isinstance(message["id"], int | str):
         raise CommandError("a message 'id' must be a number or a string")
     return message

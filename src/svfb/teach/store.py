@@ -97,19 +97,24 @@ class EventStore:
             self._db.execute("PRAGMA journal_mode=WAL")
             self._db.execute("PRAGMA synchronous=FULL")
             self._db.execute("PRAGMA foreign_keys=ON")
-            tables = {r[0] for r in self._db.execute("SELECT name FROM sqlite_master WHERE type='table'")}
+            tables = {
+                r[0] for r in self._db.execute("SELECT name FROM sqlite_master WHERE type='table'")
+            }
         except sqlite3.DatabaseError as error:
             raise StoreError(f"{self.path} is not a usable SQLite database ({error})") from None
         if existed and tables and "meta" not in tables:
             self._db.close()
-            raise StoreError(f"{self.path} is an SQLite database of something else, not a svfb teaching store")
+            raise StoreError(
+                f"{self.path} is an SQLite database of something else, not a svfb teaching store"
+            )
         try:
             if "meta" in tables:
                 self._check_meta()
             else:
                 # One script, one transaction: a store is created whole or not at all.
                 self._db.executescript(
-                    "BEGIN IMMEDIATE;" + _SCHEMA
+                    "BEGIN IMMEDIATE;"
+                    + _SCHEMA
                     + f"INSERT INTO meta VALUES ('application', '{APPLICATION}');"
                     + f"INSERT INTO meta VALUES ('schema_version', '{SCHEMA_VERSION}');"
                     + "COMMIT;"
@@ -122,7 +127,9 @@ class EventStore:
         meta = dict(self._db.execute("SELECT key, value FROM meta").fetchall())
         if meta.get("application") != APPLICATION:
             self._db.close()
-            raise StoreError(f"{self.path} is an SQLite database of something else, not a svfb teaching store")
+            raise StoreError(
+                f"{self.path} is an SQLite database of something else, not a svfb teaching store"
+            )
         if meta.get("schema_version") != str(SCHEMA_VERSION):
             self._db.close()
             raise StoreError(
@@ -158,7 +165,9 @@ class EventStore:
         with self._lock:
             try:
                 with self._transaction():
-                    cursor = self._db.execute("INSERT INTO sessions (created, settings) VALUES (?, ?)", (now, text))
+                    cursor = self._db.execute(
+                        "INSERT INTO sessions (created, settings) VALUES (?, ?)", (now, text)
+                    )
                     session = int(cursor.lastrowid)
                     self._db.execute(
                         "INSERT INTO events (session, seq, time, kind, payload) VALUES (?, 0, ?, ?, ?)",
@@ -177,7 +186,9 @@ class EventStore:
         with self._lock:
             try:
                 with self._transaction():
-                    row = self._db.execute("SELECT MAX(seq) FROM events WHERE session = ?", (session,)).fetchone()
+                    row = self._db.execute(
+                        "SELECT MAX(seq) FROM events WHERE session = ?", (session,)
+                    ).fetchone()
                     if row[0] is None:
                         raise StoreError(f"session {session} does not exist")
                     seq = int(row[0]) + 1
@@ -195,7 +206,8 @@ class EventStore:
         """Every event of ``session`` in order."""
         with self._lock:
             rows = self._db.execute(
-                "SELECT seq, time, kind, payload FROM events WHERE session = ? ORDER BY seq", (session,)
+                "SELECT seq, time, kind, payload FROM events WHERE session = ? ORDER BY seq",
+                (session,),
             ).fetchall()
         if not rows:
             raise StoreError(f"no session {session} in {self.path}")
@@ -203,7 +215,9 @@ class EventStore:
 
     def settings(self, session: int) -> dict[str, Any]:
         with self._lock:
-            row = self._db.execute("SELECT settings FROM sessions WHERE id = ?", (session,)).fetchone()
+            row = self._db.execute(
+                "SELECT settings FROM sessions WHERE id = ?", (session,)
+            ).fetchone()
         if row is None:
             raise StoreError(f"no session {session} in {self.path}")
         return json.loads(row[0])
@@ -220,7 +234,15 @@ class EventStore:
                 """
             ).fetchall()
         return [
-            SessionSummary(int(i), float(c), json.loads(s), int(n), int(steps or 0), int(trials or 0), float(last or c))
+            SessionSummary(
+                int(i),
+                float(c),
+                json.loads(s),
+                int(n),
+                int(steps or 0),
+                int(trials or 0),
+                float(last or c),
+            )
             for i, c, s, n, steps, trials, last in rows
         ]
 
