@@ -156,8 +156,10 @@ def main(argv: list[str]) -> int:
         for name, learner in learners.items():
             bar = progress.add_task(f"{name}: simulating runs (first use compiles the engine)", total=flags.runs)
             experiment = Experiment(task, learner, n_trials=flags.trials)
+            # Chunks of about a twentieth of the runs let the bar move; runs do not depend on them.
             record = simulate(
-                experiment, flags.runs, seed=flags.seed, progress=lambda n, bar=bar: progress.advance(bar, n)
+                experiment, flags.runs, seed=flags.seed, chunk_size=min(64, max(4, -(-flags.runs // 20))),
+                progress=lambda n, bar=bar: progress.advance(bar, n),
             )
             metrics[name] = run_metrics(record, task.undesired)
     seconds = time.perf_counter() - started
