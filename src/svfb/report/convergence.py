@@ -61,12 +61,17 @@ def plot_convergence(
         if paper_max and model in paper_max:
             ax.axvline(paper_max[model], color=colour, ls=":", lw=1)
     ax.set_xscale("symlog", linthresh=10)
+    ax.set_xlim(0, grid[-1])
     ax.set_xlabel("steps n (cumulated over trials)")
     ax.set_ylabel("P(converged before n steps)")
     ax.set_ylim(0, 1.02)
     ax.set_title(title, fontsize=10)
     ax.grid(alpha=0.3)
-    ax.legend(loc="best")
+    handles, labels = ax.get_legend_handles_labels()
+    if paper_max:
+        handles.append(plt.Line2D([], [], color="grey", ls=":"))
+        labels.append("paper's maximum")
+    ax.legend(handles, labels, loc="best")
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path)

@@ -8,7 +8,8 @@ from pathlib import Path
 import numpy as np
 
 from svfb.metrics import summarize
-from svfb.report.figures import plot_convergence, plot_fig6
+from svfb.report.convergence import plot_convergence
+from svfb.report.figures import plot_fig6
 from svfb.report.paper_tables import (
     direction_checks,
     number,
