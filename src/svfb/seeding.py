@@ -18,7 +18,7 @@ _S30, _S27, _S31, _S11 = np.uint64(30), np.uint64(27), np.uint64(31), np.uint64(
 _TO_UNIT = 1.0 / 9007199254740992.0  # 2**-53
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, forceinline=True)
 def uniform(stream: np.ndarray) -> float:
     """Advance a splitmix64 stream (``uint64[1]``) and return a float in [0, 1)."""
     z = stream[0] + _GOLDEN
@@ -29,7 +29,7 @@ def uniform(stream: np.ndarray) -> float:
     return float(z >> _S11) * _TO_UNIT
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, forceinline=True)
 def below(stream: np.ndarray, n: int) -> int:
     """A uniform integer in ``[0, n)``."""
     return min(int(uniform(stream) * n), n - 1)

@@ -167,17 +167,23 @@ def new_teacher_state(signal_of: np.ndarray, n_states: int) -> TeacherState:
     )
 
 
-@njit(cache=True, nogil=True)
-def _means(teacher: TeacherState, signal: int, action: int) -> bool:
-    for k in range(teacher.signal_of.shape[1]):
-        if teacher.signal_of[action, k] == signal:
-            return True
-    return False
+@njit(cache=True, nogil=True, forceinline=True)
+def _means(signal_of: np.ndarray, signal: int, action: int) -> bool:
+    found = False
+    for k in range(signal_of.shape[1]):
+        found = found or signal_of[action, k] == signal
+    return found
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, forceinline=True)
 def guidance_signal(
-    params: TeacherParams, teacher: TeacherState, s: int, recalled: int, intended: int, stream
+    params: TeacherParams,
+    signal_of: np.ndarray,
+    guided_for: np.ndarray,
+    s: int,
+    recalled: int,
+    intended: int,
+    stream: np.ndarray,
 ) -> int:
     """The guidance signal for state ``s`` (-1 for none), given what the robot recalls for it.
 
@@ -185,61 +191,80 @@ def guidance_signal(
     intended action for it has changed since (the task changed): the teacher re-guides
     only what it knows the robot must relearn.
     """
-    new_to_teacher = teacher.guided_for[s] != intended
-    teacher.guided_for[s] = intended
+    # Every array is read and written outside branches, and the teacher's arrays come as
+    # separate arguments rather than as the TeacherState tuple: numba cannot prune the
+    # reference counting of an array used only inside a branch, and in this step loop
+    # that would cost more than all the learning.
+    n_actions = signal_of.shape[0]
+    synonyms = signal_of.shape[1]
+    new_to_teacher = guided_for[s] != intended
+    guided_for[s] = intended
+    recalled_means_intended = _means(signal_of, recalled, intended)  # False for -1
     if params.guidance == 1:
         due = new_to_teacher
     elif params.guidance == 2:
-        due = recalled < 0 or not _means(teacher, recalled, intended)
+        due = recalled < 0 or not recalled_means_intended
     else:
         due = False
-    if not due:
-        return -1
-    if params.missing_guidance > 0.0 and uniform(stream) < params.missing_guidance:
-        return -1
+    if due and params.missing_guidance > 0.0 and uniform(stream) < params.missing_guidance:
+        due = False
     action = intended
-    n_actions = teacher.signal_of.shape[0]
-    if params.wrong_guidance > 0.0 and uniform(stream) < params.wrong_guidance:
-        action = below(stream, n_actions - 1)
-        if action >= intended:
-            action += 1
-    synonyms = teacher.signal_of.shape[1]
-    k = below(stream, synonyms) if synonyms > 1 else 0
-    return teacher.signal_of[action, k]
+    k = 0
+    if due:
+        if params.wrong_guidance > 0.0 and uniform(stream) < params.wrong_guidance:
+            action = below(stream, n_actions - 1)
+            if action >= intended:
+                action += 1
+        if synonyms > 1:
+            k = below(stream, synonyms)
+    signal = signal_of[action, k]
+    return signal if due else -1
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, forceinline=True)
 def feedback_signal(
-    params: TeacherParams, teacher: TeacherState, s: int, action: int, intended: int, trial: int, stream
+    params: TeacherParams,
+    punished: np.ndarray,
+    pending: np.ndarray,
+    clock: np.ndarray,
+    s: int,
+    action: int,
+    intended: int,
+    trial: int,
+    stream: np.ndarray,
 ) -> tuple[bool, float]:
     """The feedback on ``action`` in state ``s``: (given, +1 or -1).
 
     A late teacher returns the feedback it meant for the action ``late_feedback`` steps ago.
     """
-    if not params.gives_feedback:
-        return False, 0.0
-    given = True
+    given = params.gives_feedback
     value = 1.0 if action == intended else -1.0
     give_rate = 1.0 - params.missing_feedback
     if params.feedback_decay < 1.0:
         give_rate *= params.feedback_decay**trial
-    if give_rate < 1.0 and uniform(stream) >= give_rate:
+    if given and give_rate < 1.0 and uniform(stream) >= give_rate:
         given = False
-    if params.punish_first_correct and action == intended and not teacher.punished[s]:
-        teacher.punished[s] = True
-        if given:
-            value = -1.0
+    # Arrays are read and written outside branches: see guidance_signal.
+    first_correct = params.punish_first_correct and action == intended and not punished[s]
+    punished[s] = punished[s] or first_correct
+    if first_correct and given:
+        value = -1.0
     if given and params.wrong_feedback > 0.0 and uniform(stream) < params.wrong_feedback:
         value = -value
+    if not params.gives_feedback:
+        value = 0.0
     delay = params.late_feedback
-    if delay > 0:
-        slot = teacher.clock[0] % delay
-        teacher.clock[0] += 1
-        landed, landed_value = teacher.pending[slot, 0] > 0.5, teacher.pending[slot, 1]
-        teacher.pending[slot, 0] = 1.0 if given else 0.0
-        teacher.pending[slot, 1] = value
-        return landed, landed_value
-    return given, value
+    # With no delay the queue is not used: slot 0 is written and never read.
+    slot = clock[0] % delay if delay > 0 else 0
+    clock[0] += 1
+    landed = pending[slot, 0] > 0.5
+    landed_value = pending[slot, 1]
+    pending[slot, 0] = 1.0 if given else 0.0
+    pending[slot, 1] = value
+    if delay == 0:
+        landed = given
+        landed_value = value
+    return landed, landed_value
 
 
 def plan_intended_actions(task: FiniteTask, discount: float = 0.99, tolerance: float = 1e-9) -> np.ndarray:

@@ -57,7 +57,7 @@ def new_learner_state(
     )
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, forceinline=True)
 def argmax_random_ties(values: np.ndarray, stream: np.ndarray) -> int:
     """Index of the largest value; ties are broken uniformly at random (one draw, only on ties)."""
     best = values[0]
@@ -71,30 +71,31 @@ def argmax_random_ties(values: np.ndarray, stream: np.ndarray) -> int:
             choice = i
         elif v == best:
             count += 1
-    if count == 1:
-        return choice
-    k = below(stream, count)
-    for i in range(values.shape[0]):
-        if values[i] == best:
-            if k == 0:
-                return i
-            k -= 1
+    if count > 1:
+        # One exit and no early return: see svfb.learners.svfb.perceive on reference counting.
+        k = below(stream, count)
+        for i in range(values.shape[0]):
+            if values[i] == best:
+                if k == 0:
+                    choice = i
+                k -= 1
     return choice
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, forceinline=True)
 def epsilon_greedy(values: np.ndarray, state: LearnerState, decay: float, stream: np.ndarray) -> int:
     """ε-greedy choice, then ε is lowered by ``decay`` (never below 0)."""
-    epsilon = state.scalars[EPSILON]
+    scalars = state.scalars
+    epsilon = scalars[EPSILON]
     if epsilon > 0.0 and uniform(stream) < epsilon:
         action = below(stream, values.shape[0])
     else:
         action = argmax_random_ties(values, stream)
-    state.scalars[EPSILON] = max(0.0, epsilon - decay)
+    scalars[EPSILON] = max(0.0, epsilon - decay)
     return action
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, forceinline=True)
 def max_value(values: np.ndarray) -> float:
     best = values[0]
     for i in range(1, values.shape[0]):

@@ -19,7 +19,7 @@ def register(params_type: type, perceive, choose, learn) -> None:
     _REGISTRY[params_type] = (perceive, choose, learn)
 
 
-def _functions(params_type: type) -> tuple:
+def functions_of(params_type: type) -> tuple:
     try:
         return _REGISTRY[params_type]
     except KeyError:
@@ -28,31 +28,31 @@ def _functions(params_type: type) -> tuple:
 
 def perceive(params, state, s, guidance):
     """Before acting: take the guidance signal (-1 for none); return the recalled signal (-1 for none)."""
-    return _functions(type(params))[0](params, state, s, guidance)
+    return functions_of(type(params))[0](params, state, s, guidance)
 
 
 def choose(params, state, s, stream):
     """Pick the action for perceived state ``s``."""
-    return _functions(type(params))[1](params, state, s, stream)
+    return functions_of(type(params))[1](params, state, s, stream)
 
 
 def learn(params, state, s, g, a, r, has_reward, s_next, terminal):
     """After acting: learn from the reward (feedback or goal-based) of action ``a`` in ``s``."""
-    return _functions(type(params))[2](params, state, s, g, a, r, has_reward, s_next, terminal)
+    return functions_of(type(params))[2](params, state, s, g, a, r, has_reward, s_next, terminal)
 
 
 # The overloads compile each learner's own Python function as the implementation, so the
 # engine calls the learner directly, with no wrapper in between.
-@overload(perceive)
+@overload(perceive, jit_options={"forceinline": True})
 def _perceive_compiled(params, state, s, guidance):
-    return _functions(params.instance_class)[0].py_func
+    return functions_of(params.instance_class)[0].py_func
 
 
-@overload(choose)
+@overload(choose, jit_options={"forceinline": True})
 def _choose_compiled(params, state, s, stream):
-    return _functions(params.instance_class)[1].py_func
+    return functions_of(params.instance_class)[1].py_func
 
 
-@overload(learn)
+@overload(learn, jit_options={"forceinline": True})
 def _learn_compiled(params, state, s, g, a, r, has_reward, s_next, terminal):
-    return _functions(params.instance_class)[2].py_func
+    return functions_of(params.instance_class)[2].py_func

@@ -45,5 +45,6 @@ def choose(params, state, s, stream):
 
 @njit(cache=True, nogil=True)
 def learn(params, state, s, g, a, r, has_reward, s_next, terminal):
+    task = state.task_values  # bound before any branch: see svfb.perceive
     if has_reward:
-        state.task_values[s, a] += params.alpha * (r - state.task_values[s, a])
+        task[s, a] += params.alpha * (r - task[s, a])

@@ -49,5 +49,6 @@ def choose(params, state, s, stream):
 
 @njit(cache=True, nogil=True)
 def learn(params, state, s, g, a, r, has_reward, s_next, terminal):
-    future = 0.0 if terminal else max_value(state.task_values[s_next])
-    state.task_values[s, a] += params.alpha * (r + params.gamma * future - state.task_values[s, a])
+    task = state.task_values  # bound before any branch: see svfb.perceive
+    future = 0.0 if terminal else max_value(task[s_next])
+    task[s, a] += params.alpha * (r + params.gamma * future - task[s, a])

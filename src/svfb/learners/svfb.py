@@ -38,11 +38,15 @@ class SVFBConfig(LearnerConfig):
 @njit(cache=True, nogil=True)
 def perceive(params, state, s, guidance):
     """Lines 2-8: take the signal (if any), recall the state's signal, transfer its values."""
+    # Arrays are bound before any branch: numba cannot prune the reference counting of
+    # an array bound inside one, which costs about 20 times this whole function.
+    task = state.task_values
+    teaching = state.teaching_values
+    alpha = params.alpha
     if guidance >= 0:
         update_contingency(state, s, guidance)
     g = get_contingency(state, s)
     if g >= 0:
-        task, teaching, alpha = state.task_values, state.teaching_values, params.alpha
         for a in range(task.shape[1]):
             task[s, a] += alpha * (teaching[g, a] - task[s, a])
     return g
@@ -57,9 +61,10 @@ def choose(params, state, s, stream):
 @njit(cache=True, nogil=True)
 def learn(params, state, s, g, a, r, has_reward, s_next, terminal):
     """Lines 10-14: the feedback updates the Task Model and, with a signal, the Teaching Model."""
-    if not has_reward:
-        return
+    task = state.task_values  # bound before any branch: see perceive
+    teaching = state.teaching_values
     alpha = params.alpha
-    state.task_values[s, a] += alpha * (r - state.task_values[s, a])
-    if g >= 0:
-        state.teaching_values[g, a] += alpha * (r - state.teaching_values[g, a])
+    if has_reward:
+        task[s, a] += alpha * (r - task[s, a])
+        if g >= 0:
+            teaching[g, a] += alpha * (r - teaching[g, a])

@@ -57,8 +57,10 @@ def choose(params, state, s, stream):
 
 @njit(cache=True, nogil=True)
 def learn(params, state, s, g, a, r, has_reward, s_next, terminal):
-    alpha, gamma = params.alpha, params.gamma
-    task, teaching = state.task_values, state.teaching_values
+    alpha = params.alpha
+    gamma = params.gamma
+    task = state.task_values  # bound before any branch: see svfb.perceive
+    teaching = state.teaching_values
     future = 0.0 if terminal else max_value(task[s_next])
     task[s, a] += alpha * (r + gamma * future - task[s, a])
     if g >= 0:
