@@ -51,8 +51,7 @@ def test_advise_combines_feedback_labels_and_advice_by_consistency():
     for a, r in [(0, 1.0), (0, 1.0), (1, -1.0)]:
         advise.learn(params, state, 0, -1, a, r, True, 0, False)
     np.testing.assert_array_equal(state.task_values[0], [2.0, -1.0, 0.0])
-    scores = np.zeros(3)
-    advise.action_probabilities(params, state, 0, scores)
+    scores = np.array([advise.action_probability(params, state, 0, a) for a in range(3)])
     # C^Δ/(C^Δ+(1-C)^Δ): Δ=2 → .64/.68, Δ=-1 → .2, Δ=0 → .5; no advice yet: × 0.5 each.
     np.testing.assert_allclose(scores, [0.941176 * 0.5, 0.2 * 0.5, 0.5 * 0.5], atol=1e-6)
     # Advice "action 2" (C_g = 0.9): action 2 scores 0.5 × 0.9 = 0.45, still below 0.4706.
@@ -63,7 +62,7 @@ def test_advise_combines_feedback_labels_and_advice_by_consistency():
     assert advise.choose(params, state, 0, STREAM) == 2
     # With C_g = 0.8 the advice would only tie (0.4 = 0.4): consistency decides.
     tied = make_learner("advise-guided", consistency=0.8, advice_consistency=0.8).params()
-    advise.action_probabilities(tied, state, 0, scores)
+    scores = np.array([advise.action_probability(tied, state, 0, a) for a in range(3)])
     assert scores[0] == pytest.approx(scores[2])
 
 

@@ -34,3 +34,19 @@ def configure_cache() -> None:
 def _cache_root() -> Path:
     base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
     return Path(base) / "svfb" / "numba"
+
+
+def step_function(function):
+    """Compile ``function`` as code the engine runs at every step.
+
+    Such code is inlined into the engine (``forceinline``) and compiled without reference
+    counting (``_nrt=False``): it never allocates, and the atomic reference counts numba
+    would otherwise put around every array argument cost more than the step's work.
+    """
+    from numba import njit
+
+    return njit(cache=True, nogil=True, forceinline=True, _nrt=False)(function)
+
+
+STEP_FUNCTION_OPTIONS = {"forceinline": True, "_nrt": False}
+"""The same options, for the compiled overloads of :mod:`svfb.learners.dispatch`."""

@@ -9,7 +9,8 @@ whatever thread a run lands on.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from svfb.compiled import step_function
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _MIX1 = np.uint64(0xBF58476D1CE4E5B9)
@@ -18,7 +19,7 @@ _S30, _S27, _S31, _S11 = np.uint64(30), np.uint64(27), np.uint64(31), np.uint64(
 _TO_UNIT = 1.0 / 9007199254740992.0  # 2**-53
 
 
-@njit(cache=True, nogil=True, forceinline=True)
+@step_function
 def uniform(stream: np.ndarray) -> float:
     """Advance a splitmix64 stream (``uint64[1]``) and return a float in [0, 1)."""
     z = stream[0] + _GOLDEN
@@ -29,7 +30,7 @@ def uniform(stream: np.ndarray) -> float:
     return float(z >> _S11) * _TO_UNIT
 
 
-@njit(cache=True, nogil=True, forceinline=True)
+@step_function
 def below(stream: np.ndarray, n: int) -> int:
     """A uniform integer in ``[0, n)``."""
     return min(int(uniform(stream) * n), n - 1)

@@ -14,6 +14,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from svfb.compiled import step_function
 from svfb.seeding import below, uniform
 from svfb.tasks.finite import FiniteTask
 
@@ -167,7 +168,7 @@ def new_teacher_state(signal_of: np.ndarray, n_states: int) -> TeacherState:
     )
 
 
-@njit(cache=True, nogil=True, forceinline=True)
+@step_function
 def _means(signal_of: np.ndarray, signal: int, action: int) -> bool:
     found = False
     for k in range(signal_of.shape[1]):
@@ -175,7 +176,7 @@ def _means(signal_of: np.ndarray, signal: int, action: int) -> bool:
     return found
 
 
-@njit(cache=True, nogil=True, forceinline=True)
+@step_function
 def guidance_signal(
     params: TeacherParams,
     signal_of: np.ndarray,
@@ -221,7 +222,7 @@ def guidance_signal(
     return signal if due else -1
 
 
-@njit(cache=True, nogil=True, forceinline=True)
+@step_function
 def feedback_signal(
     params: TeacherParams,
     punished: np.ndarray,

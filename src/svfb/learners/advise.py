@@ -26,10 +26,11 @@ import math
 from dataclasses import dataclass
 from typing import ClassVar, NamedTuple
 
-from numba import njit
 
-from svfb.learners.base import LearnerConfig, LearnerState, argmax_random_ties
+from svfb.compiled import step_function
+from svfb.learners.base import LearnerConfig, LearnerState
 from svfb.learners.contingency import get_contingency, update_contingency
+from svfb.seeding import below
 
 
 class AdviseParams(NamedTuple):
@@ -63,14 +64,14 @@ class AdviseGuidedConfig(AdviseConfig):
     told_signal_meanings: ClassVar[bool] = True
 
 
-@njit(cache=True, nogil=True)
+@step_function
 def optimal_probability(consistency, delta):
     """``C^Δ / (C^Δ + (1-C)^Δ)`` in logistic form, finite for C = 1 and large |Δ|."""
     c = min(max(consistency, 1e-12), 1.0 - 1e-12)
     return 1.0 / (1.0 + math.exp(-delta * math.log(c / (1.0 - c))))
 
 
-@njit(cache=True, nogil=True)
+@step_function
 def perceive(params, state, s, guidance):
     """A guidance signal with a known meaning is one advice label on its action in ``s``."""
     if guidance >= 0:
@@ -81,23 +82,41 @@ def perceive(params, state, s, guidance):
     return get_contingency(state, s)
 
 
-@njit(cache=True, nogil=True)
-def action_probabilities(params, state, s, out):
-    """The probability that each action is optimal in ``s``, feedback and advice combined."""
-    for a in range(out.shape[0]):
-        out[a] = optimal_probability(params.consistency, state.task_values[s, a]) * optimal_probability(
-            params.advice_consistency, state.auxiliary[s, a]
-        )
+@step_function
+def action_probability(params, state, s, a):
+    """The probability that action ``a`` is optimal in ``s``, feedback and advice combined."""
+    return optimal_probability(params.consistency, state.task_values[s, a]) * optimal_probability(
+        params.advice_consistency, state.auxiliary[s, a]
+    )
 
 
-@njit(cache=True, nogil=True)
+@step_function
 def choose(params, state, s, stream):
-    scores = state.task_values[s].copy()
-    action_probabilities(params, state, s, scores)
-    return argmax_random_ties(scores, stream)
+    """The most probably optimal action, ties broken at random as ``argmax_random_ties`` does.
+
+    Written without a scratch array: per-step code must not allocate (see svfb.compiled).
+    """
+    n_actions = state.task_values.shape[1]
+    best = -1.0
+    count = 0
+    for a in range(n_actions):
+        p = action_probability(params, state, s, a)
+        if p > best:
+            best = p
+            count = 1
+        elif p == best:
+            count += 1
+    k = below(stream, count) if count > 1 else 0
+    choice = 0
+    for a in range(n_actions):
+        if action_probability(params, state, s, a) == best:
+            if k == 0:
+                choice = a
+            k -= 1
+    return choice
 
 
-@njit(cache=True, nogil=True)
+@step_function
 def learn(params, state, s, g, a, r, has_reward, s_next, terminal):
     """A feedback is a label: +1 to ``Δ(s,a)`` if positive, -1 if negative."""
     if has_reward:

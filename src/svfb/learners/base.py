@@ -12,6 +12,7 @@ from typing import ClassVar, NamedTuple
 import numpy as np
 from numba import njit
 
+from svfb.compiled import step_function
 from svfb.seeding import below, uniform
 
 
@@ -57,7 +58,7 @@ def new_learner_state(
     )
 
 
-@njit(cache=True, nogil=True, forceinline=True)
+@step_function
 def argmax_random_ties(values: np.ndarray, stream: np.ndarray) -> int:
     """Index of the largest value; ties are broken uniformly at random (one draw, only on ties)."""
     best = values[0]
@@ -82,7 +83,7 @@ def argmax_random_ties(values: np.ndarray, stream: np.ndarray) -> int:
     return choice
 
 
-@njit(cache=True, nogil=True, forceinline=True)
+@step_function
 def epsilon_greedy(values: np.ndarray, state: LearnerState, decay: float, stream: np.ndarray) -> int:
     """ε-greedy choice, then ε is lowered by ``decay`` (never below 0)."""
     scalars = state.scalars
@@ -95,7 +96,7 @@ def epsilon_greedy(values: np.ndarray, state: LearnerState, decay: float, stream
     return action
 
 
-@njit(cache=True, nogil=True, forceinline=True)
+@step_function
 def max_value(values: np.ndarray) -> float:
     best = values[0]
     for i in range(1, values.shape[0]):

@@ -16,8 +16,8 @@ import math
 from dataclasses import dataclass
 from typing import ClassVar, NamedTuple
 
-from numba import njit
 
+from svfb.compiled import step_function
 from svfb.learners.base import LearnerConfig, LearnerState
 from svfb.seeding import uniform
 
@@ -41,45 +41,51 @@ class CoachConfig(LearnerConfig):
     """Every preference starts at 0: a uniform policy."""
 
 
-@njit(cache=True, nogil=True)
-def policy(preferences, out):
-    """Softmax of ``preferences`` into ``out``."""
+@step_function
+def softmax_normaliser(preferences):
+    """(max, sum of exp(p - max)) of ``preferences``: the policy is exp(p - max) / sum.
+
+    The policy is never stored: per-step code must not allocate (see svfb.compiled).
+    """
     top = preferences[0]
     for i in range(1, preferences.shape[0]):
         top = max(top, preferences[i])
     total = 0.0
     for i in range(preferences.shape[0]):
-        out[i] = math.exp(preferences[i] - top)
-        total += out[i]
-    for i in range(preferences.shape[0]):
-        out[i] /= total
+        total += math.exp(preferences[i] - top)
+    return top, total
 
 
-@njit(cache=True, nogil=True)
+@step_function
 def perceive(params, state, s, guidance):
     return -1
 
 
-@njit(cache=True, nogil=True)
+@step_function
 def choose(params, state, s, stream):
-    probabilities = state.task_values[s].copy()
-    policy(state.task_values[s], probabilities)
-    u = uniform(stream)
-    cumulative = 0.0
-    for a in range(probabilities.shape[0] - 1):
-        cumulative += probabilities[a]
-        if u < cumulative:
-            return a
-    return probabilities.shape[0] - 1
-
-
-@njit(cache=True, nogil=True)
-def learn(params, state, s, g, a, r, has_reward, s_next, terminal):
-    if not has_reward:
-        return
+    """An action drawn from the softmax policy."""
     row = state.task_values[s]
-    probabilities = row.copy()
-    policy(row, probabilities)
-    for b in range(row.shape[0]):
-        indicator = 1.0 if b == a else 0.0
-        row[b] += params.alpha * r * (indicator - probabilities[b])
+    top, total = softmax_normaliser(row)
+    u = uniform(stream) * total
+    cumulative = 0.0
+    choice = row.shape[0] - 1
+    found = False
+    for a in range(row.shape[0] - 1):
+        cumulative += math.exp(row[a] - top)
+        if not found and u < cumulative:
+            choice = a
+            found = True
+    return choice
+
+
+@step_function
+def learn(params, state, s, g, a, r, has_reward, s_next, terminal):
+    """θ(s,·) += α f (1[a] - π(·|s)), the feedback f standing in for the advantage."""
+    row = state.task_values[s]
+    top, total = softmax_normaliser(row)
+    if has_reward:
+        for b in range(row.shape[0]):
+            # π(b|s) from the preferences before this update: row[b] changes only after.
+            probability = math.exp(row[b] - top) / total
+            indicator = 1.0 if b == a else 0.0
+            row[b] += params.alpha * r * (indicator - probability)

@@ -7,12 +7,12 @@ once (the robot protocol gives guidance again exactly when the recalled one is w
 
 from __future__ import annotations
 
-from numba import njit
 
+from svfb.compiled import step_function
 from svfb.learners.base import LearnerState
 
 
-@njit(cache=True, nogil=True, forceinline=True)
+@step_function
 def update_contingency(state: LearnerState, s: int, g: int) -> None:
     """Algorithm 1, line 4: count signal ``g`` in state ``s``."""
     counts = state.signal_counts
@@ -23,7 +23,7 @@ def update_contingency(state: LearnerState, s: int, g: int) -> None:
         state.recalled_signal[s] = g
 
 
-@njit(cache=True, nogil=True, forceinline=True)
+@step_function
 def get_contingency(state: LearnerState, s: int) -> int:
     """Algorithm 1, line 5: the most likely signal for ``s``, or -1 if none was ever given."""
     return state.recalled_signal[s]

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 from numba.extending import overload
 
+from svfb.compiled import STEP_FUNCTION_OPTIONS
+
 _REGISTRY: dict[type, tuple] = {}
 
 
@@ -43,16 +45,16 @@ def learn(params, state, s, g, a, r, has_reward, s_next, terminal):
 
 # The overloads compile each learner's own Python function as the implementation, so the
 # engine calls the learner directly, with no wrapper in between.
-@overload(perceive, jit_options={"forceinline": True})
+@overload(perceive, jit_options=STEP_FUNCTION_OPTIONS)
 def _perceive_compiled(params, state, s, guidance):
     return functions_of(params.instance_class)[0].py_func
 
 
-@overload(choose, jit_options={"forceinline": True})
+@overload(choose, jit_options=STEP_FUNCTION_OPTIONS)
 def _choose_compiled(params, state, s, stream):
     return functions_of(params.instance_class)[1].py_func
 
 
-@overload(learn, jit_options={"forceinline": True})
+@overload(learn, jit_options=STEP_FUNCTION_OPTIONS)
 def _learn_compiled(params, state, s, g, a, r, has_reward, s_next, terminal):
     return functions_of(params.instance_class)[2].py_func

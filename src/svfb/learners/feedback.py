@@ -9,8 +9,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar, NamedTuple
 
-from numba import njit
 
+from svfb.compiled import step_function
 from svfb.learners.base import LearnerConfig, LearnerState, argmax_random_ties
 
 
@@ -33,17 +33,17 @@ class FeedbackConfig(LearnerConfig):
     """Value every Q-value starts at."""
 
 
-@njit(cache=True, nogil=True)
+@step_function
 def perceive(params, state, s, guidance):
     return -1
 
 
-@njit(cache=True, nogil=True)
+@step_function
 def choose(params, state, s, stream):
     return argmax_random_ties(state.task_values[s], stream)
 
 
-@njit(cache=True, nogil=True)
+@step_function
 def learn(params, state, s, g, a, r, has_reward, s_next, terminal):
     task = state.task_values  # bound before any branch: see svfb.perceive
     if has_reward:

@@ -14,8 +14,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar, NamedTuple
 
-from numba import njit
 
+from svfb.compiled import step_function
 from svfb.learners.base import LearnerConfig, LearnerState, argmax_random_ties, max_value
 from svfb.learners.contingency import get_contingency, update_contingency
 
@@ -41,14 +41,14 @@ class PreprogrammedConfig(LearnerConfig):
     """Value every Q-value starts at."""
 
 
-@njit(cache=True, nogil=True)
+@step_function
 def perceive(params, state, s, guidance):
     if guidance >= 0:
         update_contingency(state, s, guidance)
     return get_contingency(state, s)
 
 
-@njit(cache=True, nogil=True)
+@step_function
 def choose(params, state, s, stream):
     """The guided action while no other action is valued above it; else greedy."""
     values = state.task_values[s]
@@ -60,7 +60,7 @@ def choose(params, state, s, stream):
     return argmax_random_ties(values, stream)
 
 
-@njit(cache=True, nogil=True)
+@step_function
 def learn(params, state, s, g, a, r, has_reward, s_next, terminal):
     if has_reward:
         state.task_values[s, a] += params.alpha * (r - state.task_values[s, a])

@@ -5,8 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar, NamedTuple
 
-from numba import njit
 
+from svfb.compiled import step_function
 from svfb.learners.base import LearnerConfig, LearnerState, epsilon_greedy, max_value
 
 
@@ -37,17 +37,17 @@ class QLearningConfig(LearnerConfig):
     """Value every Q-value starts at."""
 
 
-@njit(cache=True, nogil=True)
+@step_function
 def perceive(params, state, s, guidance):
     return -1
 
 
-@njit(cache=True, nogil=True)
+@step_function
 def choose(params, state, s, stream):
     return epsilon_greedy(state.task_values[s], state, params.epsilon_decay, stream)
 
 
-@njit(cache=True, nogil=True)
+@step_function
 def learn(params, state, s, g, a, r, has_reward, s_next, terminal):
     task = state.task_values  # bound before any branch: see svfb.perceive
     future = 0.0 if terminal else max_value(task[s_next])

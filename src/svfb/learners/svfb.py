@@ -9,8 +9,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar, NamedTuple
 
-from numba import njit
 
+from svfb.compiled import step_function
 from svfb.learners.base import LearnerConfig, LearnerState, argmax_random_ties
 from svfb.learners.contingency import get_contingency, update_contingency
 
@@ -35,7 +35,7 @@ class SVFBConfig(LearnerConfig):
     """Value every Q-value starts at."""
 
 
-@njit(cache=True, nogil=True)
+@step_function
 def perceive(params, state, s, guidance):
     """Lines 2-8: take the signal (if any), recall the state's signal, transfer its values."""
     # Arrays are bound before any branch: numba cannot prune the reference counting of
@@ -52,13 +52,13 @@ def perceive(params, state, s, guidance):
     return g
 
 
-@njit(cache=True, nogil=True)
+@step_function
 def choose(params, state, s, stream):
     """Line 9: greedy on the Task Model."""
     return argmax_random_ties(state.task_values[s], stream)
 
 
-@njit(cache=True, nogil=True)
+@step_function
 def learn(params, state, s, g, a, r, has_reward, s_next, terminal):
     """Lines 10-14: the feedback updates the Task Model and, with a signal, the Teaching Model."""
     task = state.task_values  # bound before any branch: see perceive

@@ -11,8 +11,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar, NamedTuple
 
-from numba import njit
 
+from svfb.compiled import step_function
 from svfb.learners.base import LearnerConfig, LearnerState, epsilon_greedy, max_value
 from svfb.learners import svfb
 from svfb.learners.contingency import get_contingency
@@ -50,12 +50,12 @@ class SVRLConfig(LearnerConfig):
 perceive = svfb.perceive
 
 
-@njit(cache=True, nogil=True)
+@step_function
 def choose(params, state, s, stream):
     return epsilon_greedy(state.task_values[s], state, params.epsilon_decay, stream)
 
 
-@njit(cache=True, nogil=True)
+@step_function
 def learn(params, state, s, g, a, r, has_reward, s_next, terminal):
     alpha = params.alpha
     gamma = params.gamma
