@@ -5,10 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from svfb.engine import SUCCEEDED, Experiment, deal_runs, simulate
+from svfb.engine import SUCCEEDED, Experiment, deal_runs, run_stream, simulate
 from svfb.learners import make_learner
-from svfb.seeding import run_seed_sequences, stream_from
 from svfb.session import InteractiveRun, Phase, SessionError
+from svfb.tasks.sorting import make_sorting_task
+from svfb.teacher import TeacherConfig
 
 
 @pytest.mark.parametrize("name", ["svfb", "fb"])
@@ -76,7 +77,8 @@ def test_sessions_with_the_same_seed_and_signals_are_identical(large_picture_tas
 
 
 def test_seed_streams_are_reproducible():
-    a = stream_from(run_seed_sequences(3, 1)[0])
-    b = stream_from(run_seed_sequences(3, 1)[0])
+    a, b = run_stream(3), run_stream(3)
     assert a[0] == b[0] and a.dtype == np.uint64
+    setup = deal_runs(make_sorting_task(), TeacherConfig(), 5, 1, 3)
+    assert run_stream(3, 4)[0] == setup.streams[4]  # run 4 alone has run 4's stream
     assert SUCCEEDED == 1

@@ -21,7 +21,7 @@ from numba import njit
 
 from svfb.learners import dispatch
 from svfb.learners.base import LearnerConfig, new_learner_state
-from svfb.seeding import run_seed_sequences, uniform
+from svfb.seeding import counter_words, mix64, run_keys, to_unit, uniform
 from svfb.tasks.finite import FiniteTask
 from svfb.teacher import (
     TeacherConfig,
@@ -88,6 +88,15 @@ class RunSetup:
     signal_tables: np.ndarray  # int32 [R, A, synonyms]: the teacher's signals for each action
 
 
+_SETUP_DRAWS = 4  # streams, start states, signal permutations, action orders
+
+
+def run_stream(seed: int, run: int = 0) -> np.ndarray:
+    """The in-engine random stream (``uint64[1]``) of run ``run`` of ``seed``."""
+    keys = run_keys(seed, run + 1, _SETUP_DRAWS)[0]
+    return mix64(keys[run : run + 1]).copy()
+
+
 def deal_runs(
     task: FiniteTask,
     teacher: TeacherConfig,
@@ -102,21 +111,19 @@ def deal_runs(
         starts: an optional ``[R, T]`` (or ``[T]``, shared by all runs) schedule of start
             world states that replaces the task's start distribution.
     """
-    sequences = run_seed_sequences(seed, n_runs)
-    streams = np.empty(n_runs, np.uint64)
-    tables = np.empty((n_runs, task.n_actions, 1 if teacher.shared_signal else teacher.synonyms), np.int32)
-    drawn = np.empty((n_runs, n_trials), np.int32)
-    for i, sequence in enumerate(sequences):
-        # Word 2 of the state seeds the engine stream; the Generator uses the sequence itself.
-        streams[i] = sequence.generate_state(3, np.uint64)[2]
-        rng = np.random.default_rng(sequence)
-        tables[i] = teacher.signal_table(task.n_actions, rng)
-        if starts is None:
-            drawn[i] = task.sample_starts(rng, (n_trials,))
-    if starts is not None:
+    # Counter-based draws: every table below is a function of (seed, run index) only.
+    stream_keys, start_keys, signal_keys, action_keys = run_keys(seed, n_runs, _SETUP_DRAWS)
+    streams = mix64(stream_keys)
+    n_signals = teacher.n_signals(task.n_actions)
+    permutations = np.argsort(counter_words(signal_keys, n_signals), axis=1, kind="stable")
+    action_orders = np.argsort(counter_words(action_keys, task.n_actions), axis=1, kind="stable")
+    tables = teacher.signal_tables(task.n_actions, permutations, action_orders)
+    if starts is None:
+        drawn = task.starts_from_uniforms(to_unit(counter_words(start_keys, n_trials)))
+    else:
         starts = np.asarray(starts, np.int32)
         drawn = np.broadcast_to(starts, (n_runs, n_trials)).copy()
-        if drawn.min() < 0 or drawn.max() >= task.n_worlds:
+        if drawn.size and (drawn.min() < 0 or drawn.max() >= task.n_worlds):
             raise ValueError("start schedule holds a world state out of range")
     return RunSetup(streams, drawn, tables)
 
@@ -155,20 +162,29 @@ def _simulate_runs(
     out_outcome: np.ndarray,
     out_steps: np.ndarray,
     out_q_learned: np.ndarray,
-    out_overflow: np.ndarray,
-) -> None:
+) -> int:
+    """Runs ``first``.. laid end to end in the 1-D output buffers, until one does not fit.
+
+    Returns how many runs were completed; the steps of run ``first + i`` are
+    ``out_steps[i]`` long and follow those of the runs before it.
+    """
+    position = 0
     for run in range(first, last):
         row = run - first
         t, overflow, learned = _simulate_run(
             streams[run], starts[run], signal_tables[run], n_signals, next_world, cumulative, reward,
             terminal, success, observation, intended, switch_trial, time_limit, learner, initial_value,
-            initial_epsilon, told_meanings, uses_feedback, teacher_params, out_trial[row], out_state[row],
-            out_guidance[row], out_recalled[row], out_action[row], out_intended[row], out_feedback[row],
-            out_reward[row], out_outcome[row],
+            initial_epsilon, told_meanings, uses_feedback, teacher_params, out_trial[position:],
+            out_state[position:], out_guidance[position:], out_recalled[position:],
+            out_action[position:], out_intended[position:], out_feedback[position:],
+            out_reward[position:], out_outcome[position:],
         )
+        if overflow:
+            return row
         out_steps[row] = t
-        out_overflow[row] = overflow
         out_q_learned[row] = learned
+        position += t
+    return last - first
 
 
 @njit(cache=True, nogil=True)
@@ -314,7 +330,7 @@ def simulate(
     seed: int = 0,
     starts: np.ndarray | None = None,
     workers: int | None = None,
-    chunk_size: int = 64,
+    chunk_size: int | None = None,
     progress: Callable[[int], None] | None = None,
 ) -> StepRecord:
     """Simulate ``n_runs`` independent runs and return their step record.
@@ -325,7 +341,7 @@ def simulate(
         seed: the one seed every run's randomness comes from.
         starts: an optional start-state schedule (see :func:`deal_runs`).
         workers: threads to use (default: every core).
-        chunk_size: runs per unit of parallel work.
+        chunk_size: runs per unit of parallel work (default: chosen from ``n_runs``).
         progress: called with the number of runs just finished.
     """
     if n_runs < 1:
@@ -347,59 +363,70 @@ def simulate(
     teacher_params = experiment.teacher.params(learner.uses_feedback, learner.uses_guidance)
     max_steps = experiment.n_trials * task.time_limit
 
-    def run_chunk(first: int, last: int) -> list[dict[str, np.ndarray]]:
-        capacity = min(max_steps, experiment.n_trials * 8 + 512)
-        pending = list(range(first, last))
-        done: dict[int, dict[str, np.ndarray]] = {}
-        while pending:
-            # Runs are independent and seeded by index, so a run that outgrew its buffer
-            # is simply run again, alone, with a larger one.
-            lo, hi = pending[0], pending[-1] + 1
-            buffers = {f: np.zeros((hi - lo, capacity), _FIELD_DTYPES[f]) for f in STEP_FIELDS}
-            steps = np.zeros(hi - lo, np.int64)
-            learned = np.zeros(hi - lo, np.int32)
-            overflow = np.zeros(hi - lo, np.bool_)
-            _simulate_runs(
-                lo, hi, setup.streams, setup.starts, setup.signal_tables, experiment.n_signals,
+    # Each chunk's steps go end to end into flat buffers sized from what runs so far
+    # needed. When a run does not fit, the chunk goes on from that run in fresh buffers:
+    # runs are seeded by their index, so running one again gives the same steps.
+    steps_per_run = [min(max_steps, experiment.n_trials * 8 + 64)]
+
+    def run_chunk(first: int, last: int) -> _Chunk:
+        pieces: list[dict[str, np.ndarray]] = []
+        steps = np.zeros(last - first, np.int64)
+        learned = np.zeros(last - first, np.int32)
+        lo = first
+        size = steps_per_run[0] * (last - first)
+        while lo < last:
+            # Uninitialised: the engine writes every step it records, and only those are read.
+            buffers = {f: np.empty(size, _FIELD_DTYPES[f]) for f in STEP_FIELDS}
+            done = _simulate_runs(
+                lo, last, setup.streams, setup.starts, setup.signal_tables, experiment.n_signals,
                 tables["next_world"], tables["cumulative"], tables["reward"], tables["terminal"],
                 tables["success"], task.observation, intended, switch, task.time_limit,
-                learner.params(), learner.initial_value, learner.initial_epsilon, learner.told_signal_meanings, learner.uses_feedback,
-                teacher_params, buffers["trial"], buffers["state"], buffers["guidance"],
-                buffers["recalled"], buffers["action"], buffers["intended"], buffers["feedback"],
-                buffers["reward"], buffers["outcome"], steps, learned, overflow,
+                learner.params(), learner.initial_value, learner.initial_epsilon,
+                learner.told_signal_meanings, learner.uses_feedback, teacher_params,
+                buffers["trial"], buffers["state"], buffers["guidance"], buffers["recalled"],
+                buffers["action"], buffers["intended"], buffers["feedback"], buffers["reward"],
+                buffers["outcome"], steps[lo - first :], learned[lo - first :],
             )
-            retry = []
-            for run in pending:
-                row = run - lo
-                if overflow[row]:
-                    retry.append(run)
-                    continue
-                n = steps[row]
-                done[run] = {f: buffers[f][row, :n].copy() for f in STEP_FIELDS}
-                done[run]["q_values_learned"] = learned[row]
-            pending = retry
-            capacity = min(max_steps, capacity * 4)
+            used = int(steps[lo - first : lo - first + done].sum())
+            pieces.append({f: buffers[f][:used] for f in STEP_FIELDS})
+            lo += done
+            remaining = last - lo
+            # The rest at the rate seen so far; if not even one run fitted, four times
+            # the room, up to what the longest possible runs need.
+            size = size * 4 if done == 0 else steps_per_run[0] * remaining
+            size = min(size, max_steps * remaining)
+        steps_per_run[0] = min(max_steps, int(steps.max(initial=0) * 1.25) + 64)
+        fields = {f: np.concatenate([p[f] for p in pieces]) if len(pieces) > 1 else pieces[0][f]
+                  for f in STEP_FIELDS}
         if progress is not None:
             progress(last - first)
-        return [done[r] for r in range(first, last)]
+        return _Chunk(steps, learned, fields)
 
-    bounds = [(lo, min(lo + chunk_size, n_runs)) for lo in range(0, n_runs, chunk_size)]
     n_workers = workers or os.cpu_count() or 1
+    if chunk_size is None:
+        # Large enough to amortise the per-call overhead, small enough to keep every
+        # worker busy and the progress display moving.
+        chunk_size = max(8, min(256, -(-n_runs // (4 * n_workers))))
+    bounds = [(lo, min(lo + chunk_size, n_runs)) for lo in range(0, n_runs, chunk_size)]
     if n_workers == 1 or len(bounds) == 1:
         chunks = [run_chunk(lo, hi) for lo, hi in bounds]
     else:
         with ThreadPoolExecutor(max_workers=n_workers) as pool:
             chunks = list(pool.map(lambda b: run_chunk(*b), bounds))
-    runs = [run for chunk in chunks for run in chunk]
-    return _assemble(runs, experiment.n_trials)
+    return _assemble(chunks, experiment.n_trials)
 
 
-def _assemble(runs: Sequence[dict[str, np.ndarray]], n_trials: int) -> StepRecord:
-    lengths = np.array([len(r["state"]) for r in runs], np.int64)
-    offsets = np.zeros(len(runs) + 1, np.int64)
+@dataclass(frozen=True)
+class _Chunk:
+    steps: np.ndarray
+    learned: np.ndarray
+    fields: dict[str, np.ndarray]
+
+
+def _assemble(chunks: Sequence[_Chunk], n_trials: int) -> StepRecord:
+    lengths = np.concatenate([c.steps for c in chunks]) if chunks else np.zeros(0, np.int64)
+    offsets = np.zeros(len(lengths) + 1, np.int64)
     np.cumsum(lengths, out=offsets[1:])
-    fields = {
-        f: np.concatenate([r[f] for r in runs]) if runs else np.zeros(0, _FIELD_DTYPES[f]) for f in STEP_FIELDS
-    }
-    learned = np.array([r["q_values_learned"] for r in runs], np.int32)
+    fields = {f: np.concatenate([c.fields[f] for c in chunks]) for f in STEP_FIELDS}
+    learned = np.concatenate([c.learned for c in chunks]).astype(np.int32)
     return StepRecord(run_offsets=offsets, q_values_learned=learned, n_trials=n_trials, **fields)

@@ -36,13 +36,36 @@ def below(stream: np.ndarray, n: int) -> int:
     return min(int(uniform(stream) * n), n - 1)
 
 
-def run_seed_sequences(seed: int, n_runs: int) -> list[np.random.SeedSequence]:
-    """Independent seed sequences, one per run; run ``i`` is the same whatever ``n_runs`` is."""
+def mix64(x: np.ndarray) -> np.ndarray:
+    """splitmix64's output function on uint64 words, vectorized (it wraps modulo 2**64)."""
+    z = np.asarray(x, np.uint64)
+    with np.errstate(over="ignore"):
+        z = (z ^ (z >> _S30)) * _MIX1
+        z = (z ^ (z >> _S27)) * _MIX2
+    return z ^ (z >> _S31)
+
+
+def counter_words(keys: np.ndarray, n: int) -> np.ndarray:
+    """``[len(keys), n]`` independent words: splitmix64 stepped ``n`` times from each key.
+
+    splitmix64 is counter-based, so whole tables of draws are computed at once.
+    """
+    steps = (np.arange(1, n + 1, dtype=np.uint64) * _GOLDEN)[None, :]
+    with np.errstate(over="ignore"):
+        return mix64(np.asarray(keys, np.uint64)[:, None] + steps)
+
+
+def to_unit(words: np.ndarray) -> np.ndarray:
+    """Floats in [0, 1) from uint64 words, as :func:`uniform` makes them."""
+    return (words >> _S11).astype(np.float64) * _TO_UNIT
+
+
+def run_keys(seed: int, n_runs: int, purposes: int) -> np.ndarray:
+    """``[purposes, n_runs]`` keys: one per run and purpose, a function of (seed, run) only.
+
+    Run ``i`` gets the same keys whatever ``n_runs`` is, so a run can be simulated alone.
+    """
     if seed < 0:
         raise ValueError(f"seed must be a non-negative integer, got {seed}")
-    return np.random.SeedSequence(seed).spawn(n_runs)
-
-
-def stream_from(sequence: np.random.SeedSequence) -> np.ndarray:
-    """A fresh in-engine stream (``uint64[1]``) drawn from a run's seed sequence."""
-    return sequence.generate_state(1, np.uint64).copy()
+    base = np.random.SeedSequence(seed).generate_state(purposes, np.uint64)
+    return counter_words(base, n_runs) if n_runs else np.zeros((purposes, 0), np.uint64)

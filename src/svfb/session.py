@@ -12,10 +12,10 @@ from enum import Enum
 
 import numpy as np
 
-from svfb.engine import CONTINUES, FAILED, SUCCEEDED, TRUNCATED
+from svfb.engine import CONTINUES, FAILED, SUCCEEDED, TRUNCATED, run_stream
 from svfb.learners import dispatch
 from svfb.learners.base import LearnerConfig, LearnerState, new_learner_state
-from svfb.seeding import run_seed_sequences, stream_from, uniform
+from svfb.seeding import uniform
 from svfb.tasks.finite import FiniteTask
 
 
@@ -62,7 +62,7 @@ class InteractiveRun:
         self.learner = learner
         self.n_signals = n_signals
         self.params = learner.params()
-        self.stream = stream_from(run_seed_sequences(seed, 1)[0])
+        self.stream = run_stream(seed)  # the stream run 0 of this seed has in the engine
         self.learner_state: LearnerState = new_learner_state(
             task.n_states, task.n_actions, n_signals, learner.initial_value, learner.initial_epsilon
         )

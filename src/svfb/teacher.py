@@ -101,28 +101,31 @@ class TeacherConfig:
             punish_first_correct=bool(self.punish_first_correct),
         )
 
-    def signal_table(self, n_actions: int, rng: np.random.Generator) -> np.ndarray:
-        """``[A, synonyms]`` the signals the teacher uses for each action, drawn for one run.
+    def signal_tables(self, n_actions: int, permutations: np.ndarray, action_orders: np.ndarray) -> np.ndarray:
+        """``[R, A, synonyms]`` the signals the teacher uses for each action, in each run.
 
-        The robot sees only signal numbers; this random permutation is their meaning.
+        The robot sees only signal numbers; a random permutation per run is their meaning.
+
+        Args:
+            n_actions: the task's number of actions.
+            permutations: ``[R, n_signals]`` a random permutation of the signals per run.
+            action_orders: ``[R, A]`` a random permutation of the actions per run; with
+                shared signals, its first pairs of actions share one signal each.
         """
-        n_signals = self.n_signals(n_actions)
-        permutation = rng.permutation(n_signals).astype(np.int32)
+        n_runs = len(permutations)
         shared = int(self.shared_signal)
-        if shared:
-            if 2 * shared > n_actions:
-                raise ValueError(f"teacher: {shared} shared signals need {2 * shared} actions, the task has {n_actions}")
-            paired = rng.choice(n_actions, size=2 * shared, replace=False)
-            firsts, seconds = paired[:shared], paired[shared:]
-            order = [a for a in range(n_actions) if a not in set(seconds.tolist())]
-            table = np.empty((n_actions, 1), np.int32)
-            for i, a in enumerate(order):
-                table[a, 0] = permutation[i]
+        if not shared:
+            return permutations.astype(np.int32).reshape(n_runs, n_actions, self.synonyms)
+        if 2 * shared > n_actions:
+            raise ValueError(f"teacher: {shared} shared signals need {2 * shared} actions, the task has {n_actions}")
+        tables = np.empty((n_runs, n_actions, 1), np.int32)
+        for r in range(n_runs):
+            firsts, seconds = action_orders[r, :shared], action_orders[r, shared : 2 * shared]
+            own = [a for a in range(n_actions) if a not in set(seconds.tolist())]
+            tables[r, own, 0] = permutations[r, : len(own)]
             # The second action of each pair borrows its partner's signal.
-            for first, second in zip(firsts, seconds):
-                table[second, 0] = table[first, 0]
-            return table
-        return permutation.reshape(n_actions, self.synonyms)
+            tables[r, seconds, 0] = tables[r, firsts, 0]
+        return tables
 
     @classmethod
     def field_names(cls) -> list[str]:

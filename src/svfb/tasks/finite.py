@@ -122,10 +122,14 @@ class FiniteTask:
         if len(self.world_names) != w:
             raise TaskError(f"task {self.name!r}: world_names must name every world state")
 
-    def sample_starts(self, rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndarray:
-        """Draw trial start world states, int32 of the given shape."""
-        starts = rng.choice(self.n_worlds, size=shape, p=self.start_probability)
-        return starts.astype(np.int32)
+    def starts_from_uniforms(self, uniforms: np.ndarray) -> np.ndarray:
+        """Trial start world states (int32, same shape) from uniform draws in [0, 1)."""
+        cumulative = np.cumsum(self.start_probability)
+        starts = np.searchsorted(cumulative, uniforms, side="right")
+        # Rounding can leave the last cumulative value a hair below 1; never pick a
+        # world state of probability 0 because of it.
+        last = int(np.flatnonzero(self.start_probability > 0)[-1])
+        return np.minimum(starts, last).astype(np.int32)
 
     def backed_states(self) -> np.ndarray:
         """``[S]`` flags: which perceived states have at least one world state behind them."""
