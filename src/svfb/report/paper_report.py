@@ -128,6 +128,11 @@ def differences(sim: SimulationResult, robot: RobotResult) -> list[str]:
                 f"- **{model}**: our maximum, {number(summary.maximum)} steps, is {side} the paper's {paper}"
                 f" (median {number(summary.median)})."
             )
+    per_state = {
+        (condition, model): float(np.mean(m.q_values / np.maximum(m.states, 1)))
+        for condition, models in robot.metrics.items()
+        for model, m in models.items()
+    }
     lines += [
         "",
         "Causes we identified:",
@@ -135,13 +140,28 @@ def differences(sim: SimulationResult, robot: RobotResult) -> list[str]:
         "- The maximum over 100 runs is an extreme statistic: with another seed it moves by tens"
         " of percent (compare `svfb reproduce --seed 1`). Medians and IQMs, with their intervals,"
         " are the stable figures.",
-        "- Convergence asks every action of a trial to be the teacher's intended one, the first"
-        " action in the paper's order that starts a shortest path. Q-learning and SVRL learn from"
-        " the goal-based reward alone, so they must find that exact path through ε-greedy"
-        " exploration that ends after 100 steps, and with all values starting at 0.5, above the"
-        " discounted value of every path (0.75³ ≈ 0.42 three steps out), they keep revisiting"
-        " untried actions; the slowest runs need more than the 200 trials given.",
+        "- Q-learning and SVRL learn from the goal-based reward alone, and ε reaches 0 after 100"
+        " steps; from then on only the optimistic initial values (0.5, above the discounted value"
+        " of every path) make them explore. A run that undervalued the intended action in some"
+        " state early on keeps a path one step longer (typically an idle hand moved on the way)"
+        " and never tries the intended action again, so its trials through that state stay"
+        " incorrect. Such runs do not converge however many trials they get: see"
+        " `docs/reproduction-notes.md`.",
         "- The paper gives SVRL only its settings. We implement the reading of the task"
         " specification (Algorithm 1 with the goal-based reward and bootstrapped updates).",
+        "- Table I's #Q-values: per state met, "
+        + (
+            "SVFB learns more values than FB, as the paper says"
+            if all(per_state[(c, "svfb")] > per_state[(c, "fb")] for c in ("small", "large") if (c, "fb") in per_state)
+            else "SVFB does not always learn more values than FB, unlike the paper"
+        )
+        + "".join(
+            f"; {c}: {per_state[(c, 'svfb')]:.1f} against {per_state[(c, 'fb')]:.1f}"
+            for c in ("small", "large")
+            if (c, "svfb") in per_state and (c, "fb") in per_state
+        )
+        + " (the paper: 7 against 3). With a perfect teacher FB meets many more states than"
+        " SVFB, so its total can be the larger one. Our simulated teacher never errs, so every"
+        " count in Table I is lower than with the paper's human teacher.",
     ]
     return lines
