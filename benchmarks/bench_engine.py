@@ -1,7 +1,8 @@
 """Throughput of the simulation engine and the time of ``svfb reproduce``.
 
-Prints agent-steps per second for every learner on the large condition at 100 and
-10,000 runs (compilation excluded: each setting is warmed up first), the time of
+Prints agent-steps per second (best of several repeats, on every core) for every
+learner on the large condition at 100 and 10,000 runs, per-run setup and step record
+included, compilation excluded (each setting is warmed up first); the time of
 ``import svfb``, and the wall time of ``svfb reproduce`` on its defaults.
 
     python benchmarks/bench_engine.py [--quick]
@@ -24,6 +25,7 @@ def steps_per_second(name: str, runs: int, repeats: int) -> tuple[float, int]:
     task = make_sorting_task(condition="large")
     experiment = Experiment(task, make_learner(name), n_trials=200)
     simulate(experiment, 2, seed=0)  # compile (or load from the cache) outside the timing
+    simulate(experiment, runs, seed=99)  # warm the allocator and the caches
     best = float("inf")
     steps = 0
     for repeat in range(repeats):
@@ -48,7 +50,7 @@ def main() -> None:
     print(f"{'learner':<22}{'runs':>8}{'agent-steps':>14}{'M agent-steps/s':>18}")
     for name in LEARNERS:
         for runs in sizes:
-            rate, steps = steps_per_second(name, runs, repeats=3 if runs <= 100 else 1)
+            rate, steps = steps_per_second(name, runs, repeats=5 if runs <= 100 else 3)
             print(f"{name:<22}{runs:>8}{steps:>14,}{rate / 1e6:>18.2f}")
     imports = min(timed([sys.executable, "-c", "import svfb"]) for _ in range(3))
     print(f"\nimport svfb (fresh process, best of 3): {imports:.2f} s")

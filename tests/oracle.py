@@ -53,6 +53,9 @@ def reference_run(task, learner: str, settings: dict, teacher, setup, run: int, 
     counts = [[0] * max(n_g, 1) for _ in range(n_s)]
     recalled = [-1] * n_s
     guided_for = [-1] * n_s
+    punished = [False] * n_s
+    late_queue = [(False, 0.0)] * 8  # feedback waiting to land, by slot
+    feedback_clock = 0
     steps = []
     for trial in range(n_trials):
         w = int(setup.starts[run, trial])
@@ -110,10 +113,21 @@ def reference_run(task, learner: str, settings: dict, teacher, setup, run: int, 
             fb_given, fb = False, 0.0
             if uses_feedback:
                 fb_given, fb = True, (1.0 if a == want else -1.0)
-                if teacher.missing_feedback > 0 and stream.uniform() >= 1.0 - teacher.missing_feedback:
+                give_rate = (1.0 - teacher.missing_feedback) * (
+                    teacher.feedback_decay**trial if teacher.feedback_decay < 1.0 else 1.0
+                )
+                if give_rate < 1.0 and stream.uniform() >= give_rate:
                     fb_given = False
+                if teacher.punish_first_correct and a == want and not punished[s]:
+                    punished[s] = True
+                    if fb_given:
+                        fb = -1.0
                 if fb_given and teacher.wrong_feedback > 0 and stream.uniform() < teacher.wrong_feedback:
                     fb = -fb
+                if teacher.late_feedback:
+                    slot = feedback_clock % teacher.late_feedback
+                    feedback_clock += 1
+                    (fb_given, fb), late_queue[slot] = late_queue[slot], (fb_given, fb)
             s_next = int(task.observation[w_next])
             # Lines 11-14.
             if learner == "svfb":

@@ -22,6 +22,8 @@ TEACHERS = {
     "robot protocol": TeacherConfig(guidance=GuidanceProtocol.NEW_OR_WRONG),
     "imperfect": TeacherConfig(wrong_feedback=0.1, missing_feedback=0.2, wrong_guidance=0.2, missing_guidance=0.1),
     "synonyms": TeacherConfig(synonyms=2, wrong_feedback=0.05),
+    "late and tiring": TeacherConfig(late_feedback=2, feedback_decay=0.97),
+    "punishing, shared signal": TeacherConfig(punish_first_correct=True, shared_signal=1),
 }
 
 
@@ -53,6 +55,15 @@ def test_engine_matches_oracle_large(large_task, learner_name, teacher_name):
 @pytest.mark.parametrize("learner_name", LEARNERS)
 def test_engine_matches_oracle_with_picture(small_picture_task, learner_name):
     compare_with_oracle(small_picture_task, learner_name, TEACHERS["robot protocol"], n_trials=12)
+
+
+@pytest.mark.parametrize("learner_name", LEARNERS)
+def test_engine_matches_oracle_on_a_stochastic_task(learner_name):
+    from svfb.tasks.gym import finite_task_from_gymnasium
+
+    slippery = finite_task_from_gymnasium("FrozenLake-v1", is_slippery=True)
+    assert slippery.next_world.shape[2] > 1
+    compare_with_oracle(slippery, learner_name, TEACHERS["imperfect"], n_trials=20)
 
 
 def test_same_seed_same_record(large_task):

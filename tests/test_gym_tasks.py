@@ -114,6 +114,8 @@ def test_svfb_teaches_taxi_in_fewer_signals_than_feedback_alone():
         ("CartPole-v1", {}, "not finite"),
         ("Blackjack-v1", {}, "not finite"),
         ("FrozenLake-v1", {"no_such_option": 1}, "bad environment arguments"),
+        ("FrozenLake-v1", {"map_name": "9x9"}, "bad environment arguments"),  # raises KeyError inside
+        ("FrozenLake-v1", {"is_slippery": "maybe"}, "is_slippery must be true or false"),
         ("Taxi-v4", {"fickle_passenger": True}, "outside P"),
     ],
 )

@@ -82,3 +82,8 @@ def test_seed_streams_are_reproducible():
     setup = deal_runs(make_sorting_task(), TeacherConfig(), 5, 1, 3)
     assert run_stream(3, 4)[0] == setup.streams[4]  # run 4 alone has run 4's stream
     assert SUCCEEDED == 1
+
+
+def test_learners_told_the_meanings_cannot_be_taught_by_a_person(small_picture_task):
+    with pytest.raises(SessionError, match="told the signals' meanings"):
+        InteractiveRun(small_picture_task, make_learner("preprogrammed"), n_signals=10)

@@ -64,7 +64,9 @@ def test_robustness_covers_every_imperfection_and_learner():
     for entry in data["imperfections"].values():
         assert len(entry["levels"]) == 5
         assert all(len(rows) == 5 for rows in entry["learners"].values())
-        assert set(entry["learners"]) == set(data["learners"])
+        # Every learner of the project, peers and goal-reward learners included (TAMER is FB).
+        expected = {"svfb", "fb", "advise", "advise-guided", "coach", "preprogrammed", "svrl", "q-learning"}
+        assert set(entry["learners"]) == expected
     report = study_module("robustness").report(data)
     for imperfection in IMPERFECTIONS:
         assert f"## {imperfection}" in report

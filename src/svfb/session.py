@@ -56,6 +56,10 @@ class InteractiveRun:
 
     def __init__(self, task: FiniteTask, learner: LearnerConfig, n_signals: int, seed: int = 0) -> None:
         learner.validate()
+        if learner.told_signal_meanings:
+            # Such a learner is told what each signal means; a person's gestures mean
+            # nothing the software knows, so there is nothing to tell it.
+            raise SessionError(f"the {learner.name} learner must be told the signals' meanings; use svfb or fb")
         if n_signals < 0:
             raise SessionError("n_signals must be non-negative")
         self.task = task

@@ -29,6 +29,9 @@ STUDY_MODULES = {
 FEEDBACK_LEARNERS = ("svfb", "fb", "advise", "advise-guided", "coach", "preprogrammed")
 """Every learner taught by feedback. TAMER is FB under γ = 0 (tests/test_peers.py), so FB stands for it."""
 
+EVERY_LEARNER = (*FEEDBACK_LEARNERS, "svrl", "q-learning")
+"""The feedback learners and the two that learn from the goal-based reward."""
+
 
 @dataclass(frozen=True)
 class StudySettings:
@@ -61,11 +64,23 @@ def study_module(name: str):
         raise ValueError(f"unknown study {name!r}; choose from {', '.join(STUDY_MODULES)}") from None
 
 
-def canonical_teacher(teacher: TeacherConfig, uses_guidance: bool) -> TeacherConfig:
+def canonical_teacher(teacher: TeacherConfig, uses_guidance: bool, uses_feedback: bool = True) -> TeacherConfig:
     """The teacher with the settings a learner cannot notice reset, so equal cells run once."""
-    if uses_guidance:
-        return teacher
-    return replace(teacher, wrong_guidance=0.0, missing_guidance=0.0, synonyms=1, shared_signal=0)
+    if not uses_guidance:
+        teacher = replace(teacher, wrong_guidance=0.0, missing_guidance=0.0, synonyms=1, shared_signal=0)
+    if not uses_feedback:
+        teacher = replace(
+            teacher, wrong_feedback=0.0, missing_feedback=0.0, feedback_decay=1.0, late_feedback=0,
+            punish_first_correct=False,
+        )
+    return teacher
+
+
+def _cell_signature(cell: Cell) -> tuple:
+    """What makes two cells the same simulation."""
+    ex = cell.experiment
+    teacher = canonical_teacher(ex.teacher, ex.learner.uses_guidance, ex.learner.uses_feedback)
+    return (ex.task.name, id(ex.task), ex.learner, teacher, ex.n_trials, ex.switch_trial, id(ex.changed_task))
 
 
 def run_study(
@@ -86,9 +101,7 @@ def run_study(
     cells = module.cells(settings)
     unique: dict[tuple, Cell] = {}
     for cell in cells:
-        ex = cell.experiment
-        signature = (ex.task.name, id(ex.task), ex.learner, canonical_teacher(ex.teacher, ex.learner.uses_guidance),
-                     ex.n_trials, ex.switch_trial, id(ex.changed_task))
+        signature = _cell_signature(cell)
         if signature not in unique or cell.keep_record:
             unique[signature] = cell
     if on_start is not None:
@@ -99,10 +112,7 @@ def run_study(
         done[signature] = Measured(run_metrics(record, cell.experiment.task.undesired), record if cell.keep_record else None)
     measured = {}
     for cell in cells:
-        ex = cell.experiment
-        signature = (ex.task.name, id(ex.task), ex.learner, canonical_teacher(ex.teacher, ex.learner.uses_guidance),
-                     ex.n_trials, ex.switch_trial, id(ex.changed_task))
-        measured[cell.key] = done[signature]
+        measured[cell.key] = done[_cell_signature(cell)]
     data = module.analyse(settings, measured)
     data["study"] = name
     data["settings"] = {"runs": settings.runs, "trials": settings.trials, "seed": settings.seed}

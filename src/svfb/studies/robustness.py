@@ -1,4 +1,4 @@
-"""Robustness study: every teacher imperfection at five levels, with every feedback learner.
+"""Robustness study: every teacher imperfection at five levels, with every learner.
 
 The paper did not verify robustness to sparse and inconsistent teaching signals, nor
 several signals for one action or one signal for several actions (Section VII).
@@ -10,7 +10,7 @@ from dataclasses import replace
 
 from svfb.engine import Experiment
 from svfb.learners import make_learner
-from svfb.studies.beyond import FEEDBACK_LEARNERS, Cell, StudySettings, convergence_summary, median_with_ci
+from svfb.studies.beyond import EVERY_LEARNER, Cell, StudySettings, convergence_summary, median_with_ci
 from svfb.tasks.sorting import make_sorting_task
 from svfb.teacher import TeacherConfig
 
@@ -44,7 +44,7 @@ def cells(settings: StudySettings) -> list[Cell]:
     for imperfection, levels in IMPERFECTIONS.items():
         for level in levels:
             teacher = replace(TeacherConfig(), **{imperfection: level})
-            for learner in FEEDBACK_LEARNERS:
+            for learner in EVERY_LEARNER:
                 experiment = Experiment(task, make_learner(learner), teacher, n_trials=settings.trials)
                 out.append(Cell((imperfection, level, learner), experiment))
     return out
@@ -55,7 +55,7 @@ def analyse(settings: StudySettings, measured: dict) -> dict:
     for (imperfection, level, learner), m in measured.items():
         entry = table.setdefault(imperfection, {"levels": list(IMPERFECTIONS[imperfection]), "learners": {}})
         entry["learners"].setdefault(learner, []).append(convergence_summary(m.metrics, settings.seed))
-    return {"learners": list(FEEDBACK_LEARNERS), "imperfections": table, "descriptions": DESCRIPTIONS}
+    return {"learners": list(EVERY_LEARNER), "imperfections": table, "descriptions": DESCRIPTIONS}
 
 
 def report(data: dict) -> str:
@@ -65,7 +65,8 @@ def report(data: dict) -> str:
         f"Large condition without TakePicture, {s['runs']} runs × {s['trials']} trials per cell, seed {s['seed']}.",
         "Steps and teaching signals are medians to convergence with 95% bootstrap CIs; a run that",
         "did not converge counts as infinite, so a median is '—' when half the runs or more did not.",
-        "FB also stands for tabular TAMER, which is the same learner under γ = 0.",
+        "FB also stands for tabular TAMER, which is the same learner under γ = 0. Q-learning gets no",
+        "teaching signals and SVRL no feedback, so only the imperfections they can notice change them.",
         "",
     ]
     verdicts = []
@@ -80,12 +81,20 @@ def report(data: dict) -> str:
         svfb_rows, fb_rows = entry["learners"].get("svfb"), entry["learners"].get("fb")
         if svfb_rows and fb_rows:
             worst_s, worst_f = svfb_rows[-1], fb_rows[-1]
-            better = _signals(worst_s) < _signals(worst_f)
+            if _signals(worst_s) == _signals(worst_f) == float("inf"):
+                # No median to compare: most runs of both failed; compare how many converged.
+                better = worst_s["converged_share"] > worst_f["converged_share"]
+                verdict = (
+                    "neither converged in most runs; SVFB converged in more of them" if better
+                    else "neither converged in most runs, and SVFB did not converge in more of them"
+                )
+            else:
+                better = _signals(worst_s) < _signals(worst_f)
+                verdict = f"SVFB's advantage in teaching signals {'held' if better else 'did not hold'}"
             verdicts.append(
                 f"- **{imperfection}** at {levels[-1]}: SVFB converged in {worst_s['converged_share']:.0%} of runs "
                 f"(median {median_with_ci(worst_s['teaching_signals'])} signals), FB in {worst_f['converged_share']:.0%} "
-                f"({median_with_ci(worst_f['teaching_signals'])}): SVFB's advantage in teaching signals "
-                f"{'held' if better else 'did not hold'}."
+                f"({median_with_ci(worst_f['teaching_signals'])}): {verdict}."
             )
     lines += ["## Where the paper's advantage held", "", *verdicts, ""]
     return "\n".join(lines)

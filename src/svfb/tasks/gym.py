@@ -9,6 +9,8 @@ A toy-text environment publishes its transition model as ``env.unwrapped.P``:
 
 from __future__ import annotations
 
+import inspect
+
 from typing import Any
 
 import gymnasium
@@ -109,16 +111,35 @@ def finite_task_from_gymnasium(env_id: str, time_limit: int | None = None, **env
 
 
 def _make(env_id: str, env_kwargs: dict[str, Any]) -> gymnasium.Env:
+    defaults = _default_kwargs(env_id)
+    for key, value in env_kwargs.items():
+        # A flag given text would be truthy and silently switch the option on.
+        if isinstance(defaults.get(key), bool) and not isinstance(value, bool):
+            raise TaskError(f"{env_id}: {key} must be true or false, got {value!r}")
     try:
         return gymnasium.make(env_id, **env_kwargs)
     except gymnasium.error.Error as error:
         # Gymnasium's message for a typo lists close matches; keep its first line.
         detail = str(error).splitlines()[0] if str(error) else type(error).__name__
         raise TaskError(f"unknown or unusable Gymnasium environment {env_id!r}: {detail}") from None
-    except TypeError as error:
-        raise TaskError(f"{env_id}: bad environment arguments {env_kwargs}: {error}") from None
+    except (TypeError, KeyError, ValueError) as error:
+        raise TaskError(f"{env_id}: bad environment arguments {env_kwargs}: {error!r}") from None
     except ImportError as error:
         raise TaskError(f"{env_id}: needs a package that is not installed ({error})") from None
+
+
+def _default_kwargs(env_id: str) -> dict[str, Any]:
+    """The keyword arguments an environment takes by default: its constructor's and its spec's."""
+    try:
+        spec = gymnasium.spec(env_id)
+        creator = gymnasium.envs.registration.load_env_creator(spec.entry_point)
+        signature = inspect.signature(creator)
+    except (gymnasium.error.Error, ImportError, AttributeError, TypeError, ValueError):
+        return {}
+    defaults = {
+        name: p.default for name, p in signature.parameters.items() if p.default is not inspect.Parameter.empty
+    }
+    return {**defaults, **spec.kwargs}
 
 
 def _start_distribution(env_id: str, unwrapped: Any, n_states: int) -> np.ndarray:
