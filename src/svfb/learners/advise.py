@@ -28,7 +28,7 @@ from typing import ClassVar, NamedTuple
 
 
 from svfb.compiled import step_function
-from svfb.learners.base import LearnerConfig, LearnerState
+from svfb.learners.base import LearnerConfig
 from svfb.learners.contingency import get_contingency, update_contingency
 from svfb.seeding import below
 

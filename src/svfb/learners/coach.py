@@ -18,7 +18,7 @@ from typing import ClassVar, NamedTuple
 
 
 from svfb.compiled import step_function
-from svfb.learners.base import LearnerConfig, LearnerState
+from svfb.learners.base import LearnerConfig
 from svfb.seeding import uniform
 
 

@@ -11,7 +11,7 @@ from typing import ClassVar, NamedTuple
 
 
 from svfb.compiled import step_function
-from svfb.learners.base import LearnerConfig, LearnerState, argmax_random_ties
+from svfb.learners.base import LearnerConfig, argmax_random_ties
 
 
 class FeedbackParams(NamedTuple):

@@ -16,7 +16,7 @@ from typing import ClassVar, NamedTuple
 
 
 from svfb.compiled import step_function
-from svfb.learners.base import LearnerConfig, LearnerState, argmax_random_ties, max_value
+from svfb.learners.base import LearnerConfig, argmax_random_ties, max_value
 from svfb.learners.contingency import get_contingency, update_contingency
 
 

@@ -7,7 +7,7 @@ from typing import ClassVar, NamedTuple
 
 
 from svfb.compiled import step_function
-from svfb.learners.base import LearnerConfig, LearnerState, epsilon_greedy, max_value
+from svfb.learners.base import LearnerConfig, epsilon_greedy, max_value
 
 
 class QLearningParams(NamedTuple):

@@ -13,7 +13,7 @@ from typing import ClassVar, NamedTuple
 
 
 from svfb.compiled import step_function
-from svfb.learners.base import LearnerConfig, LearnerState, epsilon_greedy, max_value
+from svfb.learners.base import LearnerConfig, epsilon_greedy, max_value
 from svfb.learners import svfb
 from svfb.learners.contingency import get_contingency
 
