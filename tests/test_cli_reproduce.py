@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
 
@@ -64,12 +63,11 @@ def test_reproduce_bad_arguments_give_one_line(args, message, tmp_path):
     assert len(lines) == 1 and message in lines[0] and "Traceback" not in done.stderr
 
 
-@pytest.mark.skipif(os.geteuid() == 0, reason="root can write anywhere")
-def test_reproduce_unwritable_out_non_root(tmp_path):
-    locked = tmp_path / "locked"
-    locked.mkdir(mode=0o500)
-    done = svfb("reproduce", "--runs", "1", "--out", str(locked / "x"))
-    assert done.returncode == 2 and len(done.stderr.strip().splitlines()) == 1
+def test_reproduce_unwritable_out():
+    # Nothing, not even root, can create a folder in /proc.
+    done = svfb("reproduce", "--runs", "1", "--out", "/proc/svfb-results")
+    assert done.returncode == 2
+    assert len(done.stderr.strip().splitlines()) == 1 and "cannot write to output folder" in done.stderr
 
 
 def test_reproduce_out_is_a_file(tmp_path):
@@ -77,7 +75,7 @@ def test_reproduce_out_is_a_file(tmp_path):
     blocker.write_text("not a folder")
     done = svfb("reproduce", "--runs", "1", "--out", str(blocker / "results"))
     assert done.returncode == 2
-    assert len(done.stderr.strip().splitlines()) == 1 and "cannot create output folder" in done.stderr
+    assert len(done.stderr.strip().splitlines()) == 1 and "cannot write to output folder" in done.stderr
 
 
 def test_unknown_command_and_help():

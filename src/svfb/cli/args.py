@@ -5,6 +5,7 @@ from __future__ import annotations
 import contextlib
 import io
 import sys
+from pathlib import Path
 from typing import TypeVar
 
 import tyro
@@ -45,3 +46,36 @@ def _one_line(text: str) -> str:
     # The panel's first line is its title ("Value error"); the detail follows it.
     message = " ".join(kept[1:] if len(kept) > 1 else kept) or "invalid arguments"
     return re.sub(r"\s+", " ", message)[:300]
+
+
+def require_positive(**counts: int | None) -> None:
+    """One-line error for the first count given below 1 (None means not given)."""
+    from svfb.cli import CommandError
+
+    for name, value in counts.items():
+        if value is not None and value < 1:
+            raise CommandError(f"--{name.replace('_', '-')} must be a positive integer, got {value}")
+
+
+def require_seed(seed: int | None) -> None:
+    from svfb.cli import CommandError
+
+    if seed is not None and seed < 0:
+        raise CommandError(f"--seed must be a non-negative integer, got {seed}")
+
+
+def require_output_folder(out: Path) -> Path:
+    """Create ``out`` if needed and check that a file can be written in it, before any work.
+
+    A failure is one line naming the folder, so no long run ends in an unwritable folder.
+    """
+    from svfb.cli import CommandError
+
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / ".svfb-write-test"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as error:
+        raise CommandError(f"cannot write to output folder {str(out)!r}: {error.strerror or error}") from None
+    return out

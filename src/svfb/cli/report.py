@@ -13,7 +13,7 @@ from pathlib import Path
 import tyro
 
 from svfb.cli import CommandError
-from svfb.cli.args import parse
+from svfb.cli.args import parse, require_output_folder
 
 
 @dataclass(frozen=True)
@@ -46,7 +46,7 @@ def main(argv: list[str]) -> int:
         table = session_table(events)
     except (StoreError, ReplayError) as error:
         raise CommandError(str(error)) from None
-    written = write_session_report(flags.session, table, flags.out)
+    written = write_session_report(flags.session, table, require_output_folder(flags.out))
     print(
         f"svfb report: session {flags.session}: {table['row']['steps']:.0f} steps; wrote {', '.join(str(p) for p in written)}"
     )

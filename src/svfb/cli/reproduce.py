@@ -2,13 +2,11 @@
 
 from __future__ import annotations
 
-import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from svfb.cli import CommandError
-from svfb.cli.args import parse
+from svfb.cli.args import parse, require_output_folder, require_positive, require_seed
 
 DESCRIPTION = (
     "Reproduce the paper's results: the simulation of its Section IV (Fig. 5 and the"
@@ -32,25 +30,11 @@ class ReproduceFlags:
     """Trials per run in the simulation."""
 
 
-def check_writable(out: Path) -> None:
-    """Fail early, in one line, if ``out`` cannot be created or written."""
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as error:
-        raise CommandError(f"cannot create output folder {str(out)!r}: {error.strerror}") from None
-    if not out.is_dir() or not os.access(out, os.W_OK):
-        raise CommandError(f"output folder {str(out)!r} is not writable")
-
-
 def main(argv: list[str]) -> int:
     flags = parse(ReproduceFlags, argv, prog="svfb reproduce", description=DESCRIPTION)
-    if flags.runs < 1:
-        raise CommandError(f"--runs must be a positive integer, got {flags.runs}")
-    if flags.trials < 1:
-        raise CommandError(f"--trials must be a positive integer, got {flags.trials}")
-    if flags.seed < 0:
-        raise CommandError(f"--seed must be a non-negative integer, got {flags.seed}")
-    check_writable(flags.out)
+    require_positive(runs=flags.runs, trials=flags.trials)
+    require_seed(flags.seed)
+    require_output_folder(flags.out)
 
     from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn

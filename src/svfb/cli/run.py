@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from svfb.cli import CommandError
-from svfb.cli.args import parse
+from svfb.cli.args import parse, require_output_folder, require_positive, require_seed
 
 DESCRIPTION = (
     "Teach one finite task with one or more learners, many independent runs each, and report"
@@ -120,13 +120,8 @@ def _nullable(values: np.ndarray) -> list[float | None]:
 
 def main(argv: list[str]) -> int:
     flags = parse(RunFlags, argv, prog="svfb run", description=DESCRIPTION)
-    for name in ("runs", "trials"):
-        if getattr(flags, name) < 1:
-            raise CommandError(f"--{name} must be a positive integer, got {getattr(flags, name)}")
-    if flags.seed < 0:
-        raise CommandError(f"--seed must be a non-negative integer, got {flags.seed}")
-    if flags.time_limit is not None and flags.time_limit < 1:
-        raise CommandError(f"--time-limit must be a positive integer, got {flags.time_limit}")
+    require_positive(runs=flags.runs, trials=flags.trials, time_limit=flags.time_limit)
+    require_seed(flags.seed)
     if not flags.learner:
         raise CommandError("--learner needs at least one learner name")
 
@@ -136,10 +131,7 @@ def main(argv: list[str]) -> int:
     task_kwargs = parse_task_kwargs(flags.task_kwargs)
     started = time.perf_counter()
     task = make_task(flags.task, task_kwargs, flags.time_limit)
-    try:
-        flags.out.mkdir(parents=True, exist_ok=True)
-    except OSError as error:
-        raise CommandError(f"cannot create output folder {str(flags.out)!r}: {error.strerror}") from None
+    require_output_folder(flags.out)
 
     from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn

@@ -10,8 +10,7 @@ from typing import Literal
 
 import tyro
 
-from svfb.cli import CommandError
-from svfb.cli.args import parse
+from svfb.cli.args import parse, require_output_folder, require_positive, require_seed
 
 StudyName = Literal["robustness", "relearning", "cost", "wrong-feedback"]
 
@@ -37,20 +36,9 @@ class StudyFlags:
 def main(argv: list[str]) -> int:
     flags = parse(StudyFlags, argv, prog="svfb study",
                   description="Run a study beyond the paper: robustness, relearning, cost or wrong-feedback.")
-    if flags.runs < 1:
-        raise CommandError(f"--runs must be at least 1, got {flags.runs}")
-    if flags.trials < 1:
-        raise CommandError(f"--trials must be at least 1, got {flags.trials}")
-    if flags.seed < 0:
-        raise CommandError(f"--seed must be non-negative, got {flags.seed}")
-    out = flags.out or Path("studies") / flags.name
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        probe = out / ".write-test"
-        probe.write_text("")
-        probe.unlink()
-    except OSError as error:
-        raise CommandError(f"cannot write to {out}: {error.strerror or error}") from None
+    require_positive(runs=flags.runs, trials=flags.trials)
+    require_seed(flags.seed)
+    out = require_output_folder(flags.out or Path("studies") / flags.name)
 
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
