@@ -35,13 +35,12 @@ def main(argv: list[str]) -> int:
         prog="svfb report",
         description="Table I and Fig. 6 for a stored teaching session.",
     )
+    from svfb.cli.sessions import open_existing_store
     from svfb.teach.replay import ReplayError
-    from svfb.teach.store import EventStore, StoreError
+    from svfb.teach.store import StoreError
 
-    if not flags.db.exists():
-        raise CommandError(f"{flags.db} does not exist")
+    store = open_existing_store(flags.db)
     try:
-        store = EventStore(flags.db)
         events = store.events(flags.session)
         table = session_table(events)
     except (StoreError, ReplayError) as error:

@@ -18,6 +18,18 @@ class SessionsFlags:
     """SQLite file written by ``svfb teach``."""
 
 
+def open_existing_store(db: Path):
+    """The event store in ``db``, which must exist; a bad file is one line, never a traceback."""
+    from svfb.teach.store import EventStore, StoreError
+
+    if not db.exists():
+        raise CommandError(f"{db} does not exist; `svfb teach --db {db}` creates it")
+    try:
+        return EventStore(db)
+    except StoreError as error:
+        raise CommandError(str(error)) from None
+
+
 def main(argv: list[str]) -> int:
     flags = parse(
         SessionsFlags,
@@ -25,12 +37,10 @@ def main(argv: list[str]) -> int:
         prog="svfb sessions",
         description="List the teaching sessions stored in a database.",
     )
-    from svfb.teach.store import EventStore, StoreError
+    from svfb.teach.store import StoreError
 
-    if not flags.db.exists():
-        raise CommandError(f"{flags.db} does not exist; `svfb teach --db {flags.db}` creates it")
+    store = open_existing_store(flags.db)
     try:
-        store = EventStore(flags.db)
         sessions = store.sessions()
     except StoreError as error:
         raise CommandError(str(error)) from None
