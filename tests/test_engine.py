@@ -10,8 +10,8 @@ import textwrap
 
 import numpy as np
 import pytest
-
 from oracle import reference_run
+
 from svfb.engine import STEP_FIELDS, Experiment, deal_runs, simulate
 from svfb.learners import make_learner
 from svfb.teacher import GuidanceProtocol, TeacherConfig

@@ -8,7 +8,13 @@ import numpy as np
 import pytest
 
 from svfb.engine import StepRecord
-from svfb.metrics import interquartile_mean, run_metrics, steps_to_convergence, summarize, trial_correctness
+from svfb.metrics import (
+    interquartile_mean,
+    run_metrics,
+    steps_to_convergence,
+    summarize,
+    trial_correctness,
+)
 
 
 def record_of(runs, n_trials):

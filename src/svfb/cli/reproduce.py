@@ -41,7 +41,12 @@ def main(argv: list[str]) -> int:
     from rich.table import Table as RichTable
 
     from svfb.report.paper_report import write_reproduction
-    from svfb.report.paper_tables import direction_checks, ordering_checks, robot_table, simulation_tables
+    from svfb.report.paper_tables import (
+        direction_checks,
+        ordering_checks,
+        robot_table,
+        simulation_tables,
+    )
     from svfb.studies.paper import (
         CONDITIONS,
         N_ORDERS,

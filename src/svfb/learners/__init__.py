@@ -7,16 +7,26 @@ its functions are registered with :mod:`svfb.learners.dispatch`.
 
 from __future__ import annotations
 
-from svfb.learners import advise, coach, dispatch, feedback, preprogrammed, qlearning, svfb, svrl, tamer
+from svfb.learners import (
+    advise,
+    coach,
+    dispatch,
+    feedback,
+    preprogrammed,
+    qlearning,
+    svfb,
+    svrl,
+    tamer,
+)
 from svfb.learners.advise import AdviseConfig, AdviseGuidedConfig
-from svfb.learners.coach import CoachConfig
-from svfb.learners.preprogrammed import PreprogrammedConfig
-from svfb.learners.tamer import TamerConfig
 from svfb.learners.base import LearnerConfig, LearnerState
+from svfb.learners.coach import CoachConfig
 from svfb.learners.feedback import FeedbackConfig
+from svfb.learners.preprogrammed import PreprogrammedConfig
 from svfb.learners.qlearning import QLearningConfig
 from svfb.learners.svfb import SVFBConfig
 from svfb.learners.svrl import SVRLConfig
+from svfb.learners.tamer import TamerConfig
 
 LEARNERS: dict[str, type[LearnerConfig]] = {}
 

@@ -26,7 +26,6 @@ import math
 from dataclasses import dataclass
 from typing import ClassVar, NamedTuple
 
-
 from svfb.compiled import step_function
 from svfb.learners.base import LearnerConfig
 from svfb.learners.contingency import get_contingency, update_contingency

@@ -16,7 +16,6 @@ import math
 from dataclasses import dataclass
 from typing import ClassVar, NamedTuple
 
-
 from svfb.compiled import step_function
 from svfb.learners.base import LearnerConfig
 from svfb.seeding import uniform

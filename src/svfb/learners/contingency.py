@@ -7,7 +7,6 @@ once (the robot protocol gives guidance again exactly when the recalled one is w
 
 from __future__ import annotations
 
-
 from svfb.compiled import step_function
 from svfb.learners.base import LearnerState
 

@@ -9,7 +9,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar, NamedTuple
 
-
 from svfb.compiled import step_function
 from svfb.learners.base import LearnerConfig, argmax_random_ties
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar, NamedTuple
 
-
 from svfb.compiled import step_function
 from svfb.learners.base import LearnerConfig, epsilon_greedy, max_value
 

@@ -11,10 +11,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar, NamedTuple
 
-
 from svfb.compiled import step_function
-from svfb.learners.base import LearnerConfig, epsilon_greedy, max_value
 from svfb.learners import svfb
+from svfb.learners.base import LearnerConfig, epsilon_greedy, max_value
 from svfb.learners.contingency import get_contingency
 
 

@@ -10,7 +10,13 @@ from dataclasses import replace
 
 from svfb.engine import Experiment
 from svfb.learners import make_learner
-from svfb.studies.beyond import EVERY_LEARNER, Cell, StudySettings, convergence_summary, median_with_ci
+from svfb.studies.beyond import (
+    EVERY_LEARNER,
+    Cell,
+    StudySettings,
+    convergence_summary,
+    median_with_ci,
+)
 from svfb.tasks.sorting import make_sorting_task
 from svfb.teacher import TeacherConfig
 
@@ -52,7 +58,8 @@ def cells(settings: StudySettings) -> list[Cell]:
 
 def analyse(settings: StudySettings, measured: dict) -> dict:
     table = {}
-    for (imperfection, level, learner), m in measured.items():
+    # Cells were made level by level, so each learner's rows come in the levels' order.
+    for (imperfection, _level, learner), m in measured.items():
         entry = table.setdefault(imperfection, {"levels": list(IMPERFECTIONS[imperfection]), "learners": {}})
         entry["learners"].setdefault(learner, []).append(convergence_summary(m.metrics, settings.seed))
     return {"learners": list(EVERY_LEARNER), "imperfections": table, "descriptions": DESCRIPTIONS}

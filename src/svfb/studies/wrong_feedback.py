@@ -11,7 +11,14 @@ from __future__ import annotations
 
 from svfb.engine import Experiment
 from svfb.learners import make_learner
-from svfb.studies.beyond import FEEDBACK_LEARNERS, Cell, StudySettings, convergence_summary, median_with_ci, number
+from svfb.studies.beyond import (
+    FEEDBACK_LEARNERS,
+    Cell,
+    StudySettings,
+    convergence_summary,
+    median_with_ci,
+    number,
+)
 from svfb.tasks.sorting import make_sorting_task
 from svfb.teacher import TeacherConfig
 

@@ -10,7 +10,6 @@ A toy-text environment publishes its transition model as ``env.unwrapped.P``:
 from __future__ import annotations
 
 import inspect
-
 from typing import Any
 
 import gymnasium
