@@ -54,6 +54,7 @@ def test_reproduce_is_deterministic(tmp_path):
         (["--runs", "many"], "--runs"),
         (["--seed", "-1"], "--seed"),
         (["--bogus"], "Unrecognized"),
+        (["--models", "svfb", "sarsa"], "unknown model 'sarsa'"),
     ],
 )
 def test_reproduce_bad_arguments_give_one_line(args, message, tmp_path):

@@ -6,6 +6,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from svfb.cli import CommandError
 from svfb.cli.args import parse, require_output_folder, require_positive, require_seed
 
 DESCRIPTION = (
@@ -28,12 +29,21 @@ class ReproduceFlags:
     """Seed every run's randomness comes from; the same seed gives the same results."""
     trials: int = 200
     """Trials per run in the simulation."""
+    models: tuple[str, ...] = ("q-learning", "svrl", "fb", "svfb")
+    """Learners of the simulation study (Fig. 5): the paper's four, or any others of svfb's (e.g. coach). The robot protocol always compares svfb and fb."""
 
 
 def main(argv: list[str]) -> int:
     flags = parse(ReproduceFlags, argv, prog="svfb reproduce", description=DESCRIPTION)
     require_positive(runs=flags.runs, trials=flags.trials)
     require_seed(flags.seed)
+    from svfb.learners import LEARNERS
+
+    unknown = [m for m in flags.models if m not in LEARNERS]
+    if unknown or not flags.models:
+        raise CommandError(
+            f"unknown model {unknown[0]!r}; choose from {', '.join(LEARNERS)}" if unknown else "--models needs a name"
+        )
     require_output_folder(flags.out)
 
     from rich.console import Console
@@ -51,7 +61,6 @@ def main(argv: list[str]) -> int:
         CONDITIONS,
         N_ORDERS,
         ROBOT_MODELS,
-        SIMULATION_MODELS,
         RobotStudy,
         SimulationStudy,
         robot_replicates,
@@ -61,9 +70,11 @@ def main(argv: list[str]) -> int:
 
     console = Console(stderr=False)
     started = time.perf_counter()
-    simulation = SimulationStudy(runs=flags.runs, trials=flags.trials, seed=flags.seed)
+    simulation = SimulationStudy(
+        runs=flags.runs, trials=flags.trials, seed=flags.seed, models=tuple(dict.fromkeys(flags.models))
+    )
     robot = RobotStudy(replicates=robot_replicates(flags.runs), seed=flags.seed)
-    total = flags.runs * len(SIMULATION_MODELS) + N_ORDERS * robot.replicates * len(ROBOT_MODELS) * len(CONDITIONS)
+    total = flags.runs * len(simulation.models) + N_ORDERS * robot.replicates * len(ROBOT_MODELS) * len(CONDITIONS)
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
     with Progress(*columns, console=console, transient=True) as progress:
         bar = progress.add_task("simulating runs (first use compiles the engine)", total=total)
