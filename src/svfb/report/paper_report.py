@@ -58,7 +58,7 @@ def render_report(sim: SimulationResult, robot: RobotResult, seconds: float) -> 
         "",
         f"Seed {s.seed}; simulation: {s.runs} runs x {s.trials} trials per model; robot protocol:"
         f" 4 presentation orders x {robot.study.replicates} runs per model and condition."
-        f" Finished in {seconds:.1f} s.",
+        f" Simulated in {seconds:.1f} s.",
         "",
         "## Simulation (Section IV, Fig. 5)",
         "",
