@@ -171,109 +171,85 @@ def _simulate_runs(
     position = 0
     for run in range(first, last):
         row = run - first
-        t, overflow, learned = _simulate_run(
-            streams[run], starts[run], signal_tables[run], n_signals, next_world, cumulative, reward,
-            terminal, success, observation, intended, switch_trial, time_limit, learner, initial_value,
-            initial_epsilon, told_meanings, uses_feedback, teacher_params, out_trial[position:],
-            out_state[position:], out_guidance[position:], out_recalled[position:],
-            out_action[position:], out_intended[position:], out_feedback[position:],
-            out_reward[position:], out_outcome[position:],
-        )
+        n_states = intended.shape[1]
+        n_actions = next_world.shape[2]
+        n_outcomes = next_world.shape[3]
+        n_trials = starts.shape[1]
+        capacity = out_state.shape[0] - position
+        stream = np.empty(1, np.uint64)
+        stream[0] = streams[run]
+        state = new_learner_state(n_states, n_actions, n_signals, initial_value, initial_epsilon)
+        teacher = new_teacher_state(signal_tables[run], n_states)
+        signal_of = teacher.signal_of
+        guided_for = teacher.guided_for
+        punished = teacher.punished
+        pending = teacher.pending
+        clock = teacher.clock
+        recalled_signal = state.recalled_signal
+        if told_meanings:
+            for a in range(n_actions):
+                for k in range(signal_tables.shape[2]):
+                    state.signal_meaning[signal_tables[run, a, k]] = a
+        t = 0
+        overflow = False
+        for trial in range(n_trials):
+            phase = 1 if trial >= switch_trial else 0
+            w = starts[run, trial]
+            for step in range(time_limit):
+                if t >= capacity:
+                    overflow = True
+                    break
+                s = observation[w]
+                wanted = intended[phase, s]
+                given = guidance_signal(teacher_params, signal_of, guided_for, s, recalled_signal[s], wanted, stream)
+                g = dispatch.perceive(learner, state, s, given)
+                a = dispatch.choose(learner, state, s, stream)
+                k = 0
+                if n_outcomes > 1:
+                    u = uniform(stream)
+                    while k < n_outcomes - 1 and u >= cumulative[phase, w, a, k]:
+                        k += 1
+                w_next = next_world[phase, w, a, k]
+                ends = terminal[phase, w, a, k]
+                goal_reward = reward[phase, w, a, k]
+                fb_given, fb_value = feedback_signal(
+                    teacher_params, punished, pending, clock, s, a, wanted, trial, stream
+                )
+                r = fb_value if uses_feedback else goal_reward
+                has_reward = fb_given if uses_feedback else True
+                dispatch.learn(learner, state, s, g, a, r, has_reward, observation[w_next], ends)
+                out_trial[position + t] = trial
+                out_state[position + t] = s
+                out_guidance[position + t] = given
+                out_recalled[position + t] = g
+                out_action[position + t] = a
+                out_intended[position + t] = wanted
+                out_feedback[position + t] = int(fb_value) if fb_given else 0
+                out_reward[position + t] = goal_reward
+                if ends:
+                    out_outcome[position + t] = SUCCEEDED if success[phase, w, a, k] else FAILED
+                elif step == time_limit - 1:
+                    out_outcome[position + t] = TRUNCATED
+                else:
+                    out_outcome[position + t] = CONTINUES
+                t += 1
+                w = w_next
+                if ends:
+                    break
+            if overflow:
+                break
+        learned = 0
+        task_values = state.task_values
+        for s in range(n_states):
+            for a in range(n_actions):
+                if task_values[s, a] != initial_value:
+                    learned += 1
         if overflow:
             return row
         out_steps[row] = t
         out_q_learned[row] = learned
         position += t
     return last - first
-
-
-@njit(cache=True, nogil=True)
-def _simulate_run(
-    seed_state, starts, signal_table, n_signals, next_world, cumulative, reward, terminal, success,
-    observation, intended, switch_trial, time_limit, learner, initial_value, initial_epsilon,
-    told_meanings, uses_feedback, teacher_params, out_trial, out_state, out_guidance, out_recalled,
-    out_action, out_intended, out_feedback, out_reward, out_outcome,
-):
-    """One run, written into one row of the output buffers: (steps, overflowed, Q-values learned).
-
-    The step loop calls the teacher and the learner unconditionally and binds every
-    array before any branch: numba cannot prune the reference counting of arrays used
-    inside a branch, and that costs several times the work of a step.
-    """
-    n_states = intended.shape[1]
-    n_actions = next_world.shape[2]
-    n_outcomes = next_world.shape[3]
-    n_trials = starts.shape[0]
-    capacity = out_state.shape[0]
-    stream = np.empty(1, np.uint64)
-    stream[0] = seed_state
-    state = new_learner_state(n_states, n_actions, n_signals, initial_value, initial_epsilon)
-    teacher = new_teacher_state(signal_table, n_states)
-    signal_of = teacher.signal_of
-    guided_for = teacher.guided_for
-    punished = teacher.punished
-    pending = teacher.pending
-    clock = teacher.clock
-    recalled_signal = state.recalled_signal
-    if told_meanings:
-        for a in range(n_actions):
-            for k in range(signal_table.shape[1]):
-                state.signal_meaning[signal_table[a, k]] = a
-    t = 0
-    overflow = False
-    for trial in range(n_trials):
-        phase = 1 if trial >= switch_trial else 0
-        w = starts[trial]
-        for step in range(time_limit):
-            if t >= capacity:
-                overflow = True
-                break
-            s = observation[w]
-            wanted = intended[phase, s]
-            given = guidance_signal(teacher_params, signal_of, guided_for, s, recalled_signal[s], wanted, stream)
-            g = dispatch.perceive(learner, state, s, given)
-            a = dispatch.choose(learner, state, s, stream)
-            k = 0
-            if n_outcomes > 1:
-                u = uniform(stream)
-                while k < n_outcomes - 1 and u >= cumulative[phase, w, a, k]:
-                    k += 1
-            w_next = next_world[phase, w, a, k]
-            ends = terminal[phase, w, a, k]
-            goal_reward = reward[phase, w, a, k]
-            fb_given, fb_value = feedback_signal(
-                teacher_params, punished, pending, clock, s, a, wanted, trial, stream
-            )
-            r = fb_value if uses_feedback else goal_reward
-            has_reward = fb_given if uses_feedback else True
-            dispatch.learn(learner, state, s, g, a, r, has_reward, observation[w_next], ends)
-            out_trial[t] = trial
-            out_state[t] = s
-            out_guidance[t] = given
-            out_recalled[t] = g
-            out_action[t] = a
-            out_intended[t] = wanted
-            out_feedback[t] = int(fb_value) if fb_given else 0
-            out_reward[t] = goal_reward
-            if ends:
-                out_outcome[t] = SUCCEEDED if success[phase, w, a, k] else FAILED
-            elif step == time_limit - 1:
-                out_outcome[t] = TRUNCATED
-            else:
-                out_outcome[t] = CONTINUES
-            t += 1
-            w = w_next
-            if ends:
-                break
-        if overflow:
-            break
-    learned = 0
-    task_values = state.task_values
-    for s in range(n_states):
-        for a in range(n_actions):
-            if task_values[s, a] != initial_value:
-                learned += 1
-    return t, overflow, learned
 
 
 @dataclass(frozen=True)

@@ -162,9 +162,11 @@ class TeacherState(NamedTuple):
 
 @njit(cache=True, nogil=True)
 def new_teacher_state(signal_of: np.ndarray, n_states: int) -> TeacherState:
+    guided_for = np.empty(n_states, np.int32)  # not np.full: cheaper to compile
+    guided_for[:] = -1
     return TeacherState(
         signal_of,
-        np.full(n_states, -1, np.int32),
+        guided_for,
         np.zeros(n_states, np.bool_),
         np.zeros((MAX_FEEDBACK_DELAY, 2)),
         np.zeros(1, np.int64),

@@ -45,15 +45,26 @@ def new_learner_state(
     n_states: int, n_actions: int, n_signals: int, initial_value: float, epsilon: float
 ) -> LearnerState:
     """Fresh tables: every value at ``initial_value``, no signal counted, exploration at ``epsilon``."""
+    # np.empty and a fill rather than np.full: the same tables, in a fraction of the
+    # compile time (this is compiled on the first simulation of every fresh install).
+    n_signals = max(n_signals, 1)
+    task_values = np.empty((n_states, n_actions))
+    task_values[:] = initial_value
+    teaching_values = np.empty((n_signals, n_actions))
+    teaching_values[:] = initial_value
+    recalled = np.empty(n_states, np.int32)
+    recalled[:] = -1
+    meaning = np.empty(n_signals, np.int32)
+    meaning[:] = -1
     scalars = np.zeros(4)
     scalars[EPSILON] = epsilon
     return LearnerState(
-        np.full((n_states, n_actions), initial_value),
-        np.full((max(n_signals, 1), n_actions), initial_value),
-        np.zeros((n_states, max(n_signals, 1)), np.int32),
-        np.full(n_states, -1, np.int32),
+        task_values,
+        teaching_values,
+        np.zeros((n_states, n_signals), np.int32),
+        recalled,
         np.zeros((n_states, n_actions)),
-        np.full(max(n_signals, 1), -1, np.int32),
+        meaning,
         scalars,
     )
 
