@@ -197,10 +197,8 @@ def guidance_signal(
     intended action for it has changed since (the task changed): the teacher re-guides
     only what it knows the robot must relearn.
     """
-    # Every array is read and written outside branches, and the teacher's arrays come as
-    # separate arguments rather than as the TeacherState tuple: numba cannot prune the
-    # reference counting of an array used only inside a branch, and in this step loop
-    # that would cost more than all the learning.
+    # The teacher's arrays come as separate arguments, TeacherState's fields, which the
+    # engine takes out of the tuple once per run rather than at every step.
     n_actions = signal_of.shape[0]
     synonyms = signal_of.shape[1]
     new_to_teacher = guided_for[s] != intended
@@ -250,7 +248,6 @@ def feedback_signal(
         give_rate *= params.feedback_decay**trial
     if given and give_rate < 1.0 and uniform(stream) >= give_rate:
         given = False
-    # Arrays are read and written outside branches: see guidance_signal.
     first_correct = params.punish_first_correct and action == intended and not punished[s]
     punished[s] = punished[s] or first_correct
     if first_correct and given:

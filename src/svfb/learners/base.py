@@ -45,8 +45,8 @@ def new_learner_state(
     n_states: int, n_actions: int, n_signals: int, initial_value: float, epsilon: float
 ) -> LearnerState:
     """Fresh tables: every value at ``initial_value``, no signal counted, exploration at ``epsilon``."""
-    # np.empty and a fill rather than np.full: the same tables, in a fraction of the
-    # compile time (this is compiled on the first simulation of every fresh install).
+    # np.empty and a fill rather than np.full: the same tables, about 10% cheaper to
+    # compile (this is compiled on the first simulation of every fresh install).
     n_signals = max(n_signals, 1)
     task_values = np.empty((n_states, n_actions))
     task_values[:] = initial_value
@@ -84,7 +84,6 @@ def argmax_random_ties(values: np.ndarray, stream: np.ndarray) -> int:
         elif v == best:
             count += 1
     if count > 1:
-        # One exit and no early return: see svfb.learners.svfb.perceive on reference counting.
         k = below(stream, count)
         for i in range(values.shape[0]):
             if values[i] == best:

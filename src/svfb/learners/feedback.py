@@ -44,6 +44,6 @@ def choose(params, state, s, stream):
 
 @step_function
 def learn(params, state, s, g, a, r, has_reward, s_next, terminal):
-    task = state.task_values  # bound before any branch: see svfb.perceive
+    task = state.task_values
     if has_reward:
         task[s, a] += params.alpha * (r - task[s, a])

@@ -48,6 +48,6 @@ def choose(params, state, s, stream):
 
 @step_function
 def learn(params, state, s, g, a, r, has_reward, s_next, terminal):
-    task = state.task_values  # bound before any branch: see svfb.perceive
+    task = state.task_values
     future = 0.0 if terminal else max_value(task[s_next])
     task[s, a] += params.alpha * (r + params.gamma * future - task[s, a])

@@ -37,8 +37,6 @@ class SVFBConfig(LearnerConfig):
 @step_function
 def perceive(params, state, s, guidance):
     """Lines 2-8: take the signal (if any), recall the state's signal, transfer its values."""
-    # Arrays are bound before any branch: numba cannot prune the reference counting of
-    # an array bound inside one, which costs about 20 times this whole function.
     task = state.task_values
     teaching = state.teaching_values
     alpha = params.alpha
@@ -60,7 +58,7 @@ def choose(params, state, s, stream):
 @step_function
 def learn(params, state, s, g, a, r, has_reward, s_next, terminal):
     """Lines 10-14: the feedback updates the Task Model and, with a signal, the Teaching Model."""
-    task = state.task_values  # bound before any branch: see perceive
+    task = state.task_values
     teaching = state.teaching_values
     alpha = params.alpha
     if has_reward:

@@ -58,7 +58,7 @@ def choose(params, state, s, stream):
 def learn(params, state, s, g, a, r, has_reward, s_next, terminal):
     alpha = params.alpha
     gamma = params.gamma
-    task = state.task_values  # bound before any branch: see svfb.perceive
+    task = state.task_values
     teaching = state.teaching_values
     future = 0.0 if terminal else max_value(task[s_next])
     task[s, a] += alpha * (r + gamma * future - task[s, a])
