@@ -36,6 +36,10 @@ def _cache_root() -> Path:
     return Path(base) / "svfb" / "numba"
 
 
+STEP_FUNCTION_OPTIONS = {"forceinline": True, "_nrt": False}
+"""Options of per-step compiled code; the overloads of :mod:`svfb.learners.dispatch` use them too."""
+
+
 def step_function(function):
     """Compile ``function`` as code the engine runs at every step.
 
@@ -45,8 +49,5 @@ def step_function(function):
     """
     from numba import njit
 
-    return njit(cache=True, nogil=True, forceinline=True, _nrt=False)(function)
+    return njit(cache=True, nogil=True, **STEP_FUNCTION_OPTIONS)(function)
 
-
-STEP_FUNCTION_OPTIONS = {"forceinline": True, "_nrt": False}
-"""The same options, for the compiled overloads of :mod:`svfb.learners.dispatch`."""

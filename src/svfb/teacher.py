@@ -7,7 +7,7 @@ errs. Imperfections are data (a :class:`TeacherConfig`), so a study can sweep an
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from enum import IntEnum
 from typing import NamedTuple
 
@@ -127,9 +127,6 @@ class TeacherConfig:
             tables[r, seconds, 0] = tables[r, firsts, 0]
         return tables
 
-    @classmethod
-    def field_names(cls) -> list[str]:
-        return [f.name for f in fields(cls)]
 
 
 class TeacherParams(NamedTuple):

@@ -131,10 +131,6 @@ class FiniteTask:
         last = int(np.flatnonzero(self.start_probability > 0)[-1])
         return np.minimum(starts, last).astype(np.int32)
 
-    def backed_states(self) -> np.ndarray:
-        """``[S]`` flags: which perceived states have at least one world state behind them."""
-        return np.bincount(self.observation, minlength=self.n_states) > 0
-
     def describe(self) -> str:
         return (
             f"{self.name}: {self.n_states} perceived states, {self.n_actions} actions,"
