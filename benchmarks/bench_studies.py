@@ -25,9 +25,13 @@ def main() -> None:
         started = time.perf_counter()
         data = run_study("robustness", settings, on_start=total_runs.append)
         seconds = time.perf_counter() - started
-        print(f"robustness run {i + 1}: {seconds:.1f} s for {total_runs[-1]} simulated runs "
-              f"({total_runs[-1] / seconds:.0f} runs/s) on {os.cpu_count()} cores")
-    print(f"robustness (warm): {seconds:.1f} s; budget 120 s; {'ok' if seconds < 120 else 'OVER BUDGET'}")
+        print(
+            f"robustness run {i + 1}: {seconds:.1f} s for {total_runs[-1]} simulated runs "
+            f"({total_runs[-1] / seconds:.0f} runs/s) on {os.cpu_count()} cores"
+        )
+    print(
+        f"robustness (warm): {seconds:.1f} s; budget 120 s; {'ok' if seconds < 120 else 'OVER BUDGET'}"
+    )
     assert data["study"] == "robustness"
 
 

@@ -34,7 +34,9 @@ def greedy(row: list[float], stream: Stream) -> int:
     return ties[0] if len(ties) == 1 else ties[stream.below(len(ties))]
 
 
-def reference_run(task, learner: str, settings: dict, teacher, setup, run: int, intended, n_trials: int):
+def reference_run(
+    task, learner: str, settings: dict, teacher, setup, run: int, intended, n_trials: int
+):
     """Simulate run ``run`` step by step; return its steps as tuples and the learned Q count.
 
     Each step is (trial, state, guidance, recalled, action, intended, feedback, reward, outcome).
@@ -65,17 +67,25 @@ def reference_run(task, learner: str, settings: dict, teacher, setup, run: int, 
             # The teacher decides on guidance.
             given = -1
             if uses_guidance:
-                due = guided_for[s] != want if int(teacher.guidance) == 1 else (
-                    recalled[s] < 0 or recalled[s] not in signal_of[want]
+                due = (
+                    guided_for[s] != want
+                    if int(teacher.guidance) == 1
+                    else (recalled[s] < 0 or recalled[s] not in signal_of[want])
                 )
                 guided_for[s] = want
-                if due and not (teacher.missing_guidance > 0 and stream.uniform() < teacher.missing_guidance):
+                if due and not (
+                    teacher.missing_guidance > 0 and stream.uniform() < teacher.missing_guidance
+                ):
                     action_meant = want
                     if teacher.wrong_guidance > 0 and stream.uniform() < teacher.wrong_guidance:
                         action_meant = stream.below(n_a - 1)
                         if action_meant >= want:
                             action_meant += 1
-                    k = stream.below(len(signal_of[action_meant])) if len(signal_of[action_meant]) > 1 else 0
+                    k = (
+                        stream.below(len(signal_of[action_meant]))
+                        if len(signal_of[action_meant]) > 1
+                        else 0
+                    )
                     given = signal_of[action_meant][k]
             # Algorithm 1, lines 2-8.
             g = -1
@@ -122,7 +132,11 @@ def reference_run(task, learner: str, settings: dict, teacher, setup, run: int, 
                     punished[s] = True
                     if fb_given:
                         fb = -1.0
-                if fb_given and teacher.wrong_feedback > 0 and stream.uniform() < teacher.wrong_feedback:
+                if (
+                    fb_given
+                    and teacher.wrong_feedback > 0
+                    and stream.uniform() < teacher.wrong_feedback
+                ):
                     fb = -fb
                 if teacher.late_feedback:
                     slot = feedback_clock % teacher.late_feedback

@@ -13,7 +13,11 @@ from svfb.cli import main
 
 def svfb(*args, **kwargs):
     return subprocess.run(
-        [sys.executable, "-m", "svfb.cli", *args], capture_output=True, text=True, timeout=300, **kwargs
+        [sys.executable, "-m", "svfb.cli", *args],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        **kwargs,
     )
 
 
@@ -28,14 +32,28 @@ def test_reproduce_smoke(tmp_path):
         for key in ("steps_to_convergence", "teaching_signals", "feedback", "guidance"):
             assert len(simulation[model][key]) == 5
     robot = json.loads((out / "robot.json").read_text())
-    rows = {"steps", "feedback", "negative_feedback", "guidance", "states", "undesired_states",
-            "steps_in_undesired_states", "q_values"}
+    rows = {
+        "steps",
+        "feedback",
+        "negative_feedback",
+        "guidance",
+        "states",
+        "undesired_states",
+        "steps_in_undesired_states",
+        "q_values",
+    }
     for condition in ("small", "large"):
         for model in ("svfb", "fb"):
             assert set(robot["conditions"][condition][model]) == rows
     report = (out / "report.md").read_text()
-    for section in ("## Simulation", "## Robot protocol", "![Fig. 5](fig5.png)", "![Fig. 6](fig6.png)",
-                    "paper: max", "Where our numbers differ"):
+    for section in (
+        "## Simulation",
+        "## Robot protocol",
+        "![Fig. 5](fig5.png)",
+        "![Fig. 6](fig6.png)",
+        "paper: max",
+        "Where our numbers differ",
+    ):
         assert section in report
     assert "Table I" in done.stdout and "Done in" in done.stdout
 
@@ -68,7 +86,10 @@ def test_reproduce_unwritable_out():
     # Nothing, not even root, can create a folder in /proc.
     done = svfb("reproduce", "--runs", "1", "--out", "/proc/svfb-results")
     assert done.returncode == 2
-    assert len(done.stderr.strip().splitlines()) == 1 and "cannot write to output folder" in done.stderr
+    assert (
+        len(done.stderr.strip().splitlines()) == 1
+        and "cannot write to output folder" in done.stderr
+    )
 
 
 def test_reproduce_out_is_a_file(tmp_path):
@@ -76,7 +97,10 @@ def test_reproduce_out_is_a_file(tmp_path):
     blocker.write_text("not a folder")
     done = svfb("reproduce", "--runs", "1", "--out", str(blocker / "results"))
     assert done.returncode == 2
-    assert len(done.stderr.strip().splitlines()) == 1 and "cannot write to output folder" in done.stderr
+    assert (
+        len(done.stderr.strip().splitlines()) == 1
+        and "cannot write to output folder" in done.stderr
+    )
 
 
 def test_unknown_command_and_help():

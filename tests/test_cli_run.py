@@ -11,8 +11,24 @@ from svfb.learners import LEARNERS
 
 def test_runs_taxi_end_to_end(tmp_path, capsys):
     out = tmp_path / "taxi"
-    status = main(["run", "--task", "gymnasium:Taxi-v4", "--learner", "svfb", "fb", "--runs", "6",
-                   "--trials", "40", "--seed", "2", "--out", str(out)])
+    status = main(
+        [
+            "run",
+            "--task",
+            "gymnasium:Taxi-v4",
+            "--learner",
+            "svfb",
+            "fb",
+            "--runs",
+            "6",
+            "--trials",
+            "40",
+            "--seed",
+            "2",
+            "--out",
+            str(out),
+        ]
+    )
     assert status == 0
     written = json.loads((out / "run.json").read_text())
     assert written["config"]["task"] == "gymnasium:Taxi-v4"
@@ -34,8 +50,26 @@ def test_runs_taxi_end_to_end(tmp_path, capsys):
 def test_a_run_that_runs_out_of_trials_is_reported_unconverged(tmp_path, capsys):
     # One trial of FrozenLake with feedback only: the first trial is all but never correct.
     out = tmp_path / "short"
-    assert main(["run", "--task", "gymnasium:FrozenLake-v1", "--task-kwargs", "is_slippery=false",
-                 "--learner", "fb", "--runs", "4", "--trials", "1", "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "run",
+                "--task",
+                "gymnasium:FrozenLake-v1",
+                "--task-kwargs",
+                "is_slippery=false",
+                "--learner",
+                "fb",
+                "--runs",
+                "4",
+                "--trials",
+                "1",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     written = json.loads((out / "run.json").read_text())
     assert written["config"]["task_kwargs"] == {"is_slippery": False}
     assert written["task"]["name"] == "FrozenLake-v1(is_slippery=False)"
@@ -46,22 +80,57 @@ def test_a_run_that_runs_out_of_trials_is_reported_unconverged(tmp_path, capsys)
 @pytest.mark.parametrize("learner", sorted(LEARNERS))
 def test_every_learner_runs(tmp_path, learner):
     out = tmp_path / learner
-    assert main(["run", "--task", "sorting:small", "--learner", learner, "--runs", "2", "--trials", "5",
-                 "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "run",
+                "--task",
+                "sorting:small",
+                "--learner",
+                learner,
+                "--runs",
+                "2",
+                "--trials",
+                "5",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     written = json.loads((out / "run.json").read_text())
     assert len(written[learner]["steps_to_convergence"]) == 2
 
 
 def test_sorting_with_picture(tmp_path):
-    assert main(["run", "--task", "sorting:large-picture", "--runs", "2", "--trials", "10",
-                 "--out", str(tmp_path)]) == 0
+    assert (
+        main(
+            [
+                "run",
+                "--task",
+                "sorting:large-picture",
+                "--runs",
+                "2",
+                "--trials",
+                "10",
+                "--out",
+                str(tmp_path),
+            ]
+        )
+        == 0
+    )
     written = json.loads((tmp_path / "run.json").read_text())
     assert written["task"]["name"] == "sorting-large-picture" and written["task"]["actions"] == 9
 
 
 def test_task_kwargs_values():
-    assert parse_task_kwargs(["is_slippery=false", "map_name=8x8", "rainy_probability=0.9", "n=3"]) == {
-        "is_slippery": False, "map_name": "8x8", "rainy_probability": 0.9, "n": 3,
+    assert parse_task_kwargs(
+        ["is_slippery=false", "map_name=8x8", "rainy_probability=0.9", "n=3"]
+    ) == {
+        "is_slippery": False,
+        "map_name": "8x8",
+        "rainy_probability": 0.9,
+        "n": 3,
     }
 
 
@@ -71,8 +140,14 @@ def test_task_kwargs_values():
         (["--task", "gymnasium:NoSuchEnv-v0"], "unknown or unusable Gymnasium environment"),
         (["--task", "gymnasium:CartPole-v1"], "not finite"),
         (["--task", "gymnasium:svfb/Sorting-v0"], "has no transition model P"),
-        (["--task", "gymnasium:FrozenLake-v1", "--task-kwargs", "is_slippery"], "expected NAME=VALUE"),
-        (["--task", "gymnasium:FrozenLake-v1", "--task-kwargs", "slippery=no"], "bad environment arguments"),
+        (
+            ["--task", "gymnasium:FrozenLake-v1", "--task-kwargs", "is_slippery"],
+            "expected NAME=VALUE",
+        ),
+        (
+            ["--task", "gymnasium:FrozenLake-v1", "--task-kwargs", "slippery=no"],
+            "bad environment arguments",
+        ),
         (["--task", "sorting:medium"], "unknown sorting variant"),
         (["--task", "Taxi-v4"], "must be gymnasium:ENV_ID or sorting:VARIANT"),
         (["--learner", "nobody"], "unknown learner 'nobody'"),
@@ -91,6 +166,15 @@ def test_help_documents_every_flag(capsys):
         main(["run", "--help"])
     assert exited.value.code == 0
     text = capsys.readouterr().out
-    for flag in ("--task", "--task-kwargs", "--learner", "--runs", "--trials", "--seed", "--time-limit", "--out"):
+    for flag in (
+        "--task",
+        "--task-kwargs",
+        "--learner",
+        "--runs",
+        "--trials",
+        "--seed",
+        "--time-limit",
+        "--out",
+    ):
         assert flag in text
     assert "is_slippery=false" in text

@@ -85,6 +85,8 @@ def test_the_example_is_short_and_runs():
     assert len(script.read_text().splitlines()) < 50
     namespace = runpy.run_path(str(script))  # defines the task without teaching it
     assert namespace["task"].n_states == 21
-    done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120)
+    done = subprocess.run(
+        [sys.executable, str(script)], capture_output=True, text=True, timeout=120
+    )
     assert done.returncode == 0, done.stderr
     assert "svfb: 50/50 runs converged" in done.stdout

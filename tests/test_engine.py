@@ -20,7 +20,9 @@ LEARNERS = ("svfb", "fb", "q-learning", "svrl")
 TEACHERS = {
     "perfect": TeacherConfig(),
     "robot protocol": TeacherConfig(guidance=GuidanceProtocol.NEW_OR_WRONG),
-    "imperfect": TeacherConfig(wrong_feedback=0.1, missing_feedback=0.2, wrong_guidance=0.2, missing_guidance=0.1),
+    "imperfect": TeacherConfig(
+        wrong_feedback=0.1, missing_feedback=0.2, wrong_guidance=0.2, missing_guidance=0.1
+    ),
     "synonyms": TeacherConfig(synonyms=2, wrong_feedback=0.05),
     "late and tiring": TeacherConfig(late_feedback=2, feedback_decay=0.97),
     "punishing, shared signal": TeacherConfig(punish_first_correct=True, shared_signal=1),
@@ -35,7 +37,9 @@ def compare_with_oracle(task, learner_name, teacher, n_runs=3, n_trials=30, seed
     intended = experiment.intended_actions()[0]
     settings = dataclasses.asdict(learner)
     for run in range(n_runs):
-        expected, learned = reference_run(task, learner_name, settings, teacher, setup, run, intended, n_trials)
+        expected, learned = reference_run(
+            task, learner_name, settings, teacher, setup, run, intended, n_trials
+        )
         got = record.run(run)
         assert len(got["state"]) == len(expected), f"run {run}: step counts differ"
         for i, step in enumerate(expected):
@@ -96,8 +100,14 @@ def test_run_longer_than_first_buffer_is_rerun_identically(large_task):
     assert np.diff(record.run_offsets).max() > 200 * 8 + 512
     setup = deal_runs(large_task, experiment.teacher, 2, 200, 0)
     expected, _ = reference_run(
-        large_task, "q-learning", dataclasses.asdict(experiment.learner), experiment.teacher, setup, 0,
-        experiment.intended_actions()[0], 200,
+        large_task,
+        "q-learning",
+        dataclasses.asdict(experiment.learner),
+        experiment.teacher,
+        setup,
+        0,
+        experiment.intended_actions()[0],
+        200,
     )
     assert len(expected) == record.run_offsets[1]
     assert [s[4] for s in expected] == record.run(0)["action"].tolist()
@@ -125,7 +135,9 @@ def test_compiled_and_uncompiled_engine_agree(tmp_path):
         env = {**os.environ, "NUMBA_DISABLE_JIT": mode}
         subprocess.run([sys.executable, "-c", script, str(out)], check=True, env=env, timeout=300)
     for name in LEARNERS:
-        np.testing.assert_array_equal(np.load(tmp_path / "0" / f"{name}.npy"), np.load(tmp_path / "1" / f"{name}.npy"))
+        np.testing.assert_array_equal(
+            np.load(tmp_path / "0" / f"{name}.npy"), np.load(tmp_path / "1" / f"{name}.npy")
+        )
 
 
 def test_bad_experiment_settings_are_refused(large_task):

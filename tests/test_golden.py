@@ -38,8 +38,17 @@ TEACHERS = {
     "synonyms-late": TeacherConfig(synonyms=2, late_feedback=1, feedback_decay=0.98),
 }
 SEEDS = (0, 1)
-COLUMNS = ("trial", "state", "guidance", "recalled", "action", "intended", "feedback", "reward",
-           "outcome")
+COLUMNS = (
+    "trial",
+    "state",
+    "guidance",
+    "recalled",
+    "action",
+    "intended",
+    "feedback",
+    "reward",
+    "outcome",
+)
 
 
 def _digest(values: np.ndarray) -> str:
@@ -99,8 +108,19 @@ def test_reproduce_json_is_frozen(tmp_path):
 
 @pytest.mark.parametrize("study", ["robustness", "relearning", "cost", "wrong-feedback"])
 def test_study_json_is_frozen(tmp_path, study):
-    argv = ["study", study, "--runs", "3", "--trials", "20", "--seed", "2", "--no-figures",
-            "--out", str(tmp_path)]
+    argv = [
+        "study",
+        study,
+        "--runs",
+        "3",
+        "--trials",
+        "20",
+        "--seed",
+        "2",
+        "--no-figures",
+        "--out",
+        str(tmp_path),
+    ]
     assert svfb.cli.main(argv) == 0
     data = json.loads((tmp_path / f"{study}.json").read_text())
     _check(f"study-{study}.json", _without_timings(data))

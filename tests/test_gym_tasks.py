@@ -44,13 +44,17 @@ def test_transition_table_is_the_environments_model(env_id, kwargs):
 def test_success_is_reaching_the_goal():
     lake = finite_task_from_gymnasium("FrozenLake-v1", is_slippery=False)
     # Only stepping right from 14 into the goal (15) succeeds (11, above it, is a hole).
-    assert [tuple(map(int, i)) for i in zip(*np.nonzero(lake.success[:, :, 0]))] == [(14, 2)]
+    assert [tuple(map(int, i)) for i in zip(*np.nonzero(lake.success[:, :, 0]), strict=True)] == [
+        (14, 2)
+    ]
     assert lake.terminal[5].all() and not lake.success[5].any()
     cliff = finite_task_from_gymnasium("CliffWalking-v1")
     assert cliff.time_limit == DEFAULT_TIME_LIMIT
     assert set(cliff.next_world[cliff.success]) == {47}
     taxi = finite_task_from_gymnasium("Taxi-v4")
-    assert np.all(taxi.reward[taxi.success] == 20) and np.array_equal(taxi.success, taxi.terminal & (taxi.reward == 20))
+    assert np.all(taxi.reward[taxi.success] == 20) and np.array_equal(
+        taxi.success, taxi.terminal & (taxi.reward == 20)
+    )
 
 
 def _shortest_distance(task, start):
@@ -81,7 +85,10 @@ def _follow(task, policy, start):
     raise AssertionError("the plan never reaches the goal")
 
 
-@pytest.mark.parametrize(("env_id", "kwargs"), [("FrozenLake-v1", {"is_slippery": False}), ("CliffWalking-v1", {}), ("Taxi-v4", {})])
+@pytest.mark.parametrize(
+    ("env_id", "kwargs"),
+    [("FrozenLake-v1", {"is_slippery": False}), ("CliffWalking-v1", {}), ("Taxi-v4", {})],
+)
 def test_teachers_plan_is_a_shortest_path(env_id, kwargs):
     task = finite_task_from_gymnasium(env_id, **kwargs)
     policy = plan_intended_actions(task, discount=0.99)
@@ -114,7 +121,11 @@ def test_svfb_teaches_taxi_in_fewer_signals_than_feedback_alone():
         ("CartPole-v1", {}, "not finite"),
         ("Blackjack-v1", {}, "not finite"),
         ("FrozenLake-v1", {"no_such_option": 1}, "bad environment arguments"),
-        ("FrozenLake-v1", {"map_name": "9x9"}, "bad environment arguments"),  # raises KeyError inside
+        (
+            "FrozenLake-v1",
+            {"map_name": "9x9"},
+            "bad environment arguments",
+        ),  # raises KeyError inside
         ("FrozenLake-v1", {"is_slippery": "maybe"}, "is_slippery must be true or false"),
         ("Taxi-v4", {"fickle_passenger": True}, "outside P"),
     ],

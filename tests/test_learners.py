@@ -16,7 +16,9 @@ from svfb.learners.contingency import get_contingency, update_contingency
 
 def fresh(name, n_states=2, n_actions=3, n_signals=2):
     config = make_learner(name)
-    state = new_learner_state(n_states, n_actions, n_signals, config.initial_value, config.initial_epsilon)
+    state = new_learner_state(
+        n_states, n_actions, n_signals, config.initial_value, config.initial_epsilon
+    )
     return config.params(), state
 
 
@@ -90,7 +92,9 @@ def test_svrl_three_step_trace():
     g = dispatch.perceive(params, st, 0, 0)
     dispatch.learn(params, st, 0, g, 1, 0.0, True, 1, False)
     assert st.task_values[0, 1] == pytest.approx(0.4625)
-    assert st.teaching_values[0, 1] == pytest.approx(0.4625)  # state 1 has no signal: bootstrap on Q^S[1]
+    assert st.teaching_values[0, 1] == pytest.approx(
+        0.4625
+    )  # state 1 has no signal: bootstrap on Q^S[1]
     g = dispatch.perceive(params, st, 1, 0)
     np.testing.assert_allclose(st.task_values[1], [0.5, 0.48875, 0.5])
     dispatch.learn(params, st, 1, g, 2, 1.0, True, 0, True)

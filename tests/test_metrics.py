@@ -19,22 +19,50 @@ from svfb.metrics import (
 
 def record_of(runs, n_trials):
     """runs: per run, a list of trials, each a list of (action, intended, feedback, guidance, state)."""
-    cols = {k: [] for k in ("trial", "state", "guidance", "recalled", "action", "intended", "feedback", "reward", "outcome")}
+    cols = {
+        k: []
+        for k in (
+            "trial",
+            "state",
+            "guidance",
+            "recalled",
+            "action",
+            "intended",
+            "feedback",
+            "reward",
+            "outcome",
+        )
+    }
     offsets = [0]
     for run in runs:
         for t, trial in enumerate(run):
             for a, want, fb, g, s in trial:
-                for k, v in zip(("trial", "action", "intended", "feedback", "guidance", "state"), (t, a, want, fb, g, s)):
+                for k, v in zip(
+                    ("trial", "action", "intended", "feedback", "guidance", "state"),
+                    (t, a, want, fb, g, s),
+                    strict=True,
+                ):
                     cols[k].append(v)
                 cols["recalled"].append(-1)
                 cols["reward"].append(0.0)
                 cols["outcome"].append(0)
         offsets.append(len(cols["trial"]))
-    dtypes = dict(trial=np.int32, state=np.int32, guidance=np.int16, recalled=np.int16, action=np.int8,
-                  intended=np.int8, feedback=np.int8, reward=np.float32, outcome=np.int8)
+    dtypes = dict(
+        trial=np.int32,
+        state=np.int32,
+        guidance=np.int16,
+        recalled=np.int16,
+        action=np.int8,
+        intended=np.int8,
+        feedback=np.int8,
+        reward=np.float32,
+        outcome=np.int8,
+    )
     return StepRecord(
-        run_offsets=np.array(offsets, np.int64), q_values_learned=np.zeros(len(runs), np.int32),
-        n_trials=n_trials, **{k: np.array(v, dtypes[k]) for k, v in cols.items()},
+        run_offsets=np.array(offsets, np.int64),
+        q_values_learned=np.zeros(len(runs), np.int32),
+        n_trials=n_trials,
+        **{k: np.array(v, dtypes[k]) for k, v in cols.items()},
     )
 
 

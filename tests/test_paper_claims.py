@@ -21,14 +21,19 @@ RUNS = 60
 @pytest.fixture(scope="module")
 def simulation(large_task):
     return {
-        name: run_metrics(simulate(Experiment(large_task, make_learner(name)), RUNS, seed=2024), large_task.undesired)
+        name: run_metrics(
+            simulate(Experiment(large_task, make_learner(name)), RUNS, seed=2024),
+            large_task.undesired,
+        )
         for name in ("svfb", "fb", "svrl", "q-learning")
     }
 
 
 def clearly_fewer(a: np.ndarray, b: np.ndarray) -> None:
     sa, sb = summarize(a), summarize(b)
-    assert sa.median_ci[1] < sb.median_ci[0], f"median {sa.median} {sa.median_ci} vs {sb.median} {sb.median_ci}"
+    assert sa.median_ci[1] < sb.median_ci[0], (
+        f"median {sa.median} {sa.median_ci} vs {sb.median} {sb.median_ci}"
+    )
     a_inf, b_inf = np.nan_to_num(a, nan=np.inf), np.nan_to_num(b, nan=np.inf)
     assert np.mean(a_inf < b_inf) > 0.8
 
@@ -40,7 +45,10 @@ def test_fewer_steps_to_convergence(simulation, better, worse):
 
 def test_svfb_needs_fewer_teaching_signals_than_fb(simulation):
     clearly_fewer(simulation["svfb"].teaching_signals, simulation["fb"].teaching_signals)
-    assert np.nanmax(simulation["svfb"].teaching_signals) < np.nanmin(simulation["fb"].teaching_signals) * 1.5
+    assert (
+        np.nanmax(simulation["svfb"].teaching_signals)
+        < np.nanmin(simulation["fb"].teaching_signals) * 1.5
+    )
 
 
 def test_feedback_learners_converge_in_every_run(simulation):
@@ -57,4 +65,6 @@ def test_robot_protocol_svfb_meets_fewer_states_and_undesired_states():
         for field in ("states", "undesired_states", "total_steps", "total_negative_feedback"):
             diff = (getattr(fb, field) - getattr(svfb, field)).astype(float)
             standard_error = diff.std(ddof=1) / np.sqrt(len(diff))
-            assert diff.mean() > 3 * standard_error, f"{condition} {field}: {diff.mean():.2f} vs se {standard_error:.2f}"
+            assert diff.mean() > 3 * standard_error, (
+                f"{condition} {field}: {diff.mean():.2f} vs se {standard_error:.2f}"
+            )

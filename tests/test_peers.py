@@ -39,7 +39,9 @@ def test_coach_samples_its_softmax_policy():
     state = fresh()
     state.task_values[0] = [math.log(6.0), math.log(3.0), 0.0]  # π = (0.6, 0.3, 0.1)
     stream = np.array([7], np.uint64)
-    counts = np.bincount([coach.choose(params, state, 0, stream) for _ in range(20000)], minlength=3)
+    counts = np.bincount(
+        [coach.choose(params, state, 0, stream) for _ in range(20000)], minlength=3
+    )
     # 20000 draws: the standard error of a share is at most 0.0035; 4 of them is 0.014.
     np.testing.assert_allclose(counts / 20000, [0.6, 0.3, 0.1], atol=0.014)
 
@@ -103,7 +105,7 @@ def test_tabular_tamer_is_fb():
     for i in range(fb.n_runs):
         run = fb.run(i)
         h = np.full((task.n_states, task.n_actions), 0.5)
-        for s, a, f in zip(run["state"], run["action"], run["feedback"]):
+        for s, a, f in zip(run["state"], run["action"], run["feedback"], strict=True):
             assert h[s, a] == h[s].max()
             if f != 0:
                 h[s, a] += alpha * (f - h[s, a])

@@ -28,7 +28,9 @@ def test_contingency_recalls_the_most_recent_of_the_most_frequent(signals):
 
 
 @settings(deadline=None)
-@given(st.lists(st.sampled_from([0.0, 0.5, 1.0, -1.0]), min_size=1, max_size=9), st.integers(0, 2**63))
+@given(
+    st.lists(st.sampled_from([0.0, 0.5, 1.0, -1.0]), min_size=1, max_size=9), st.integers(0, 2**63)
+)
 def test_argmax_random_ties_returns_a_maximum(values, seed):
     row = np.array(values)
     choice = argmax_random_ties(row, np.array([seed], np.uint64))
@@ -46,8 +48,13 @@ def naive_steps_to_convergence(trials: list[list[bool]]) -> float:
 
 
 @settings(max_examples=200, deadline=None)
-@given(st.lists(st.lists(st.lists(st.booleans(), min_size=1, max_size=5), min_size=1, max_size=6),
-                min_size=1, max_size=4).filter(lambda runs: len({len(r) for r in runs}) == 1))
+@given(
+    st.lists(
+        st.lists(st.lists(st.booleans(), min_size=1, max_size=5), min_size=1, max_size=6),
+        min_size=1,
+        max_size=4,
+    ).filter(lambda runs: len({len(r) for r in runs}) == 1)
+)
 def test_steps_to_convergence_matches_its_definition(runs):
     n_trials = len(runs[0])
     trial, action, offsets = [], [], [0]
@@ -58,11 +65,18 @@ def test_steps_to_convergence_matches_its_definition(runs):
         offsets.append(len(trial))
     n = len(trial)
     record = StepRecord(
-        run_offsets=np.array(offsets, np.int64), trial=np.array(trial, np.int32),
-        state=np.zeros(n, np.int32), guidance=np.full(n, -1, np.int16), recalled=np.full(n, -1, np.int16),
-        action=np.array(action, np.int8), intended=np.zeros(n, np.int8), feedback=np.zeros(n, np.int8),
-        reward=np.zeros(n, np.float32), outcome=np.zeros(n, np.int8),
-        q_values_learned=np.zeros(len(runs), np.int32), n_trials=n_trials,
+        run_offsets=np.array(offsets, np.int64),
+        trial=np.array(trial, np.int32),
+        state=np.zeros(n, np.int32),
+        guidance=np.full(n, -1, np.int16),
+        recalled=np.full(n, -1, np.int16),
+        action=np.array(action, np.int8),
+        intended=np.zeros(n, np.int8),
+        feedback=np.zeros(n, np.int8),
+        reward=np.zeros(n, np.float32),
+        outcome=np.zeros(n, np.int8),
+        q_values_learned=np.zeros(len(runs), np.int32),
+        n_trials=n_trials,
     )
     got = steps_to_convergence(record)
     for r, run in enumerate(runs):

@@ -30,7 +30,9 @@ def test_session_replays_an_engine_run_exactly(small_picture_task, name):
         guidance = int(steps["guidance"][i])
         result = session.act(None if guidance < 0 else guidance)
         assert (result.state, result.recalled, result.action) == (
-            steps["state"][i], steps["recalled"][i], steps["action"][i]
+            steps["state"][i],
+            steps["recalled"][i],
+            steps["action"][i],
         ), f"step {i}"
         feedback = int(steps["feedback"][i])
         session.give_feedback(None if feedback == 0 else feedback)

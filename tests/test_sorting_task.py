@@ -13,7 +13,11 @@ def world_of(task, left, right, location, obj=0, photographed=True):
     for w in range(task.n_worlds):
         d = task.decode_world(w)
         if (d.left_hand, d.right_hand, d.location, d.object_index, d.photographed) == (
-            left, right, location, obj, photographed
+            left,
+            right,
+            location,
+            obj,
+            photographed,
         ):
             return w
     raise AssertionError("no such world state")
@@ -21,7 +25,11 @@ def world_of(task, left, right, location, obj=0, photographed=True):
 
 def step(task, w, action: Action):
     a = task.action_names.index(action.name)
-    return task.decode_world(int(task.next_world[w, a, 0])), bool(task.terminal[w, a, 0]), bool(task.success[w, a, 0])
+    return (
+        task.decode_world(int(task.next_world[w, a, 0])),
+        bool(task.terminal[w, a, 0]),
+        bool(task.success[w, a, 0]),
+    )
 
 
 @pytest.mark.parametrize("condition,states", [("small", 72), ("large", 864)])
@@ -51,9 +59,13 @@ def test_moves_stay_in_range_and_carry_the_object():
 
 def test_pick_needs_an_empty_hand_over_the_object():
     task = make_sorting_task(take_picture=True)
-    assert step(task, world_of(task, "z3", "z1", "z2"), Action.LeftHandPick)[0].location == "z2"  # not over it
+    assert (
+        step(task, world_of(task, "z3", "z1", "z2"), Action.LeftHandPick)[0].location == "z2"
+    )  # not over it
     assert step(task, world_of(task, "z2", "z1", "z2"), Action.LeftHandPick)[0].location == "lh"
-    assert step(task, world_of(task, "z2", "z2", "lh"), Action.RightHandPick)[0].location == "lh"  # held already
+    assert (
+        step(task, world_of(task, "z2", "z2", "lh"), Action.RightHandPick)[0].location == "lh"
+    )  # held already
     unseen = world_of(task, "z3", "z2", "unknown", photographed=False)
     picked = step(task, unseen, Action.RightHandPick)[0]
     assert (picked.location, picked.photographed) == ("rh", False)  # picking an unseen object works
@@ -68,7 +80,9 @@ def test_place_ends_the_trial_only_outside_z2():
     assert ends and success
     _, ends, success = step(task, world_of(task, "z3", "z1", "lh", plain), Action.LeftHandPlace)
     assert ends and not success
-    assert step(task, world_of(task, "z3", "z1", "z2"), Action.RightHandPlace)[0].location == "z2"  # empty hand
+    assert (
+        step(task, world_of(task, "z3", "z1", "z2"), Action.RightHandPlace)[0].location == "z2"
+    )  # empty hand
 
 
 def test_take_picture_reveals_only_an_object_on_z2():
@@ -116,9 +130,19 @@ def intended_path(task, obj):
 def test_intended_path_is_four_steps_without_picture(condition):
     task = make_sorting_task(condition=condition)
     path, success = intended_path(task, 0)
-    assert success and path == ["RightHandMoveLeft", "RightHandPick", "RightHandMoveRight", "RightHandPlace"]
+    assert success and path == [
+        "RightHandMoveLeft",
+        "RightHandPick",
+        "RightHandMoveRight",
+        "RightHandPlace",
+    ]
     path, success = intended_path(task, 4)
-    assert success and path == ["LeftHandMoveRight", "LeftHandPick", "LeftHandMoveLeft", "LeftHandPlace"]
+    assert success and path == [
+        "LeftHandMoveRight",
+        "LeftHandPick",
+        "LeftHandMoveLeft",
+        "LeftHandPlace",
+    ]
 
 
 @pytest.mark.parametrize("condition", ["small", "large"])

@@ -18,15 +18,34 @@ SMALL = StudySettings(runs=4, trials=30, seed=1)
 
 
 def test_svfb_study_command_writes_json_figures_and_report(tmp_path):
-    assert svfb.cli.main(["study", "wrong-feedback", "--runs", "3", "--trials", "20", "--out", str(tmp_path)]) == 0
+    assert (
+        svfb.cli.main(
+            ["study", "wrong-feedback", "--runs", "3", "--trials", "20", "--out", str(tmp_path)]
+        )
+        == 0
+    )
     data = json.loads((tmp_path / "wrong-feedback.json").read_text())
-    assert set(data["learners"]) >= {"svfb", "fb", "advise", "advise-guided", "coach", "preprogrammed"}
+    assert set(data["learners"]) >= {
+        "svfb",
+        "fb",
+        "advise",
+        "advise-guided",
+        "coach",
+        "preprogrammed",
+    }
     report = (tmp_path / "report.md").read_text()
     assert "## The paper's claim" in report and "## Figures" in report
     assert (tmp_path / "wrong-feedback.png").stat().st_size > 0
 
 
-@pytest.mark.parametrize("argv", [["study", "nope"], ["study", "cost", "--runs", "-1"], ["study", "cost", "--out", "/proc/no/such"]])
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["study", "nope"],
+        ["study", "cost", "--runs", "-1"],
+        ["study", "cost", "--out", "/proc/no/such"],
+    ],
+)
 def test_svfb_study_user_errors_are_one_line(argv, capsys):
     with pytest.raises(SystemExit) if argv[1] == "nope" else _no_raise():
         assert svfb.cli.main(argv) == 2
@@ -65,7 +84,16 @@ def test_robustness_covers_every_imperfection_and_learner():
         assert len(entry["levels"]) == 5
         assert all(len(rows) == 5 for rows in entry["learners"].values())
         # Every learner of the project, peers and goal-reward learners included (TAMER is FB).
-        expected = {"svfb", "fb", "advise", "advise-guided", "coach", "preprogrammed", "svrl", "q-learning"}
+        expected = {
+            "svfb",
+            "fb",
+            "advise",
+            "advise-guided",
+            "coach",
+            "preprogrammed",
+            "svrl",
+            "q-learning",
+        }
         assert set(entry["learners"]) == expected
     report = study_module("robustness").report(data)
     for imperfection in IMPERFECTIONS:
@@ -81,5 +109,8 @@ def test_trials_between_counts_from_the_first_trial_kept():
     assert tail.n_trials == 20 and tail.trial.min() == 0
     np.testing.assert_array_equal(tail.state, record.state[record.trial >= 20])
     # Converged before trial 20 means the tail converged at once.
-    early = whole.converged & (whole.steps_to_convergence <= np.diff(record.run_offsets) - tail.run_offsets[1:] + tail.run_offsets[:-1])
+    early = whole.converged & (
+        whole.steps_to_convergence
+        <= np.diff(record.run_offsets) - tail.run_offsets[1:] + tail.run_offsets[:-1]
+    )
     assert np.all(run_metrics(tail).steps_to_convergence[early] == 0)

@@ -90,7 +90,7 @@ def test_synonyms_are_picked_among_evenly():
     runs = run_index(record)
     guided = record.guidance >= 0
     picks = []
-    for r, g, a in zip(runs[guided], record.guidance[guided], record.intended[guided]):
+    for r, g, a in zip(runs[guided], record.guidance[guided], record.intended[guided], strict=True):
         picks.append(list(setup.signal_tables[r, a]).index(g))  # raises if g does not mean a
     counts = np.bincount(picks, minlength=3)
     assert_share(np.array(picks) == 0, 1 / 3)
@@ -120,7 +120,9 @@ def test_late_feedback_lands_that_many_steps_late(delay):
 
 def test_the_changed_task_swaps_the_rule_and_the_teacher_guides_again():
     swapped = make_sorting_task(swapped_rule=True)
-    record, _ = record_of("svfb", TeacherConfig(), runs=4, trials=60, changed_task=swapped, switch_trial=30)
+    record, _ = record_of(
+        "svfb", TeacherConfig(), runs=4, trials=60, changed_task=swapped, switch_trial=30
+    )
     from svfb.teacher import plan_intended_actions
 
     before, after = plan_intended_actions(TASK), plan_intended_actions(swapped)
@@ -134,7 +136,9 @@ def test_the_changed_task_swaps_the_rule_and_the_teacher_guides_again():
         assert mine.any()
         changed = before[record.state[mine]] != after[record.state[mine]]
         early_states = set(record.state[(runs == r) & ~late].tolist())
-        assert all(c or s not in early_states for c, s in zip(changed, record.state[mine]))
+        assert all(
+            c or s not in early_states for c, s in zip(changed, record.state[mine], strict=True)
+        )
 
 
 def test_punish_first_correct_punishes_the_intended_action_once_per_state():

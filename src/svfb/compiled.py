@@ -50,4 +50,3 @@ def step_function(function):
     from numba import njit
 
     return njit(cache=True, nogil=True, **STEP_FUNCTION_OPTIONS)(function)
-

@@ -72,10 +72,27 @@ class StepRecord:
         return {name: getattr(self, name)[lo:hi] for name in STEP_FIELDS}
 
 
-STEP_FIELDS = ("trial", "state", "guidance", "recalled", "action", "intended", "feedback", "reward", "outcome")
+STEP_FIELDS = (
+    "trial",
+    "state",
+    "guidance",
+    "recalled",
+    "action",
+    "intended",
+    "feedback",
+    "reward",
+    "outcome",
+)
 _FIELD_DTYPES = dict(
-    trial=np.int32, state=np.int32, guidance=np.int16, recalled=np.int16, action=np.int8,
-    intended=np.int8, feedback=np.int8, reward=np.float32, outcome=np.int8,
+    trial=np.int32,
+    state=np.int32,
+    guidance=np.int16,
+    recalled=np.int16,
+    action=np.int8,
+    intended=np.int8,
+    feedback=np.int8,
+    reward=np.float32,
+    outcome=np.int8,
 )
 
 
@@ -201,7 +218,9 @@ def _simulate_runs(
                     break
                 s = observation[w]
                 wanted = intended[phase, s]
-                given = guidance_signal(teacher_params, signal_of, guided_for, s, recalled_signal[s], wanted, stream)
+                given = guidance_signal(
+                    teacher_params, signal_of, guided_for, s, recalled_signal[s], wanted, stream
+                )
                 g = dispatch.perceive(learner, state, s, given)
                 a = dispatch.choose(learner, state, s, stream)
                 k = 0
@@ -281,7 +300,9 @@ class Experiment:
         if self.changed_task is not None:
             other = self.changed_task
             if (other.n_states, other.n_actions, other.n_worlds) != (
-                self.task.n_states, self.task.n_actions, self.task.n_worlds
+                self.task.n_states,
+                self.task.n_actions,
+                self.task.n_worlds,
             ):
                 raise ValueError("changed_task must have the same states, actions and world states")
             if self.switch_trial is None or not 0 <= self.switch_trial <= self.n_trials:
@@ -293,7 +314,9 @@ class Experiment:
 
     def intended_actions(self) -> np.ndarray:
         """``[phases, S]`` the teacher's intended action in each phase."""
-        return np.stack([plan_intended_actions(t, self.teacher.planning_discount) for t in self.phases])
+        return np.stack(
+            [plan_intended_actions(t, self.teacher.planning_discount) for t in self.phases]
+        )
 
     @property
     def n_signals(self) -> int:
@@ -354,14 +377,38 @@ def simulate(
             # Uninitialised: the engine writes every step it records, and only those are read.
             buffers = {f: np.empty(size, _FIELD_DTYPES[f]) for f in STEP_FIELDS}
             done = _simulate_runs(
-                lo, last, setup.streams, setup.starts, setup.signal_tables, experiment.n_signals,
-                tables["next_world"], tables["cumulative"], tables["reward"], tables["terminal"],
-                tables["success"], task.observation, intended, switch, task.time_limit,
-                learner.params(), learner.initial_value, learner.initial_epsilon,
-                learner.told_signal_meanings, learner.uses_feedback, teacher_params,
-                buffers["trial"], buffers["state"], buffers["guidance"], buffers["recalled"],
-                buffers["action"], buffers["intended"], buffers["feedback"], buffers["reward"],
-                buffers["outcome"], steps[lo - first :], learned[lo - first :],
+                lo,
+                last,
+                setup.streams,
+                setup.starts,
+                setup.signal_tables,
+                experiment.n_signals,
+                tables["next_world"],
+                tables["cumulative"],
+                tables["reward"],
+                tables["terminal"],
+                tables["success"],
+                task.observation,
+                intended,
+                switch,
+                task.time_limit,
+                learner.params(),
+                learner.initial_value,
+                learner.initial_epsilon,
+                learner.told_signal_meanings,
+                learner.uses_feedback,
+                teacher_params,
+                buffers["trial"],
+                buffers["state"],
+                buffers["guidance"],
+                buffers["recalled"],
+                buffers["action"],
+                buffers["intended"],
+                buffers["feedback"],
+                buffers["reward"],
+                buffers["outcome"],
+                steps[lo - first :],
+                learned[lo - first :],
             )
             used = int(steps[lo - first : lo - first + done].sum())
             pieces.append({f: buffers[f][:used] for f in STEP_FIELDS})
@@ -372,8 +419,10 @@ def simulate(
             size = size * 4 if done == 0 else steps_per_run[0] * remaining
             size = min(size, max_steps * remaining)
         steps_per_run[0] = min(max_steps, int(steps.max(initial=0) * 1.25) + 64)
-        fields = {f: np.concatenate([p[f] for p in pieces]) if len(pieces) > 1 else pieces[0][f]
-                  for f in STEP_FIELDS}
+        fields = {
+            f: np.concatenate([p[f] for p in pieces]) if len(pieces) > 1 else pieces[0][f]
+            for f in STEP_FIELDS
+        }
         if progress is not None:
             progress(last - first)
         return _Chunk(steps, learned, fields)

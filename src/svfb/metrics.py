@@ -64,7 +64,9 @@ def steps_to_convergence(record: StepRecord) -> np.ndarray:
     correct = trial_correctness(record)
     n_runs, n_trials = correct.shape
     incorrect = ~correct
-    last_bad = np.where(incorrect.any(axis=1), n_trials - 1 - np.argmax(incorrect[:, ::-1], axis=1), -1)
+    last_bad = np.where(
+        incorrect.any(axis=1), n_trials - 1 - np.argmax(incorrect[:, ::-1], axis=1), -1
+    )
     run_of_step = _run_of_step(record)
     position = np.arange(record.n_steps) - record.run_offsets[run_of_step]
     trial_end = np.full(n_runs * n_trials, -1, np.int64)
@@ -113,7 +115,9 @@ def run_metrics(record: StepRecord, undesired: np.ndarray | None = None) -> RunM
     else:
         flagged = np.asarray(undesired, bool)
         unique_states = pairs % n_states
-        undesired_states = np.bincount(pairs // n_states, weights=flagged[unique_states], minlength=n_runs)
+        undesired_states = np.bincount(
+            pairs // n_states, weights=flagged[unique_states], minlength=n_runs
+        )
         undesired_steps = count(flagged[record.state])
     feedback_up_to = up_to(given_feedback)
     guidance_up_to = up_to(given_guidance)
@@ -136,7 +140,9 @@ def run_metrics(record: StepRecord, undesired: np.ndarray | None = None) -> RunM
     )
 
 
-def cumulative_by_step(record: StepRecord, flags: np.ndarray, length: int | None = None) -> np.ndarray:
+def cumulative_by_step(
+    record: StepRecord, flags: np.ndarray, length: int | None = None
+) -> np.ndarray:
     """Mean over runs of the running count of ``flags`` after each step (Fig. 6's curves).
 
     A run that has ended keeps its final count. Returns float ``[length]``.
@@ -276,8 +282,19 @@ def trials_between(record: StepRecord, first: int, last: int | None = None) -> S
     lengths = np.bincount(run_of_step[keep], minlength=record.n_runs)
     offsets = np.zeros(record.n_runs + 1, np.int64)
     np.cumsum(lengths, out=offsets[1:])
-    fields = {name: getattr(record, name)[keep] for name in
-              ("state", "guidance", "recalled", "action", "intended", "feedback", "reward", "outcome")}
+    fields = {
+        name: getattr(record, name)[keep]
+        for name in (
+            "state",
+            "guidance",
+            "recalled",
+            "action",
+            "intended",
+            "feedback",
+            "reward",
+            "outcome",
+        )
+    }
     return StepRecord(
         run_offsets=offsets,
         trial=(record.trial[keep] - first).astype(np.int32),

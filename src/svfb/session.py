@@ -8,7 +8,7 @@ replaying a logged session rebuilds the learner's state exactly.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from enum import Enum
+from enum import StrEnum
 
 import numpy as np
 
@@ -23,7 +23,7 @@ class SessionError(ValueError):
     """A signal or command that does not fit the run's current phase or range."""
 
 
-class Phase(str, Enum):
+class Phase(StrEnum):
     """What the run waits for."""
 
     OBJECT = "object"  # a trial start: the teacher places an object
@@ -54,12 +54,16 @@ class InteractiveRun:
         seed: seeds the learner's tie-breaking and the task's stochastic transitions.
     """
 
-    def __init__(self, task: FiniteTask, learner: LearnerConfig, n_signals: int, seed: int = 0) -> None:
+    def __init__(
+        self, task: FiniteTask, learner: LearnerConfig, n_signals: int, seed: int = 0
+    ) -> None:
         learner.validate()
         if learner.told_signal_meanings:
             # Such a learner is told what each signal means; a person's gestures mean
             # nothing the software knows, so there is nothing to tell it.
-            raise SessionError(f"the {learner.name} learner must be told the signals' meanings; use svfb or fb")
+            raise SessionError(
+                f"the {learner.name} learner must be told the signals' meanings; use svfb or fb"
+            )
         if n_signals < 0:
             raise SessionError("n_signals must be non-negative")
         self.task = task
@@ -149,8 +153,15 @@ class InteractiveRun:
         else:
             reward, has_reward = float(self.task.reward[last.world_before, last.action, k]), True
         dispatch.learn(
-            self.params, self.learner_state, last.state, last.recalled,
-            last.action, reward, has_reward, s_next, ends,
+            self.params,
+            self.learner_state,
+            last.state,
+            last.recalled,
+            last.action,
+            reward,
+            has_reward,
+            s_next,
+            ends,
         )
         self.steps += 1
         self.step_in_trial += 1
@@ -159,6 +170,8 @@ class InteractiveRun:
 
     def snapshot(self) -> dict[str, np.ndarray]:
         """Copies of the learner's tables and random stream, to compare or to store."""
-        tables = {name: np.array(getattr(self.learner_state, name)) for name in LearnerState._fields}
+        tables = {
+            name: np.array(getattr(self.learner_state, name)) for name in LearnerState._fields
+        }
         tables["stream"] = self.stream.copy()
         return tables

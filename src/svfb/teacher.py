@@ -64,11 +64,15 @@ class TeacherConfig:
             if not 0.0 <= value <= 1.0:
                 raise ValueError(f"teacher: {name} must be a probability in [0, 1], got {value}")
         if not 0.0 <= self.feedback_decay <= 1.0:
-            raise ValueError(f"teacher: feedback_decay must be in [0, 1], got {self.feedback_decay}")
+            raise ValueError(
+                f"teacher: feedback_decay must be in [0, 1], got {self.feedback_decay}"
+            )
         if self.synonyms < 1:
             raise ValueError(f"teacher: synonyms must be at least 1, got {self.synonyms}")
         if self.shared_signal < 0:
-            raise ValueError(f"teacher: shared_signal must be a count of signals, got {self.shared_signal}")
+            raise ValueError(
+                f"teacher: shared_signal must be a count of signals, got {self.shared_signal}"
+            )
         if self.shared_signal and self.synonyms != 1:
             raise ValueError("teacher: shared_signal and synonyms > 1 cannot be combined")
         if not 0 <= self.late_feedback <= MAX_FEEDBACK_DELAY:
@@ -101,7 +105,9 @@ class TeacherConfig:
             punish_first_correct=bool(self.punish_first_correct),
         )
 
-    def signal_tables(self, n_actions: int, permutations: np.ndarray, action_orders: np.ndarray) -> np.ndarray:
+    def signal_tables(
+        self, n_actions: int, permutations: np.ndarray, action_orders: np.ndarray
+    ) -> np.ndarray:
         """``[R, A, synonyms]`` the signals the teacher uses for each action, in each run.
 
         The robot sees only signal numbers; a random permutation per run is their meaning.
@@ -117,7 +123,9 @@ class TeacherConfig:
         if not shared:
             return permutations.astype(np.int32).reshape(n_runs, n_actions, self.synonyms)
         if 2 * shared > n_actions:
-            raise ValueError(f"teacher: {shared} shared signals need {2 * shared} actions, the task has {n_actions}")
+            raise ValueError(
+                f"teacher: {shared} shared signals need {2 * shared} actions, the task has {n_actions}"
+            )
         tables = np.empty((n_runs, n_actions, 1), np.int32)
         for r in range(n_runs):
             firsts, seconds = action_orders[r, :shared], action_orders[r, shared : 2 * shared]
@@ -126,7 +134,6 @@ class TeacherConfig:
             # The second action of each pair borrows its partner's signal.
             tables[r, seconds, 0] = tables[r, firsts, 0]
         return tables
-
 
 
 class TeacherParams(NamedTuple):
@@ -151,9 +158,15 @@ class TeacherState(NamedTuple):
     """What one run's teacher remembers."""
 
     signal_of: np.ndarray  # [A, synonyms] int32: the signals that mean each action
-    guided_for: np.ndarray  # [S] int32: the intended action when the state was last met, -1 if never
-    punished: np.ndarray  # [S] bool: the intended action has been taken (and punished) in this state
-    pending: np.ndarray  # [MAX_FEEDBACK_DELAY, 2] float64: late feedback waiting to land (given, value)
+    guided_for: (
+        np.ndarray
+    )  # [S] int32: the intended action when the state was last met, -1 if never
+    punished: (
+        np.ndarray
+    )  # [S] bool: the intended action has been taken (and punished) in this state
+    pending: (
+        np.ndarray
+    )  # [MAX_FEEDBACK_DELAY, 2] float64: late feedback waiting to land (given, value)
     clock: np.ndarray  # [1] int64: feedback steps so far, which indexes the queue
 
 
@@ -267,7 +280,9 @@ def feedback_signal(
     return landed, landed_value
 
 
-def plan_intended_actions(task: FiniteTask, discount: float = 0.99, tolerance: float = 1e-9) -> np.ndarray:
+def plan_intended_actions(
+    task: FiniteTask, discount: float = 0.99, tolerance: float = 1e-9
+) -> np.ndarray:
     """The teacher's intended action for every perceived state, ``int32 [S]``.
 
     Value iteration on the task's goal-based reward, planned on perceived states only:
@@ -286,7 +301,9 @@ def plan_intended_actions(task: FiniteTask, discount: float = 0.99, tolerance: f
     action_values = np.zeros((n_states, task.n_actions))
     for _ in range(100_000):
         next_values = values[observation[task.next_world]]  # [W, A, K]
-        world_q = (task.probability * (task.reward + discount * continues * next_values)).sum(axis=2)
+        world_q = (task.probability * (task.reward + discount * continues * next_values)).sum(
+            axis=2
+        )
         action_values = np.zeros((n_states, task.n_actions))
         np.add.at(action_values, observation, world_q * weight[:, None])
         new_values = action_values.max(axis=1)

@@ -12,9 +12,18 @@ import sys
 # name -> (module, one-line description). Modules are imported only when their
 # subcommand runs, so ``svfb --help`` and each command stay quick.
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
-    "reproduce": ("svfb.cli.reproduce", "Reproduce the paper's simulation and robot-protocol results."),
-    "run": ("svfb.cli.run", "Run one experiment on any finite task (sorting or a Gymnasium toy-text task)."),
-    "study": ("svfb.cli.study", "Run a study beyond the paper: robustness, relearning, cost, wrong-feedback."),
+    "reproduce": (
+        "svfb.cli.reproduce",
+        "Reproduce the paper's simulation and robot-protocol results.",
+    ),
+    "run": (
+        "svfb.cli.run",
+        "Run one experiment on any finite task (sorting or a Gymnasium toy-text task).",
+    ),
+    "study": (
+        "svfb.cli.study",
+        "Run a study beyond the paper: robustness, relearning, cost, wrong-feedback.",
+    ),
     "teach": ("svfb.cli.teach", "Open the teaching console: teach the robot in a browser."),
     "sessions": ("svfb.cli.sessions", "List the teaching sessions stored in a database."),
     "report": ("svfb.cli.report", "Table I and Fig. 6 for a stored teaching session."),
@@ -30,7 +39,13 @@ def fail(message: str) -> None:
 
 
 def _usage() -> str:
-    lines = ["usage: svfb COMMAND [--help] [FLAGS]", "", "Teach an agent with evaluative feedback and unlabeled guidance.", "", "commands:"]
+    lines = [
+        "usage: svfb COMMAND [--help] [FLAGS]",
+        "",
+        "Teach an agent with evaluative feedback and unlabeled guidance.",
+        "",
+        "commands:",
+    ]
     width = max(len(n) for n in SUBCOMMANDS)
     lines += [f"  {name:<{width}}  {text}" for name, (_, text) in SUBCOMMANDS.items()]
     lines += ["", "Run 'svfb COMMAND --help' for the flags of a command."]
@@ -49,7 +64,10 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     name, rest = argv[0], argv[1:]
     if name not in SUBCOMMANDS:
-        print(f"svfb: error: unknown command {name!r}; choose from {', '.join(SUBCOMMANDS)}", file=sys.stderr)
+        print(
+            f"svfb: error: unknown command {name!r}; choose from {', '.join(SUBCOMMANDS)}",
+            file=sys.stderr,
+        )
         return 2
     module = importlib.import_module(SUBCOMMANDS[name][0])
     try:

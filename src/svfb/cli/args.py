@@ -54,7 +54,9 @@ def require_positive(**counts: int | None) -> None:
 
     for name, value in counts.items():
         if value is not None and value < 1:
-            raise CommandError(f"--{name.replace('_', '-')} must be a positive integer, got {value}")
+            raise CommandError(
+                f"--{name.replace('_', '-')} must be a positive integer, got {value}"
+            )
 
 
 def require_seed(seed: int | None) -> None:
@@ -77,5 +79,7 @@ def require_output_folder(out: Path) -> Path:
         probe.write_text("")
         probe.unlink()
     except OSError as error:
-        raise CommandError(f"cannot write to output folder {str(out)!r}: {error.strerror or error}") from None
+        raise CommandError(
+            f"cannot write to output folder {str(out)!r}: {error.strerror or error}"
+        ) from None
     return out

@@ -42,7 +42,9 @@ def main(argv: list[str]) -> int:
     unknown = [m for m in flags.models if m not in LEARNERS]
     if unknown or not flags.models:
         raise CommandError(
-            f"unknown model {unknown[0]!r}; choose from {', '.join(LEARNERS)}" if unknown else "--models needs a name"
+            f"unknown model {unknown[0]!r}; choose from {', '.join(LEARNERS)}"
+            if unknown
+            else "--models needs a name"
         )
     require_output_folder(flags.out)
 
@@ -71,11 +73,21 @@ def main(argv: list[str]) -> int:
     console = Console(stderr=False)
     started = time.perf_counter()
     simulation = SimulationStudy(
-        runs=flags.runs, trials=flags.trials, seed=flags.seed, models=tuple(dict.fromkeys(flags.models))
+        runs=flags.runs,
+        trials=flags.trials,
+        seed=flags.seed,
+        models=tuple(dict.fromkeys(flags.models)),
     )
     robot = RobotStudy(replicates=robot_replicates(flags.runs), seed=flags.seed)
-    total = flags.runs * len(simulation.models) + N_ORDERS * robot.replicates * len(ROBOT_MODELS) * len(CONDITIONS)
-    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
+    total = flags.runs * len(simulation.models) + N_ORDERS * robot.replicates * len(
+        ROBOT_MODELS
+    ) * len(CONDITIONS)
+    columns = (
+        TextColumn("{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+    )
     with Progress(*columns, console=console, transient=True) as progress:
         bar = progress.add_task("simulating runs (first use compiles the engine)", total=total)
 
@@ -95,7 +107,9 @@ def main(argv: list[str]) -> int:
             rich_table.add_row(*row)
         console.print(rich_table)
     for claim, held, numbers in ordering_checks(sim_result):
-        console.print(f"{'[green]held[/]' if held else '[red]did NOT hold[/]'}: {claim} ({numbers})")
+        console.print(
+            f"{'[green]held[/]' if held else '[red]did NOT hold[/]'}: {claim} ({numbers})"
+        )
     mismatched = [c for c in direction_checks(robot_result) if not c[2]]
     console.print(
         f"Table I rows with the paper's SVFB-vs-FB direction: "

@@ -95,7 +95,9 @@ def make_task(spec: str, kwargs: dict[str, Any], time_limit: int | None = None):
         from svfb.tasks.gym import finite_task_from_gymnasium
 
         if name.startswith("svfb/Sorting"):
-            raise CommandError(f"{name} has no transition model P; use --task sorting:large (or small, -picture)")
+            raise CommandError(
+                f"{name} has no transition model P; use --task sorting:large (or small, -picture)"
+            )
 
         return finite_task_from_gymnasium(name, time_limit=time_limit, **kwargs)
     if kind == "sorting":
@@ -103,7 +105,9 @@ def make_task(spec: str, kwargs: dict[str, Any], time_limit: int | None = None):
         from svfb.tasks.sorting import make_sorting_task
 
         if name not in SORTING_VARIANTS:
-            raise CommandError(f"unknown sorting variant {name!r}; choose from {', '.join(SORTING_VARIANTS)}")
+            raise CommandError(
+                f"unknown sorting variant {name!r}; choose from {', '.join(SORTING_VARIANTS)}"
+            )
         settings = {**SORTING_VARIANTS[name], **kwargs}
         if time_limit is not None:
             settings["time_limit"] = time_limit
@@ -111,7 +115,9 @@ def make_task(spec: str, kwargs: dict[str, Any], time_limit: int | None = None):
             return make_sorting_task(**settings)
         except TypeError as error:
             raise TaskError(f"sorting:{name}: bad task arguments {kwargs}: {error}") from None
-    raise CommandError(f"unknown task kind {kind!r} in {spec!r}; use gymnasium:ENV_ID or sorting:VARIANT")
+    raise CommandError(
+        f"unknown task kind {kind!r} in {spec!r}; use gymnasium:ENV_ID or sorting:VARIANT"
+    )
 
 
 def _nullable(values: np.ndarray) -> list[float | None]:
@@ -143,14 +149,24 @@ def main(argv: list[str]) -> int:
     console = Console()
     console.print(task.describe())
     metrics = {}
-    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
+    columns = (
+        TextColumn("{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+    )
     with Progress(*columns, console=console, transient=True) as progress:
         for name, learner in learners.items():
-            bar = progress.add_task(f"{name}: simulating runs (first use compiles the engine)", total=flags.runs)
+            bar = progress.add_task(
+                f"{name}: simulating runs (first use compiles the engine)", total=flags.runs
+            )
             experiment = Experiment(task, learner, n_trials=flags.trials)
             # Chunks of about a twentieth of the runs let the bar move; runs do not depend on them.
             record = simulate(
-                experiment, flags.runs, seed=flags.seed, chunk_size=min(64, max(4, -(-flags.runs // 20))),
+                experiment,
+                flags.runs,
+                seed=flags.seed,
+                chunk_size=min(64, max(4, -(-flags.runs // 20))),
                 progress=lambda n, bar=bar: progress.advance(bar, n),
             )
             metrics[name] = run_metrics(record, task.undesired)
@@ -160,8 +176,11 @@ def main(argv: list[str]) -> int:
         "command": "run",
         "config": {**asdict(flags), "out": str(flags.out), "task_kwargs": task_kwargs},
         "task": {
-            "name": task.name, "states": task.n_states, "actions": task.n_actions,
-            "world_states": task.n_worlds, "time_limit": task.time_limit,
+            "name": task.name,
+            "states": task.n_states,
+            "actions": task.n_actions,
+            "world_states": task.n_worlds,
+            "time_limit": task.time_limit,
         },
         "seconds": round(seconds, 3),
     }
@@ -216,7 +235,13 @@ def _summary_table(summaries: dict[str, dict[str, Any]], trials: int):
     for name, by_metric in summaries.items():
         for metric, s in by_metric.items():
             table.add_row(
-                name, METRIC_LABELS[metric], f"{s.n_converged}/{s.n}", number(s.median),
-                interval(s.median_ci), number(s.iqm), interval(s.iqm_ci), number(s.maximum),
+                name,
+                METRIC_LABELS[metric],
+                f"{s.n_converged}/{s.n}",
+                number(s.median),
+                interval(s.median_ci),
+                number(s.iqm),
+                interval(s.iqm_ci),
+                number(s.maximum),
             )
     return table

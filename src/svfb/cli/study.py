@@ -34,8 +34,12 @@ class StudyFlags:
 
 
 def main(argv: list[str]) -> int:
-    flags = parse(StudyFlags, argv, prog="svfb study",
-                  description="Run a study beyond the paper: robustness, relearning, cost or wrong-feedback.")
+    flags = parse(
+        StudyFlags,
+        argv,
+        prog="svfb study",
+        description="Run a study beyond the paper: robustness, relearning, cost or wrong-feedback.",
+    )
     require_positive(runs=flags.runs, trials=flags.trials)
     require_seed(flags.seed)
     out = require_output_folder(flags.out or Path("studies") / flags.name)
@@ -46,11 +50,18 @@ def main(argv: list[str]) -> int:
 
     settings = StudySettings(runs=flags.runs, trials=flags.trials, seed=flags.seed)
     started = time.perf_counter()
-    with Progress(TextColumn(f"study {flags.name}"), BarColumn(), MofNCompleteColumn(), TextColumn("runs"),
-                  TimeElapsedColumn(), transient=False) as bar:
+    with Progress(
+        TextColumn(f"study {flags.name}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("runs"),
+        TimeElapsedColumn(),
+        transient=False,
+    ) as bar:
         job = bar.add_task(flags.name, total=None)
         data = run_study(
-            flags.name, settings,
+            flags.name,
+            settings,
             progress=lambda n: bar.advance(job, n),
             on_start=lambda total: bar.update(job, total=total),
         )

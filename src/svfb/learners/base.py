@@ -94,7 +94,9 @@ def argmax_random_ties(values: np.ndarray, stream: np.ndarray) -> int:
 
 
 @step_function
-def epsilon_greedy(values: np.ndarray, state: LearnerState, decay: float, stream: np.ndarray) -> int:
+def epsilon_greedy(
+    values: np.ndarray, state: LearnerState, decay: float, stream: np.ndarray
+) -> int:
     """ε-greedy choice, then ε is lowered by ``decay`` (never below 0)."""
     scalars = state.scalars
     epsilon = scalars[EPSILON]

@@ -71,7 +71,9 @@ def plot_convergence(
     if paper_max:
         handles.append(plt.Line2D([], [], color="grey", ls=":"))
         labels.append("paper's maximum")
-    ax.legend(handles, labels, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=9)  # off the curves
+    ax.legend(
+        handles, labels, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=9
+    )  # off the curves
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path)

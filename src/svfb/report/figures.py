@@ -27,14 +27,18 @@ def plot_fig6(
         path: where to write the PNG.
         x_label: what the x axis counts.
     """
-    fig, axes = plt.subplots(1, len(panels), figsize=(5.2 * len(panels), 3.8), dpi=120, squeeze=False)
+    fig, axes = plt.subplots(
+        1, len(panels), figsize=(5.2 * len(panels), 3.8), dpi=120, squeeze=False
+    )
     for ax, (condition, models) in zip(axes[0], panels.items(), strict=True):
         for model, (guidance, negative) in models.items():
             style = "-" if model == "svfb" else "--"
             steps = np.arange(1, len(guidance) + 1)
             if np.any(guidance):  # a feedback-only learner gets none: no flat line at zero
                 ax.plot(steps, guidance, style, color="#1f77b4", lw=2, label=f"{model}: guidance")
-            ax.plot(steps, negative, style, color="#d62728", lw=2, label=f"{model}: negative feedback")
+            ax.plot(
+                steps, negative, style, color="#d62728", lw=2, label=f"{model}: negative feedback"
+            )
         ax.set_title(f"{condition} state space")
         ax.set_xlabel(x_label)
         ax.set_ylabel("cumulative count (mean over runs)")

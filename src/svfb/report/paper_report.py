@@ -27,16 +27,23 @@ def write_json(path: Path, payload: object) -> None:
     tmp.replace(path)
 
 
-def write_reproduction(sim: SimulationResult, robot: RobotResult, out: Path, seconds: float) -> list[Path]:
+def write_reproduction(
+    sim: SimulationResult, robot: RobotResult, out: Path, seconds: float
+) -> list[Path]:
     """Write fig5.png, fig6.png, simulation.json, robot.json and report.md into ``out``."""
     out.mkdir(parents=True, exist_ok=True)
     fig5 = plot_convergence(
-        {m: v.steps_to_convergence for m, v in sim.metrics.items()}, out / "fig5.png",
-        title="Probability to converge before n steps (large, no TakePicture)", paper_max=PAPER_MAX_STEPS,
+        {m: v.steps_to_convergence for m, v in sim.metrics.items()},
+        out / "fig5.png",
+        title="Probability to converge before n steps (large, no TakePicture)",
+        paper_max=PAPER_MAX_STEPS,
     )
     panels = {
         condition: {
-            model: (robot.guidance_curves[condition][model], robot.negative_feedback_curves[condition][model])
+            model: (
+                robot.guidance_curves[condition][model],
+                robot.negative_feedback_curves[condition][model],
+            )
             for model in models
         }
         for condition, models in robot.metrics.items()
@@ -152,7 +159,11 @@ def differences(sim: SimulationResult, robot: RobotResult) -> list[str]:
         "- Table I's #Q-values: per state met, "
         + (
             "SVFB learns more values than FB, as the paper says"
-            if all(per_state[(c, "svfb")] > per_state[(c, "fb")] for c in ("small", "large") if (c, "fb") in per_state)
+            if all(
+                per_state[(c, "svfb")] > per_state[(c, "fb")]
+                for c in ("small", "large")
+                if (c, "fb") in per_state
+            )
             else "SVFB does not always learn more values than FB, unlike the paper"
         )
         + "".join(

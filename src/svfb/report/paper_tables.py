@@ -47,29 +47,51 @@ def simulation_tables(result: SimulationResult) -> list[Table]:
     for model, m in result.metrics.items():
         s = summarize(m.steps_to_convergence)
         not_converged = s.n - s.n_converged
-        maximum = number(s.maximum) if not_converged == 0 else f"not converged in {not_converged} of {s.n} runs"
-        steps_rows.append([
-            model, number(PAPER_MAX_STEPS.get(model)), maximum,
-            f"{number(s.median)} {interval(*s.median_ci)}", f"{number(s.iqm, 1)} {interval(*s.iqm_ci)}",
-            f"{s.n_converged}/{s.n}",
-        ])
+        maximum = (
+            number(s.maximum)
+            if not_converged == 0
+            else f"not converged in {not_converged} of {s.n} runs"
+        )
+        steps_rows.append(
+            [
+                model,
+                number(PAPER_MAX_STEPS.get(model)),
+                maximum,
+                f"{number(s.median)} {interval(*s.median_ci)}",
+                f"{number(s.iqm, 1)} {interval(*s.iqm_ci)}",
+                f"{s.n_converged}/{s.n}",
+            ]
+        )
         if model in PAPER_MAX_TEACHING_SIGNALS:
             t = summarize(m.teaching_signals)
             worst = int(np.nanargmax(m.teaching_signals)) if s.n_converged else None
             split = (
                 f" ({number(m.feedback[worst])} feedback + {number(m.guidance[worst])} guidance)"
-                if worst is not None else ""
+                if worst is not None
+                else ""
             )
             paper = number(PAPER_MAX_TEACHING_SIGNALS[model])
             if model == "svfb":
                 paper += f" ({PAPER_SVFB_SIGNALS['feedback']} feedback + {PAPER_SVFB_SIGNALS['guidance']} guidance)"
-            signal_rows.append([
-                model, paper, number(t.maximum) + split, f"{number(t.median)} {interval(*t.median_ci)}",
-            ])
+            signal_rows.append(
+                [
+                    model,
+                    paper,
+                    number(t.maximum) + split,
+                    f"{number(t.median)} {interval(*t.median_ci)}",
+                ]
+            )
     return [
         Table(
             "Steps to convergence (Fig. 5)",
-            ["model", "paper: max", "ours: max", "ours: median [95% CI]", "ours: IQM [95% CI]", "converged"],
+            [
+                "model",
+                "paper: max",
+                "ours: max",
+                "ours: median [95% CI]",
+                "ours: IQM [95% CI]",
+                "converged",
+            ],
             steps_rows,
         ),
         Table(
@@ -80,17 +102,29 @@ def simulation_tables(result: SimulationResult) -> list[Table]:
     ]
 
 
-def robot_table(result: RobotResult, human: dict[str, dict[str, dict[str, float]]] | None = None) -> Table:
+def robot_table(
+    result: RobotResult, human: dict[str, dict[str, dict[str, float]]] | None = None
+) -> Table:
     """Table I: for each condition and model, ours beside the paper's."""
     ours = result.table()
-    header = ["", *[f"{c} {m.upper()} {who}" for c in CONDITIONS for m in ("svfb", "fb") for who in ("ours", "paper")]]
+    header = [
+        "",
+        *[
+            f"{c} {m.upper()} {who}"
+            for c in CONDITIONS
+            for m in ("svfb", "fb")
+            for who in ("ours", "paper")
+        ],
+    ]
     rows = []
     for row in ("training_time_minutes", *TABLE_ONE_ROWS):
         cells = [TABLE_ONE_LABELS[row]]
         for condition in CONDITIONS:
             for model in ("svfb", "fb"):
                 value = ours.get(condition, {}).get(model, {}).get(row)
-                cells.append("— (simulated)" if row == "training_time_minutes" else number(value, 1))
+                cells.append(
+                    "— (simulated)" if row == "training_time_minutes" else number(value, 1)
+                )
                 cells.append(number(PAPER_TABLE_ONE[condition][model][row]))
         rows.append(cells)
     return Table("Table I: experiment statistics, averaged over runs", header, rows)
@@ -121,15 +155,21 @@ def ordering_checks(result: SimulationResult) -> list[tuple[str, bool, str]]:
     for better, worse in (("svfb", "fb"), ("fb", "svrl"), ("svrl", "q-learning")):
         if better in med and worse in med:
             held = med[better] < med[worse] and mx[better] < mx[worse]
-            checks.append((
-                f"{better} needs fewer steps than {worse}", held,
-                f"median {number(med[better])} vs {number(med[worse])}, max {number(mx[better])} vs {number(mx[worse])}",
-            ))
+            checks.append(
+                (
+                    f"{better} needs fewer steps than {worse}",
+                    held,
+                    f"median {number(med[better])} vs {number(med[worse])}, max {number(mx[better])} vs {number(mx[worse])}",
+                )
+            )
     if "svfb" in result.metrics and "fb" in result.metrics:
         a = summarize(result.metrics["svfb"].teaching_signals)
         b = summarize(result.metrics["fb"].teaching_signals)
-        checks.append((
-            "svfb needs fewer teaching signals than fb", a.maximum < b.maximum and a.median < b.median,
-            f"median {number(a.median)} vs {number(b.median)}, max {number(a.maximum)} vs {number(b.maximum)}",
-        ))
+        checks.append(
+            (
+                "svfb needs fewer teaching signals than fb",
+                a.maximum < b.maximum and a.median < b.median,
+                f"median {number(a.median)} vs {number(b.median)}, max {number(a.maximum)} vs {number(b.maximum)}",
+            )
+        )
     return checks

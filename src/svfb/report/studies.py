@@ -31,7 +31,7 @@ def robustness_figures(data: dict, out: Path) -> list[Path]:
         for learner, rows in entry["learners"].items():
             top.plot(x, [r["converged_share"] for r in rows], marker="o", label=learner)
             medians = [_median(r["steps"]) for r in rows]
-            errors = list(zip(*[_error(r["steps"]) for r in rows]))
+            errors = list(zip(*[_error(r["steps"]) for r in rows], strict=True))
             bottom.errorbar(x, medians, yerr=errors, marker="o", capsize=3, label=learner)
         for ax in (top, bottom):
             ax.set_xticks(x, [str(v) for v in levels])
@@ -70,18 +70,35 @@ def relearning_figures(data: dict, out: Path) -> list[Path]:
         "guidance": [_median(data["learners"][n]["guidance"]) for n in learners],
         "feedback": [_median(data["learners"][n]["feedback"]) for n in learners],
     }
-    return [_bars(learners, groups, "median signals to reconverge", "Relearning after the rule swaps", out / "relearning.png")]
+    return [
+        _bars(
+            learners,
+            groups,
+            "median signals to reconverge",
+            "Relearning after the rule swaps",
+            out / "relearning.png",
+        )
+    ]
 
 
 def cost_figures(data: dict, out: Path) -> list[Path]:
     conditions = data["conditions"]
     n = [c["n"] for c in conditions.values()]
     fig, ax = plt.subplots(figsize=(7, 4))
-    ax.plot(n, [c["n_plus_a2"] for c in conditions.values()], "--", label="n + a² (SVFB worst case)")
+    ax.plot(
+        n, [c["n_plus_a2"] for c in conditions.values()], "--", label="n + a² (SVFB worst case)"
+    )
     ax.plot(n, [c["n_times_a"] for c in conditions.values()], ":", label="n × a (FB worst case)")
     for learner in ("svfb", "fb"):
-        ax.plot(n, [c["learners"][learner]["max_teaching_signals_converged"] or float("nan") for c in conditions.values()],
-                marker="o", label=f"{learner}: most signals measured")
+        ax.plot(
+            n,
+            [
+                c["learners"][learner]["max_teaching_signals_converged"] or float("nan")
+                for c in conditions.values()
+            ],
+            marker="o",
+            label=f"{learner}: most signals measured",
+        )
     ax.set_xlabel("states n")
     ax.set_ylabel("teaching signals")
     ax.set_yscale("log")
@@ -97,11 +114,22 @@ def cost_figures(data: dict, out: Path) -> list[Path]:
 def wrong_feedback_figures(data: dict, out: Path) -> list[Path]:
     learners = list(data["learners"])
     groups = {
-        "perfect teacher": [_median(data["learners"][n]["perfect"]["teaching_signals"]) for n in learners],
-        "first correct action punished": [_median(data["learners"][n]["punished"]["teaching_signals"]) for n in learners],
+        "perfect teacher": [
+            _median(data["learners"][n]["perfect"]["teaching_signals"]) for n in learners
+        ],
+        "first correct action punished": [
+            _median(data["learners"][n]["punished"]["teaching_signals"]) for n in learners
+        ],
     }
-    return [_bars(learners, groups, "median teaching signals to convergence", "Correcting wrong feedback",
-                  out / "wrong-feedback.png")]
+    return [
+        _bars(
+            learners,
+            groups,
+            "median teaching signals to convergence",
+            "Correcting wrong feedback",
+            out / "wrong-feedback.png",
+        )
+    ]
 
 
 FIGURES = {

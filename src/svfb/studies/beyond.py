@@ -61,16 +61,26 @@ def study_module(name: str):
     try:
         return importlib.import_module(STUDY_MODULES[name])
     except KeyError:
-        raise ValueError(f"unknown study {name!r}; choose from {', '.join(STUDY_MODULES)}") from None
+        raise ValueError(
+            f"unknown study {name!r}; choose from {', '.join(STUDY_MODULES)}"
+        ) from None
 
 
-def canonical_teacher(teacher: TeacherConfig, uses_guidance: bool, uses_feedback: bool = True) -> TeacherConfig:
+def canonical_teacher(
+    teacher: TeacherConfig, uses_guidance: bool, uses_feedback: bool = True
+) -> TeacherConfig:
     """The teacher with the settings a learner cannot notice reset, so equal cells run once."""
     if not uses_guidance:
-        teacher = replace(teacher, wrong_guidance=0.0, missing_guidance=0.0, synonyms=1, shared_signal=0)
+        teacher = replace(
+            teacher, wrong_guidance=0.0, missing_guidance=0.0, synonyms=1, shared_signal=0
+        )
     if not uses_feedback:
         teacher = replace(
-            teacher, wrong_feedback=0.0, missing_feedback=0.0, feedback_decay=1.0, late_feedback=0,
+            teacher,
+            wrong_feedback=0.0,
+            missing_feedback=0.0,
+            feedback_decay=1.0,
+            late_feedback=0,
             punish_first_correct=False,
         )
     return teacher
@@ -80,7 +90,15 @@ def _cell_signature(cell: Cell) -> tuple:
     """What makes two cells the same simulation."""
     ex = cell.experiment
     teacher = canonical_teacher(ex.teacher, ex.learner.uses_guidance, ex.learner.uses_feedback)
-    return (ex.task.name, id(ex.task), ex.learner, teacher, ex.n_trials, ex.switch_trial, id(ex.changed_task))
+    return (
+        ex.task.name,
+        id(ex.task),
+        ex.learner,
+        teacher,
+        ex.n_trials,
+        ex.switch_trial,
+        id(ex.changed_task),
+    )
 
 
 def run_study(
@@ -109,7 +127,10 @@ def run_study(
     done: dict[tuple, Measured] = {}
     for signature, cell in unique.items():
         record = simulate(cell.experiment, settings.runs, seed=settings.seed, progress=progress)
-        done[signature] = Measured(run_metrics(record, cell.experiment.task.undesired), record if cell.keep_record else None)
+        done[signature] = Measured(
+            run_metrics(record, cell.experiment.task.undesired),
+            record if cell.keep_record else None,
+        )
     measured = {}
     for cell in cells:
         measured[cell.key] = done[_cell_signature(cell)]

@@ -22,20 +22,36 @@ LEARNERS = ("svfb", "fb")
 
 
 def _every_object(colours, sizes):
-    return tuple(SortingObject(t, c, z) for t, c, z in itertools.product(("Plain", "Pattern"), colours, sizes))
+    return tuple(
+        SortingObject(t, c, z)
+        for t, c, z in itertools.product(("Plain", "Pattern"), colours, sizes)
+    )
 
 
 def conditions() -> dict:
     """The task variants, smallest first."""
     wider = ("Red", "Green", "Blue", "Yellow"), ("Large", "Small", "Medium")
-    widest = ("Red", "Green", "Blue", "Yellow", "Black", "White"), ("Large", "Small", "Medium", "Tiny")
+    widest = (
+        ("Red", "Green", "Blue", "Yellow", "Black", "White"),
+        ("Large", "Small", "Medium", "Tiny"),
+    )
     return {
         "small": make_sorting_task(condition="small", take_picture=True),
         "large": make_sorting_task(condition="large", take_picture=True),
-        "large-4x3": make_sorting_task(condition="large", take_picture=True, colours=wider[0], sizes=wider[1],
-                                       objects=_every_object(*wider)),
-        "large-6x4": make_sorting_task(condition="large", take_picture=True, colours=widest[0], sizes=widest[1],
-                                       objects=_every_object(*widest)),
+        "large-4x3": make_sorting_task(
+            condition="large",
+            take_picture=True,
+            colours=wider[0],
+            sizes=wider[1],
+            objects=_every_object(*wider),
+        ),
+        "large-6x4": make_sorting_task(
+            condition="large",
+            take_picture=True,
+            colours=widest[0],
+            sizes=widest[1],
+            objects=_every_object(*widest),
+        ),
     }
 
 
@@ -61,7 +77,9 @@ def analyse(settings: StudySettings, measured: dict) -> dict:
                 "converged_share": float(m.converged.mean()),
                 "teaching_signals": summarize(signals, settings.seed).as_dict(),
                 "max_teaching_signals": None if np.isnan(signals).any() else float(signals.max()),
-                "max_teaching_signals_converged": float(np.nanmax(signals)) if (~np.isnan(signals)).any() else None,
+                "max_teaching_signals_converged": float(np.nanmax(signals))
+                if (~np.isnan(signals)).any()
+                else None,
                 "q_values_median": float(np.median(m.q_values)),
                 "states_median": float(np.median(m.states)),
                 "q_values_per_state": float(np.median(m.q_values / np.maximum(m.states, 1))),
@@ -73,10 +91,12 @@ def analyse(settings: StudySettings, measured: dict) -> dict:
 def report(data: dict) -> str:
     s = data["settings"]
     lines = [
-        "# Teaching cost as the state space grows", "",
+        "# Teaching cost as the state space grows",
+        "",
         f"With TakePicture (a = 9 actions), {s['runs']} runs × {s['trials']} trials per condition. "
         "Worst cases are the paper's bounds; measured signals are to convergence (medians with 95% bootstrap CI, "
-        "and the maximum over converged runs).", "",
+        "and the maximum over converged runs).",
+        "",
         "| condition | n | n + a² | n × a | learner | converged | median signals | max signals | Q-values | states met | Q-values per state |",
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
@@ -98,9 +118,16 @@ def report(data: dict) -> str:
             f"{number(_ratio(fb['teaching_signals']['median'], sv['teaching_signals']['median']), 1)}. "
             f"SVFB learned {number(sv['q_values_per_state'], 1)} Q-values per state met, FB {number(fb['q_values_per_state'], 1)}."
         )
-    lines += ["", "## The paper's claims", "", *verdicts,
-              "", "The bounds count every state; a teacher meets only the states its objects reach, so the measured "
-              "costs sit far below both bounds and grow with the states met, not with n.", ""]
+    lines += [
+        "",
+        "## The paper's claims",
+        "",
+        *verdicts,
+        "",
+        "The bounds count every state; a teacher meets only the states its objects reach, so the measured "
+        "costs sit far below both bounds and grow with the states met, not with n.",
+        "",
+    ]
     return "\n".join(lines)
 
 

@@ -51,16 +51,52 @@ TABLE_ONE_LABELS = {
 # The paper's Table I, averaged over its four experiments per cell.
 PAPER_TABLE_ONE = {
     "small": {
-        "svfb": dict(training_time_minutes=25, steps=135, feedback=135, negative_feedback=42, guidance=29,
-                     states=36, undesired_states=8, steps_in_undesired_states=10, q_values=265),
-        "fb": dict(training_time_minutes=33, steps=235, feedback=235, negative_feedback=135, guidance=0,
-                   states=51, undesired_states=14, steps_in_undesired_states=29, q_values=164),
+        "svfb": dict(
+            training_time_minutes=25,
+            steps=135,
+            feedback=135,
+            negative_feedback=42,
+            guidance=29,
+            states=36,
+            undesired_states=8,
+            steps_in_undesired_states=10,
+            q_values=265,
+        ),
+        "fb": dict(
+            training_time_minutes=33,
+            steps=235,
+            feedback=235,
+            negative_feedback=135,
+            guidance=0,
+            states=51,
+            undesired_states=14,
+            steps_in_undesired_states=29,
+            q_values=164,
+        ),
     },
     "large": {
-        "svfb": dict(training_time_minutes=31, steps=166, feedback=165, negative_feedback=33, guidance=50,
-                     states=61, undesired_states=8, steps_in_undesired_states=10, q_values=450),
-        "fb": dict(training_time_minutes=67, steps=470, feedback=466, negative_feedback=296, guidance=0,
-                   states=108, undesired_states=23, steps_in_undesired_states=70, q_values=359),
+        "svfb": dict(
+            training_time_minutes=31,
+            steps=166,
+            feedback=165,
+            negative_feedback=33,
+            guidance=50,
+            states=61,
+            undesired_states=8,
+            steps_in_undesired_states=10,
+            q_values=450,
+        ),
+        "fb": dict(
+            training_time_minutes=67,
+            steps=470,
+            feedback=466,
+            negative_feedback=296,
+            guidance=0,
+            states=108,
+            undesired_states=23,
+            steps_in_undesired_states=70,
+            q_values=359,
+        ),
     },
 }
 PRESENTATIONS = {"small": 2, "large": 3}
@@ -123,8 +159,11 @@ class SimulationResult:
         return {
             "study": "simulation",
             "setup": {
-                "condition": "large", "take_picture": False, "runs": self.study.runs,
-                "trials": self.study.trials, "seed": self.study.seed,
+                "condition": "large",
+                "take_picture": False,
+                "runs": self.study.runs,
+                "trials": self.study.trials,
+                "seed": self.study.seed,
             },
             **models,
         }
@@ -172,15 +211,20 @@ class RobotResult:
     negative_feedback_curves: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
 
     def table(self) -> dict[str, dict[str, dict[str, float]]]:
-        return {c: {m: table_one(v) for m, v in models.items()} for c, models in self.metrics.items()}
+        return {
+            c: {m: table_one(v) for m, v in models.items()} for c, models in self.metrics.items()
+        }
 
     def to_json(self) -> dict[str, object]:
         """``robot.json``: Table I's rows per condition and model, averaged over the runs."""
         return {
             "study": "robot-protocol",
             "setup": {
-                "orders": self.orders, "replicates_per_order": self.study.replicates,
-                "presentations": PRESENTATIONS, "seed": self.study.seed, "take_picture": True,
+                "orders": self.orders,
+                "replicates_per_order": self.study.replicates,
+                "presentations": PRESENTATIONS,
+                "seed": self.study.seed,
+                "take_picture": True,
             },
             "conditions": self.table(),
         }
@@ -211,10 +255,16 @@ def run_robot_protocol(study: RobotStudy, progress: Progress | None = None) -> R
         result.negative_feedback_curves[condition] = {}
         for model in study.models:
             experiment = Experiment(task, make_learner(model), teacher, n_trials=starts.shape[1])
-            record = simulate(experiment, len(starts), seed=study.seed, starts=starts, progress=progress)
+            record = simulate(
+                experiment, len(starts), seed=study.seed, starts=starts, progress=progress
+            )
             result.metrics[condition][model] = run_metrics(record, task.undesired)
-            result.guidance_curves[condition][model] = cumulative_by_step(record, record.guidance >= 0)
-            result.negative_feedback_curves[condition][model] = cumulative_by_step(record, record.feedback < 0)
+            result.guidance_curves[condition][model] = cumulative_by_step(
+                record, record.guidance >= 0
+            )
+            result.negative_feedback_curves[condition][model] = cumulative_by_step(
+                record, record.feedback < 0
+            )
     return result
 
 
@@ -224,4 +274,6 @@ def robot_replicates(runs: int) -> int:
 
 
 def _nullable(values: np.ndarray) -> list[float | None]:
-    return [None if np.isnan(v) else (int(v) if float(v).is_integer() else float(v)) for v in values]
+    return [
+        None if np.isnan(v) else (int(v) if float(v).is_integer() else float(v)) for v in values
+    ]

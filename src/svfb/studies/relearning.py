@@ -22,8 +22,18 @@ def cells(settings: StudySettings) -> list[Cell]:
     task, swapped = make_sorting_task(), make_sorting_task(swapped_rule=True)
     switch = max(1, settings.trials // 2)
     return [
-        Cell((learner,), Experiment(task, make_learner(learner), TeacherConfig(), n_trials=settings.trials,
-                                    changed_task=swapped, switch_trial=switch), keep_record=True)
+        Cell(
+            (learner,),
+            Experiment(
+                task,
+                make_learner(learner),
+                TeacherConfig(),
+                n_trials=settings.trials,
+                changed_task=swapped,
+                switch_trial=switch,
+            ),
+            keep_record=True,
+        )
         for learner in FEEDBACK_LEARNERS
     ]
 
@@ -40,8 +50,11 @@ def analyse(settings: StudySettings, measured: dict) -> dict:
         runs = np.repeat(np.arange(after_record.n_runs), np.diff(after_record.run_offsets))
         pairs = np.unique(runs * task.n_states + after_record.state)
         states_met = np.bincount(pairs // task.n_states, minlength=after_record.n_runs)
-        changed_met = np.bincount(pairs // task.n_states, weights=changed[pairs % task.n_states],
-                                  minlength=after_record.n_runs)
+        changed_met = np.bincount(
+            pairs // task.n_states,
+            weights=changed[pairs % task.n_states],
+            minlength=after_record.n_runs,
+        )
         out["learners"][learner] = {
             "converged_before_share": float(before.converged.mean()),
             "converged_after_share": float(after.converged.mean()),
@@ -59,10 +72,12 @@ def report(data: dict) -> str:
     a = data["n_actions"]
     s = data["settings"]
     lines = [
-        "# Relearning a changed task", "",
+        "# Relearning a changed task",
+        "",
         f"Large condition without TakePicture, {s['runs']} runs × {s['trials']} trials; from trial "
         f"{data['switch_trial']} Plain objects belong in z3 and Pattern ones in z1. Counts run from the switch "
-        "to reconvergence (medians, 95% bootstrap CI; '—' when half the runs or more did not reconverge).", "",
+        "to reconvergence (medians, 95% bootstrap CI; '—' when half the runs or more did not reconverge).",
+        "",
         "| learner | converged before | reconverged | steps | teaching signals | guidance | feedback | states met after | of them changed |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
@@ -92,7 +107,9 @@ def report(data: dict) -> str:
         )
         sv = svfb["teaching_signals"]["median"]
         held = sv is not None and (fbs is None or sv < fbs)
-        lines.append(f"- SVFB relearned with {'fewer' if held else 'no fewer'} teaching signals than FB: "
-                     f"the claim {'held' if held else 'did not hold'}.")
+        lines.append(
+            f"- SVFB relearned with {'fewer' if held else 'no fewer'} teaching signals than FB: "
+            f"the claim {'held' if held else 'did not hold'}."
+        )
     lines.append("")
     return "\n".join(lines)

@@ -51,7 +51,9 @@ def cells(settings: StudySettings) -> list[Cell]:
         for level in levels:
             teacher = replace(TeacherConfig(), **{imperfection: level})
             for learner in EVERY_LEARNER:
-                experiment = Experiment(task, make_learner(learner), teacher, n_trials=settings.trials)
+                experiment = Experiment(
+                    task, make_learner(learner), teacher, n_trials=settings.trials
+                )
                 out.append(Cell((imperfection, level, learner), experiment))
     return out
 
@@ -60,8 +62,12 @@ def analyse(settings: StudySettings, measured: dict) -> dict:
     table = {}
     # Cells were made level by level, so each learner's rows come in the levels' order.
     for (imperfection, _level, learner), m in measured.items():
-        entry = table.setdefault(imperfection, {"levels": list(IMPERFECTIONS[imperfection]), "learners": {}})
-        entry["learners"].setdefault(learner, []).append(convergence_summary(m.metrics, settings.seed))
+        entry = table.setdefault(
+            imperfection, {"levels": list(IMPERFECTIONS[imperfection]), "learners": {}}
+        )
+        entry["learners"].setdefault(learner, []).append(
+            convergence_summary(m.metrics, settings.seed)
+        )
     return {"learners": list(EVERY_LEARNER), "imperfections": table, "descriptions": DESCRIPTIONS}
 
 
@@ -80,11 +86,21 @@ def report(data: dict) -> str:
     for imperfection, entry in data["imperfections"].items():
         levels = entry["levels"]
         lines += [f"## {imperfection}", "", f"Level: {data['descriptions'][imperfection]}.", ""]
-        lines += ["| learner | " + " | ".join(str(v) for v in levels) + " |", "|---|" + "---|" * len(levels)]
+        lines += [
+            "| learner | " + " | ".join(str(v) for v in levels) + " |",
+            "|---|" + "---|" * len(levels),
+        ]
         for learner, rows in entry["learners"].items():
-            cells_ = [f"{r['converged_share']:.0%} · {median_with_ci(r['steps'])} · {median_with_ci(r['teaching_signals'])}" for r in rows]
+            cells_ = [
+                f"{r['converged_share']:.0%} · {median_with_ci(r['steps'])} · {median_with_ci(r['teaching_signals'])}"
+                for r in rows
+            ]
             lines.append(f"| {learner} | " + " | ".join(cells_) + " |")
-        lines += ["", "Each cell: share converged · median steps [95% CI] · median teaching signals [95% CI].", ""]
+        lines += [
+            "",
+            "Each cell: share converged · median steps [95% CI] · median teaching signals [95% CI].",
+            "",
+        ]
         svfb_rows, fb_rows = entry["learners"].get("svfb"), entry["learners"].get("fb")
         if svfb_rows and fb_rows:
             worst_s, worst_f = svfb_rows[-1], fb_rows[-1]
@@ -92,12 +108,15 @@ def report(data: dict) -> str:
                 # No median to compare: most runs of both failed; compare how many converged.
                 better = worst_s["converged_share"] > worst_f["converged_share"]
                 verdict = (
-                    "neither converged in most runs; SVFB converged in more of them" if better
+                    "neither converged in most runs; SVFB converged in more of them"
+                    if better
                     else "neither converged in most runs, and SVFB did not converge in more of them"
                 )
             else:
                 better = _signals(worst_s) < _signals(worst_f)
-                verdict = f"SVFB's advantage in teaching signals {'held' if better else 'did not hold'}"
+                verdict = (
+                    f"SVFB's advantage in teaching signals {'held' if better else 'did not hold'}"
+                )
             verdicts.append(
                 f"- **{imperfection}** at {levels[-1]}: SVFB converged in {worst_s['converged_share']:.0%} of runs "
                 f"(median {median_with_ci(worst_s['teaching_signals'])} signals), FB in {worst_f['converged_share']:.0%} "

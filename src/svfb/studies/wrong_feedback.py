@@ -28,7 +28,10 @@ TEACHERS = {"perfect": TeacherConfig(), "punished": TeacherConfig(punish_first_c
 def cells(settings: StudySettings) -> list[Cell]:
     task = make_sorting_task()
     return [
-        Cell((name, learner), Experiment(task, make_learner(learner), teacher, n_trials=settings.trials))
+        Cell(
+            (name, learner),
+            Experiment(task, make_learner(learner), teacher, n_trials=settings.trials),
+        )
         for name, teacher in TEACHERS.items()
         for learner in FEEDBACK_LEARNERS
     ]
@@ -43,7 +46,9 @@ def analyse(settings: StudySettings, measured: dict) -> dict:
             "perfect": perfect,
             "punished": punished,
             "extra_steps": _minus(punished["steps"]["median"], perfect["steps"]["median"]),
-            "extra_signals": _minus(punished["teaching_signals"]["median"], perfect["teaching_signals"]["median"]),
+            "extra_signals": _minus(
+                punished["teaching_signals"]["median"], perfect["teaching_signals"]["median"]
+            ),
         }
     return out
 
@@ -55,9 +60,11 @@ def _minus(x, y):
 def report(data: dict) -> str:
     s = data["settings"]
     lines = [
-        "# Correcting wrong feedback", "",
+        "# Correcting wrong feedback",
+        "",
         f"Large condition without TakePicture, {s['runs']} runs × {s['trials']} trials. The teacher punishes the "
-        "intended action the first time it is taken in each state, then teaches correctly.", "",
+        "intended action the first time it is taken in each state, then teaches correctly.",
+        "",
         "| learner | converged (perfect / punished) | steps, perfect | steps, punished | extra steps | signals, perfect | signals, punished | extra signals |",
         "|---|---|---|---|---|---|---|---|",
     ]
@@ -80,7 +87,9 @@ def report(data: dict) -> str:
         )
         rel_s = _share(sv)
         rel_f = _share(fb)
-        lines.append(f"- Relative to each learner's own perfect-teacher cost: SVFB +{number(rel_s, 0)}%, FB +{number(rel_f, 0)}%.")
+        lines.append(
+            f"- Relative to each learner's own perfect-teacher cost: SVFB +{number(rel_s, 0)}%, FB +{number(rel_f, 0)}%."
+        )
     lines.append("")
     return "\n".join(lines)
 

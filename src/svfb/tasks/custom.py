@@ -77,7 +77,9 @@ def build_task(
 
     n_worlds, n_actions = len(state_list), len(actions)
     n_outcomes = max(len(o) for row in outcomes for o in row)
-    next_world = np.tile(np.arange(n_worlds, dtype=np.int32)[:, None, None], (1, n_actions, n_outcomes))
+    next_world = np.tile(
+        np.arange(n_worlds, dtype=np.int32)[:, None, None], (1, n_actions, n_outcomes)
+    )
     probability = np.zeros((n_worlds, n_actions, n_outcomes))
     rewards = np.zeros_like(probability)
     for s, row in enumerate(outcomes):
@@ -105,7 +107,11 @@ def build_task(
     if start.sum() <= 0 or np.any(start < 0):
         raise TaskError(f"task {name!r}: needs at least one start state with a positive weight")
 
-    flagged = np.array([bool(undesired(s)) for s in state_list]) if undesired else np.zeros(n_worlds, bool)
+    flagged = (
+        np.array([bool(undesired(s)) for s in state_list])
+        if undesired
+        else np.zeros(n_worlds, bool)
+    )
     names = tuple(state_name(s) for s in state_list)
     return FiniteTask(
         name=name,
@@ -136,7 +142,9 @@ def _outcomes(
                 " which is not among the states"
             )
         if p < 0:
-            raise TaskError(f"task {name!r}: transition({state!r}, {action!r}) gives a negative probability")
+            raise TaskError(
+                f"task {name!r}: transition({state!r}, {action!r}) gives a negative probability"
+            )
         outcomes.append((index[s_next], float(p)))
     total = sum(p for _, p in outcomes)
     if not np.isclose(total, 1.0):

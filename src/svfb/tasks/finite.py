@@ -112,7 +112,9 @@ class FiniteTask:
         if np.any(self.probability < 0) or not np.allclose(self.probability.sum(axis=2), 1.0):
             raise TaskError(f"task {self.name!r}: outcome probabilities must be >= 0 and sum to 1")
         if self.start_probability.shape != (w,) or not np.isclose(self.start_probability.sum(), 1):
-            raise TaskError(f"task {self.name!r}: start_probability must be a distribution over worlds")
+            raise TaskError(
+                f"task {self.name!r}: start_probability must be a distribution over worlds"
+            )
         if self.undesired.shape != (self.n_states,):
             raise TaskError(f"task {self.name!r}: undesired must have one flag per perceived state")
         if np.any(self.success & ~self.terminal):

@@ -24,10 +24,14 @@ DEFAULT_TIME_LIMIT = 200
 
 # Options that change an environment's dynamics outside ``P``: a task built from ``P``
 # would silently be another task, so they are refused.
-_DYNAMICS_OUTSIDE_MODEL = {"fickle_passenger": "Taxi's fickle passenger changes destination outside P"}
+_DYNAMICS_OUTSIDE_MODEL = {
+    "fickle_passenger": "Taxi's fickle passenger changes destination outside P"
+}
 
 
-def finite_task_from_gymnasium(env_id: str, time_limit: int | None = None, **env_kwargs: Any) -> FiniteTask:
+def finite_task_from_gymnasium(
+    env_id: str, time_limit: int | None = None, **env_kwargs: Any
+) -> FiniteTask:
     """The finite task of a Gymnasium environment that publishes its model as ``unwrapped.P``.
 
     Every outcome of ``P[s][a]`` becomes one outcome ``k`` of the task, in ``P``'s order
@@ -66,16 +70,22 @@ def finite_task_from_gymnasium(env_id: str, time_limit: int | None = None, **env
             raise TaskError(f"{env_id}: its action space {env.action_space} is not Discrete")
         model = getattr(unwrapped, "P", None)
         if not isinstance(model, dict) or not model:
-            raise TaskError(f"{env_id}: the environment publishes no transition model (unwrapped.P)")
+            raise TaskError(
+                f"{env_id}: the environment publishes no transition model (unwrapped.P)"
+            )
         n_states, n_actions = int(env.observation_space.n), int(env.action_space.n)
         start = _start_distribution(env_id, unwrapped, n_states)
-        limit = time_limit or (env.spec.max_episode_steps if env.spec else None) or DEFAULT_TIME_LIMIT
+        limit = (
+            time_limit or (env.spec.max_episode_steps if env.spec else None) or DEFAULT_TIME_LIMIT
+        )
         action_names = _action_names(unwrapped, n_actions)
     finally:
         env.close()
 
     n_outcomes = max(len(model[s][a]) for s in model for a in model[s])
-    next_world = np.tile(np.arange(n_states, dtype=np.int32)[:, None, None], (1, n_actions, n_outcomes))
+    next_world = np.tile(
+        np.arange(n_states, dtype=np.int32)[:, None, None], (1, n_actions, n_outcomes)
+    )
     probability = np.zeros((n_states, n_actions, n_outcomes))
     reward = np.zeros_like(probability)
     terminal = np.zeros(probability.shape, bool)
@@ -136,7 +146,9 @@ def _default_kwargs(env_id: str) -> dict[str, Any]:
     except (gymnasium.error.Error, ImportError, AttributeError, TypeError, ValueError):
         return {}
     defaults = {
-        name: p.default for name, p in signature.parameters.items() if p.default is not inspect.Parameter.empty
+        name: p.default
+        for name, p in signature.parameters.items()
+        if p.default is not inspect.Parameter.empty
     }
     return {**defaults, **spec.kwargs}
 
@@ -146,7 +158,9 @@ def _start_distribution(env_id: str, unwrapped: Any, n_states: int) -> np.ndarra
     if start is None and hasattr(unwrapped, "start_state_index"):
         start = np.eye(n_states)[int(unwrapped.start_state_index)]
     if start is None:
-        raise TaskError(f"{env_id}: the environment publishes no start distribution (initial_state_distrib)")
+        raise TaskError(
+            f"{env_id}: the environment publishes no start distribution (initial_state_distrib)"
+        )
     start = np.asarray(start, np.float64).reshape(-1)
     if start.shape != (n_states,):
         raise TaskError(f"{env_id}: its start distribution does not cover its {n_states} states")
@@ -290,7 +304,13 @@ class SortingEnv(gymnasium.Env):
         terminated = bool(self.task.terminal[w, a, k])
         truncated = not terminated and self._steps >= self.task.time_limit
         reward = float(self.task.reward[w, a, k])
-        return self._observation(), reward, terminated, truncated, self._info(bool(self.task.success[w, a, k]))
+        return (
+            self._observation(),
+            reward,
+            terminated,
+            truncated,
+            self._info(bool(self.task.success[w, a, k])),
+        )
 
     def render(self) -> str | None:
         if self.render_mode is None:

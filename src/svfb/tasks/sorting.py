@@ -114,7 +114,7 @@ class SortingConfig:
         return names.index(f"{obj.type}/{obj.colour}/{obj.size}")
 
     def descriptor_type(self, descriptor: int) -> str:
-        """"Plain", "Pattern" or "Unknown": the type a descriptor shows."""
+        """ "Plain", "Pattern" or "Unknown": the type a descriptor shows."""
         return self.descriptor_names[descriptor].split("/")[0]
 
     def zone_for(self, obj_type: str) -> int:
@@ -142,7 +142,9 @@ class SortingTask(FiniteTask):
     def start_world(self, object_index: int) -> int:
         """The world state a trial starts in when the teacher puts this object on z2."""
         if not 0 <= object_index < len(self.config.objects):
-            raise TaskError(f"object {object_index} does not exist (0..{len(self.config.objects) - 1})")
+            raise TaskError(
+                f"object {object_index} does not exist (0..{len(self.config.objects) - 1})"
+            )
         location = UNKNOWN if self.config.take_picture else Z2
         return _world_index(1, 0, location, object_index, not self.config.take_picture, self.config)
 
@@ -154,11 +156,17 @@ class SortingTask(FiniteTask):
         location, rest = rest % 6, rest // 6
         right, left = rest % 2, rest // 2
         return WorldState(
-            LEFT_HAND_ZONES[left], RIGHT_HAND_ZONES[right], OBJECT_LOCATIONS[location], obj, photographed
+            LEFT_HAND_ZONES[left],
+            RIGHT_HAND_ZONES[right],
+            OBJECT_LOCATIONS[location],
+            obj,
+            photographed,
         )
 
 
-def _world_index(left: int, right: int, location: int, obj: int, photographed: bool, config: SortingConfig) -> int:
+def _world_index(
+    left: int, right: int, location: int, obj: int, photographed: bool, config: SortingConfig
+) -> int:
     return (((left * 2 + right) * 6 + location) * len(config.objects) + obj) * 2 + int(photographed)
 
 
@@ -210,7 +218,9 @@ def make_sorting_task(config: SortingConfig | None = None, **overrides: object) 
         for i, action in enumerate(actions):
             outcome = _apply(action, left, right, location, photographed)
             n_left, n_right, n_location, n_photographed, placed = outcome
-            next_world[w, i, 0] = _world_index(n_left, n_right, n_location, obj, n_photographed, config)
+            next_world[w, i, 0] = _world_index(
+                n_left, n_right, n_location, obj, n_photographed, config
+            )
             if placed:
                 correct = n_location == config.zone_for(the_object.type)
                 terminal[w, i, 0] = True
@@ -228,7 +238,9 @@ def make_sorting_task(config: SortingConfig | None = None, **overrides: object) 
         held_by = {IN_LEFT: Z3, IN_RIGHT: Z1}.get(location)
         if held_by is not None:
             wrong_hand = shown_type != UNKNOWN_VALUE and config.zone_for(shown_type) != held_by
-            undesired[_state_index(left, right, location, d, n_d)] = wrong_hand or shown_type == UNKNOWN_VALUE
+            undesired[_state_index(left, right, location, d, n_d)] = (
+                wrong_hand or shown_type == UNKNOWN_VALUE
+            )
         state_names.append(
             f"lh={LEFT_HAND_ZONES[left]} rh={RIGHT_HAND_ZONES[right]}"
             f" object={OBJECT_LOCATIONS[location]} D={descriptors[d]}"
