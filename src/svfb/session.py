@@ -13,14 +13,11 @@ from enum import StrEnum
 import numpy as np
 
 from svfb.engine import CONTINUES, FAILED, SUCCEEDED, TRUNCATED, run_stream
+from svfb.errors import SessionError
 from svfb.learners import dispatch
 from svfb.learners.base import LearnerConfig, LearnerState, new_learner_state
 from svfb.seeding import uniform
 from svfb.tasks.finite import FiniteTask
-
-
-class SessionError(ValueError):
-    """A signal or command that does not fit the run's current phase or range."""
 
 
 class Phase(StrEnum):

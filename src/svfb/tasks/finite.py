@@ -11,9 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-
-class TaskError(ValueError):
-    """A task's tables are inconsistent, or a task could not be built."""
+from svfb.errors import TaskError
 
 
 @dataclass(frozen=True, eq=False)

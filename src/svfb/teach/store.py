@@ -17,6 +17,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from svfb.errors import StoreError
+
 APPLICATION = "svfb-teach"
 SCHEMA_VERSION = 1
 
@@ -46,10 +48,6 @@ CREATE TABLE IF NOT EXISTS events (
     UNIQUE (session, seq)
 );
 """
-
-
-class StoreError(ValueError):
-    """The database cannot be used as a teaching store (corrupt, foreign, or locked)."""
 
 
 @dataclass(frozen=True)
