@@ -39,6 +39,8 @@ class ActResult:
     world_before: int
     world_after: int
     outcome: int  # CONTINUES, SUCCEEDED, FAILED or TRUNCATED
+    outcome_index: int  # which of the task's outcomes of (world_before, action) happened
+    reward: float  # the task's goal-based reward of the step
 
 
 class InteractiveRun:
@@ -124,14 +126,16 @@ class InteractiveRun:
                 k += 1
         before = self.world
         after = int(self.task.next_world[before, action, k])
-        self._outcome_index = k
         if self.task.terminal[before, action, k]:
             outcome = SUCCEEDED if self.task.success[before, action, k] else FAILED
         elif self.step_in_trial == self.task.time_limit - 1:
             outcome = TRUNCATED
         else:
             outcome = CONTINUES
-        self._last = ActResult(s, g_in, int(recalled), int(action), before, after, outcome)
+        reward = float(self.task.reward[before, action, k])
+        self._last = ActResult(
+            s, g_in, int(recalled), int(action), before, after, outcome, k, reward
+        )
         self.phase = Phase.FEEDBACK
         return self._last
 
@@ -142,7 +146,7 @@ class InteractiveRun:
         if feedback is not None and feedback not in (-1, 1, -1.0, 1.0):
             raise SessionError(f"feedback must be +1, -1 or none, got {feedback!r}")
         last = self._last
-        k = self._outcome_index
+        k = last.outcome_index
         ends = bool(self.task.terminal[last.world_before, last.action, k])
         s_next = int(self.task.observation[last.world_after])
         if self.learner.uses_feedback:

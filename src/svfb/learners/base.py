@@ -134,6 +134,12 @@ class LearnerConfig:
     params_type: ClassVar[type]
     """The learner's NamedTuple of settings; its type selects the learner's compiled code."""
 
+    @classmethod
+    def teachable_by_person(cls) -> bool:
+        """A person can teach it in the console: it learns from feedback and is never told
+        what a signal means (a person's gestures mean nothing the software knows)."""
+        return cls.uses_feedback and not cls.told_signal_meanings
+
     def params(self) -> tuple:
         """The settings as ``params_type``, the form the compiled functions take."""
         return self.params_type(**{f.name: float(getattr(self, f.name)) for f in fields(self)})
