@@ -10,7 +10,7 @@ import argparse
 import os
 import time
 
-from svfb.studies.beyond import StudySettings, run_study
+from svfb.studies import STUDIES, StudySettings
 
 
 def main() -> None:
@@ -20,19 +20,21 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=2)
     args = parser.parse_args()
     settings = StudySettings(runs=args.runs, trials=args.trials)
-    total_runs = []
+    seconds = 0.0
     for i in range(args.repeats):
         started = time.perf_counter()
-        data = run_study("robustness", settings, on_start=total_runs.append)
+        study = STUDIES["robustness"](settings)
+        result = study.run()
         seconds = time.perf_counter() - started
+        total_runs = study.total_runs()
         print(
-            f"robustness run {i + 1}: {seconds:.1f} s for {total_runs[-1]} simulated runs "
-            f"({total_runs[-1] / seconds:.0f} runs/s) on {os.cpu_count()} cores"
+            f"robustness run {i + 1}: {seconds:.1f} s for {total_runs} simulated runs "
+            f"({total_runs / seconds:.0f} runs/s) on {os.cpu_count()} cores"
         )
     print(
         f"robustness (warm): {seconds:.1f} s; budget 120 s; {'ok' if seconds < 120 else 'OVER BUDGET'}"
     )
-    assert data["study"] == "robustness"
+    assert result.to_json()["study"] == "robustness"
 
 
 if __name__ == "__main__":

@@ -71,7 +71,7 @@ def test_reproduce_is_deterministic(tmp_path):
         (["--runs", "-3"], "--runs must be a positive integer"),
         (["--runs", "many"], "--runs"),
         (["--seed", "-1"], "--seed"),
-        (["--bogus"], "Unrecognized"),
+        (["--bogus"], "unrecognized arguments: --bogus"),
         (["--models", "svfb", "sarsa"], "unknown model 'sarsa'"),
     ],
 )

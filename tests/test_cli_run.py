@@ -5,8 +5,8 @@ import json
 import pytest
 
 from svfb.cli import main
-from svfb.cli.run import parse_task_kwargs
 from svfb.learners import LEARNERS
+from svfb.tasks.specs import parse_task_kwargs
 
 
 def test_runs_taxi_end_to_end(tmp_path, capsys):
@@ -149,7 +149,10 @@ def test_task_kwargs_values():
             "bad environment arguments",
         ),
         (["--task", "sorting:medium"], "unknown sorting variant"),
-        (["--task", "Taxi-v4"], "must be gymnasium:ENV_ID or sorting:VARIANT"),
+        (
+            ["--task", "Taxi-v4"],
+            "--task must be sorting:VARIANT, gymnasium:ENV_ID or python:MODULE:FUNCTION",
+        ),
         (["--learner", "nobody"], "unknown learner 'nobody'"),
         (["--runs", "0"], "--runs must be a positive integer"),
     ],

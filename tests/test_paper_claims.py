@@ -13,7 +13,7 @@ import pytest
 from svfb.engine import Experiment, simulate
 from svfb.learners import make_learner
 from svfb.metrics import run_metrics, summarize
-from svfb.studies.paper import RobotStudy, run_robot_protocol
+from svfb.studies.paper import RobotConfig, RobotProtocolStudy
 
 RUNS = 60
 
@@ -57,7 +57,7 @@ def test_feedback_learners_converge_in_every_run(simulation):
 
 
 def test_robot_protocol_svfb_meets_fewer_states_and_undesired_states():
-    result = run_robot_protocol(RobotStudy(replicates=50, seed=5))
+    result = RobotProtocolStudy(RobotConfig(replicates=50, seed=5)).run()
     for condition in ("small", "large"):
         svfb, fb = result.metrics[condition]["svfb"], result.metrics[condition]["fb"]
         # Paired over 200 runs (same orders, same seeds): the mean difference must exceed

@@ -11,7 +11,8 @@ import svfb.cli
 from svfb.engine import Experiment, simulate
 from svfb.learners import make_learner
 from svfb.metrics import run_metrics, trials_between
-from svfb.studies.beyond import StudySettings, run_study, study_module
+from svfb.report.studies import RENDERERS
+from svfb.studies import STUDIES, StudySettings
 from svfb.tasks.sorting import make_sorting_task
 
 SMALL = StudySettings(runs=4, trials=30, seed=1)
@@ -47,18 +48,9 @@ def test_svfb_study_command_writes_json_figures_and_report(tmp_path):
     ],
 )
 def test_svfb_study_user_errors_are_one_line(argv, capsys):
-    with pytest.raises(SystemExit) if argv[1] == "nope" else _no_raise():
-        assert svfb.cli.main(argv) == 2
+    assert svfb.cli.main(argv) == 2
     err = capsys.readouterr().err.strip()
-    assert err and "\n" not in err
-
-
-class _no_raise:
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        return False
+    assert err.startswith("svfb study: error:") and "\n" not in err
 
 
 @pytest.mark.parametrize(
@@ -70,7 +62,8 @@ class _no_raise:
     ],
 )
 def test_study_reports_have_every_section(name, sections):
-    report = study_module(name).report(run_study(name, SMALL))
+    result = STUDIES[name](SMALL).run()
+    report = RENDERERS[name].markdown(result)
     for section in sections:
         assert section in report
 
@@ -78,7 +71,8 @@ def test_study_reports_have_every_section(name, sections):
 def test_robustness_covers_every_imperfection_and_learner():
     from svfb.studies.robustness import IMPERFECTIONS
 
-    data = run_study("robustness", StudySettings(runs=2, trials=10))
+    result = STUDIES["robustness"](StudySettings(runs=2, trials=10)).run()
+    data = result.to_json()
     assert set(data["imperfections"]) == set(IMPERFECTIONS)
     for entry in data["imperfections"].values():
         assert len(entry["levels"]) == 5
@@ -95,7 +89,7 @@ def test_robustness_covers_every_imperfection_and_learner():
             "q-learning",
         }
         assert set(entry["learners"]) == expected
-    report = study_module("robustness").report(data)
+    report = RENDERERS["robustness"].markdown(result)
     for imperfection in IMPERFECTIONS:
         assert f"## {imperfection}" in report
     assert "## Where the paper's advantage held" in report

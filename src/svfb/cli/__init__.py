@@ -1,13 +1,16 @@
 """The ``svfb`` command. Each subcommand lives in its own module: a dataclass of flags and a ``main``.
 
-Errors a user can cause (bad values, unreadable files) end in one line on stderr and
-exit status 2, never a traceback.
+Errors a user can cause (bad flags, unreadable files, bad task specs or settings) are
+:class:`svfb.errors.UserError` and end in one line on stderr and exit status 2. Any other
+exception is a bug and keeps its traceback.
 """
 
 from __future__ import annotations
 
 import importlib
 import sys
+
+from svfb.errors import UserError
 
 # name -> (module, one-line description). Modules are imported only when their
 # subcommand runs, so ``svfb --help`` and each command stay quick.
@@ -22,7 +25,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     ),
     "study": (
         "svfb.cli.study",
-        "Run a study beyond the paper: robustness, relearning, cost, wrong-feedback.",
+        "Run one study by name (the paper's two, or robustness, relearning, cost, wrong-feedback).",
     ),
     "teach": ("svfb.cli.teach", "Open the teaching console: teach the robot in a browser."),
     "sessions": ("svfb.cli.sessions", "List the teaching sessions stored in a database."),
@@ -30,12 +33,8 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
 }
 
 
-class CommandError(Exception):
-    """A user error: printed as one line, exit status 2."""
-
-
-def fail(message: str) -> None:
-    raise CommandError(message)
+class CommandError(UserError):
+    """A user error the command line itself finds: printed as one line, exit status 2."""
 
 
 def _usage() -> str:
@@ -72,11 +71,8 @@ def main(argv: list[str] | None = None) -> int:
     module = importlib.import_module(SUBCOMMANDS[name][0])
     try:
         return int(module.main(rest) or 0)
-    except CommandError as error:
-        print(f"svfb {name}: error: {error}", file=sys.stderr)
-        return 2
-    except (ValueError, OSError) as error:
-        print(f"svfb {name}: error: {error}", file=sys.stderr)
+    except UserError as error:
+        print(f"svfb {name}: error: {' '.join(str(error).split())}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"svfb {name}: interrupted", file=sys.stderr)

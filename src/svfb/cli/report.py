@@ -1,18 +1,12 @@
-"""``svfb report``: Table I and Fig. 6 for a stored teaching session, as ``svfb reproduce`` writes them.
-
-The session is replayed into a one-run step record and measured with the simulation's
-own metrics code; its training time comes from the events' timestamps.
-"""
+"""``svfb report``: Table I and Fig. 6 for a stored teaching session (svfb.report.session_report)."""
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
 import tyro
 
-from svfb.cli import CommandError
 from svfb.cli.args import parse, require_output_folder
 
 
@@ -36,89 +30,13 @@ def main(argv: list[str]) -> int:
         description="Table I and Fig. 6 for a stored teaching session.",
     )
     from svfb.cli.sessions import open_existing_store
-    from svfb.teach.replay import ReplayError
-    from svfb.teach.store import StoreError
+    from svfb.report.session_report import session_table, write_session_report
 
     store = open_existing_store(flags.db)
-    try:
-        events = store.events(flags.session)
-        table = session_table(events)
-    except (StoreError, ReplayError) as error:
-        raise CommandError(str(error)) from None
+    table = session_table(store.events(flags.session))
     written = write_session_report(flags.session, table, require_output_folder(flags.out))
     print(
-        f"svfb report: session {flags.session}: {table['row']['steps']:.0f} steps; wrote {', '.join(str(p) for p in written)}"
+        f"svfb report: session {flags.session}: {table.row['steps']:.0f} steps;"
+        f" wrote {', '.join(str(p) for p in written)}"
     )
     return 0
-
-
-def session_table(events) -> dict:
-    """The session's Table I column, and its Fig. 6 curves."""
-    import numpy as np
-
-    from svfb.metrics import cumulative_by_step, run_metrics
-    from svfb.studies.paper import table_one
-    from svfb.teach.replay import q_values_learned, replay, step_record, training_minutes
-    from svfb.teacher import plan_intended_actions
-
-    rebuilt = replay(events)
-    task = rebuilt.run.task
-    record = step_record(
-        rebuilt.steps, task, plan_intended_actions(task), q_values_learned(rebuilt.run)
-    )
-    row = table_one(run_metrics(record, task.undesired))
-    row["training_time_minutes"] = training_minutes(events)
-    curves = (
-        (
-            cumulative_by_step(record, (record.guidance >= 0).astype(float)),
-            cumulative_by_step(record, (record.feedback < 0).astype(float)),
-        )
-        if record.n_steps
-        else (np.zeros(0), np.zeros(0))
-    )
-    return {"settings": rebuilt.settings, "row": row, "curves": curves, "trials": record.n_trials}
-
-
-def write_session_report(session: int, table: dict, out: Path) -> list[Path]:
-    from svfb.report.figures import plot_fig6
-    from svfb.studies.paper import PAPER_TABLE_ONE, TABLE_ONE_LABELS
-
-    settings = table["settings"]
-    condition, learner, row = settings.condition, settings.learner, table["row"]
-    out.mkdir(parents=True, exist_ok=True)
-    robot = out / "robot.json"
-    payload = {
-        "session": session,
-        "settings": settings.to_dict(),
-        "conditions": {condition: {learner: row}},
-    }
-    temporary = robot.with_suffix(".json.tmp")
-    temporary.write_text(json.dumps(payload, indent=1))
-    temporary.replace(robot)
-    figure = plot_fig6({condition: {learner: table["curves"]}}, out / "fig6.png")
-    paper = PAPER_TABLE_ONE[condition][learner]
-    lines = [
-        f"# Teaching session {session}",
-        "",
-        f"Learner {learner}, {condition} condition, {'with' if settings.picture else 'without'} TakePicture, "
-        f"{table['trials']} trials, taught by a person.",
-        "",
-        "## Table I",
-        "",
-        f"| | this session | paper ({condition} {learner}, mean of 4) |",
-        "|---|---|---|",
-    ]
-    for key in (
-        "training_time_minutes",
-        *[k for k in TABLE_ONE_LABELS if k != "training_time_minutes"],
-    ):
-        value = row[key]
-        lines.append(
-            f"| {TABLE_ONE_LABELS[key]} | {value:.1f} | {paper[key]} |"
-            if key == "training_time_minutes"
-            else f"| {TABLE_ONE_LABELS[key]} | {value:.0f} | {paper[key]} |"
-        )
-    lines += ["", "## Fig. 6", "", "![cumulative guidance and negative feedback](fig6.png)", ""]
-    report = out / "report.md"
-    report.write_text("\n".join(lines))
-    return [robot, Path(figure), report]

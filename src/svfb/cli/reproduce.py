@@ -6,7 +6,6 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from svfb.cli import CommandError
 from svfb.cli.args import parse, require_output_folder, require_positive, require_seed
 
 DESCRIPTION = (
@@ -37,15 +36,17 @@ def main(argv: list[str]) -> int:
     flags = parse(ReproduceFlags, argv, prog="svfb reproduce", description=DESCRIPTION)
     require_positive(runs=flags.runs, trials=flags.trials)
     require_seed(flags.seed)
-    from svfb.learners import LEARNERS
+    from svfb.studies.paper import RobotProtocolStudy, SimulationConfig, SimulationStudy
 
-    unknown = [m for m in flags.models if m not in LEARNERS]
-    if unknown or not flags.models:
-        raise CommandError(
-            f"unknown model {unknown[0]!r}; choose from {', '.join(LEARNERS)}"
-            if unknown
-            else "--models needs a name"
+    simulation = SimulationStudy(
+        SimulationConfig(
+            runs=flags.runs,
+            trials=flags.trials,
+            seed=flags.seed,
+            models=tuple(dict.fromkeys(flags.models)),
         )
+    )
+    robot = RobotProtocolStudy.from_budget(flags.runs, flags.trials, flags.seed)
     require_output_folder(flags.out)
 
     from rich.console import Console
@@ -59,29 +60,10 @@ def main(argv: list[str]) -> int:
         robot_table,
         simulation_tables,
     )
-    from svfb.studies.paper import (
-        CONDITIONS,
-        N_ORDERS,
-        ROBOT_MODELS,
-        RobotStudy,
-        SimulationStudy,
-        robot_replicates,
-        run_robot_protocol,
-        run_simulation,
-    )
 
     console = Console(stderr=False)
     started = time.perf_counter()
-    simulation = SimulationStudy(
-        runs=flags.runs,
-        trials=flags.trials,
-        seed=flags.seed,
-        models=tuple(dict.fromkeys(flags.models)),
-    )
-    robot = RobotStudy(replicates=robot_replicates(flags.runs), seed=flags.seed)
-    total = flags.runs * len(simulation.models) + N_ORDERS * robot.replicates * len(
-        ROBOT_MODELS
-    ) * len(CONDITIONS)
+    total = simulation.total_runs() + robot.total_runs()
     columns = (
         TextColumn("{task.description}"),
         BarColumn(),
@@ -94,8 +76,8 @@ def main(argv: list[str]) -> int:
         def advance(n: int) -> None:
             progress.advance(bar, n)
 
-        sim_result = run_simulation(simulation, progress=advance)
-        robot_result = run_robot_protocol(robot, progress=advance)
+        sim_result = simulation.run(progress=advance)
+        robot_result = robot.run(progress=advance)
     seconds = time.perf_counter() - started
     paths = write_reproduction(sim_result, robot_result, flags.out, seconds)
 

@@ -6,6 +6,7 @@ Writes ``run.json`` (the config and per-run lists, shaped like ``simulation.json
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import time
@@ -17,21 +18,16 @@ import numpy as np
 
 from svfb.cli import CommandError
 from svfb.cli.args import parse, require_output_folder, require_positive, require_seed
+from svfb.errors import ConfigError
 
 DESCRIPTION = (
     "Teach one finite task with one or more learners, many independent runs each, and report"
     " how fast each converged. Tasks: gymnasium:ENV_ID (a Gymnasium environment with a"
-    " transition model, e.g. gymnasium:Taxi-v4, gymnasium:FrozenLake-v1) or"
-    " sorting:small, sorting:large, sorting:small-picture, sorting:large-picture."
+    " transition model, e.g. gymnasium:Taxi-v4, gymnasium:FrozenLake-v1),"
+    " sorting:small, sorting:large, sorting:small-picture, sorting:large-picture, or"
+    " python:MODULE:FUNCTION (a function of yours that returns a FiniteTask)."
     " Writes OUT/run.json and OUT/convergence.png."
 )
-
-SORTING_VARIANTS = {
-    "small": dict(condition="small", take_picture=False),
-    "large": dict(condition="large", take_picture=False),
-    "small-picture": dict(condition="small", take_picture=True),
-    "large-picture": dict(condition="large", take_picture=True),
-}
 
 METRIC_LABELS = {"steps_to_convergence": "steps", "teaching_signals": "teaching signals"}
 
@@ -41,7 +37,7 @@ class RunFlags:
     """Flags of ``svfb run``."""
 
     task: str = "gymnasium:Taxi-v4"
-    """The task: gymnasium:ENV_ID (e.g. gymnasium:FrozenLake-v1) or sorting:VARIANT (small, large, small-picture, large-picture)."""
+    """The task: gymnasium:ENV_ID (e.g. gymnasium:FrozenLake-v1), sorting:VARIANT (small, large, small-picture, large-picture) or python:MODULE:FUNCTION."""
     task_kwargs: tuple[str, ...] = ()
     """The task's keyword arguments as NAME=VALUE, e.g. is_slippery=false map_name=8x8 (true/false, none, numbers or text)."""
     learner: tuple[str, ...] = ("svfb",)
@@ -58,68 +54,6 @@ class RunFlags:
     """Folder run.json and convergence.png are written to (created if missing)."""
 
 
-def parse_task_kwargs(pairs: tuple[str, ...] | list[str]) -> dict[str, Any]:
-    """``("is_slippery=false", "map_name=8x8")`` -> ``{"is_slippery": False, "map_name": "8x8"}``."""
-    kwargs: dict[str, Any] = {}
-    for pair in pairs:
-        name, sep, text = pair.partition("=")
-        name = name.strip()
-        if not sep or not name.isidentifier():
-            raise CommandError(f"--task-kwargs: expected NAME=VALUE, got {pair!r}")
-        if name in kwargs:
-            raise CommandError(f"--task-kwargs: {name} is given twice")
-        kwargs[name] = _value(text.strip())
-    return kwargs
-
-
-def _value(text: str) -> Any:
-    lowered = text.lower()
-    if lowered in ("true", "false"):
-        return lowered == "true"
-    if lowered in ("none", "null"):
-        return None
-    for kind in (int, float):
-        try:
-            return kind(text)
-        except ValueError:
-            pass
-    return text
-
-
-def make_task(spec: str, kwargs: dict[str, Any], time_limit: int | None = None):
-    """The :class:`FiniteTask` a ``--task`` value names."""
-    kind, sep, name = spec.partition(":")
-    if not sep or not name:
-        raise CommandError(f"--task must be gymnasium:ENV_ID or sorting:VARIANT, got {spec!r}")
-    if kind == "gymnasium":
-        from svfb.tasks.gym import finite_task_from_gymnasium
-
-        if name.startswith("svfb/Sorting"):
-            raise CommandError(
-                f"{name} has no transition model P; use --task sorting:large (or small, -picture)"
-            )
-
-        return finite_task_from_gymnasium(name, time_limit=time_limit, **kwargs)
-    if kind == "sorting":
-        from svfb.tasks.finite import TaskError
-        from svfb.tasks.sorting import make_sorting_task
-
-        if name not in SORTING_VARIANTS:
-            raise CommandError(
-                f"unknown sorting variant {name!r}; choose from {', '.join(SORTING_VARIANTS)}"
-            )
-        settings = {**SORTING_VARIANTS[name], **kwargs}
-        if time_limit is not None:
-            settings["time_limit"] = time_limit
-        try:
-            return make_sorting_task(**settings)
-        except TypeError as error:
-            raise TaskError(f"sorting:{name}: bad task arguments {kwargs}: {error}") from None
-    raise CommandError(
-        f"unknown task kind {kind!r} in {spec!r}; use gymnasium:ENV_ID or sorting:VARIANT"
-    )
-
-
 def _nullable(values: np.ndarray) -> list[float | None]:
     return [None if math.isnan(v) else float(v) for v in np.asarray(values, float)]
 
@@ -131,12 +65,19 @@ def main(argv: list[str]) -> int:
     if not flags.learner:
         raise CommandError("--learner needs at least one learner name")
 
-    from svfb.learners import make_learner
+    from svfb.learners import LearnerConfig, make_learner
+    from svfb.tasks.specs import load_task_spec, parse_task_kwargs
 
-    learners = {name: make_learner(name) for name in dict.fromkeys(flags.learner)}
+    learners: dict[str, LearnerConfig] = {}
+    for name in dict.fromkeys(flags.learner):
+        try:
+            learners[name] = make_learner(name)
+        except ValueError as error:
+            # Until every learner config raises ConfigError itself.
+            raise ConfigError(str(error)) from None
     task_kwargs = parse_task_kwargs(flags.task_kwargs)
     started = time.perf_counter()
-    task = make_task(flags.task, task_kwargs, flags.time_limit)
+    task = load_task_spec(flags.task, task_kwargs, flags.time_limit)
     require_output_folder(flags.out)
 
     from rich.console import Console
@@ -167,7 +108,7 @@ def main(argv: list[str]) -> int:
                 flags.runs,
                 seed=flags.seed,
                 chunk_size=min(64, max(4, -(-flags.runs // 20))),
-                progress=lambda n, bar=bar: progress.advance(bar, n),
+                progress=functools.partial(progress.advance, bar),
             )
             metrics[name] = run_metrics(record, task.undesired)
     seconds = time.perf_counter() - started

@@ -1,4 +1,4 @@
-"""``svfb study NAME``: run a study beyond the paper; write its JSON, figures and report.md."""
+"""``svfb study NAME``: run one study of :data:`svfb.studies.STUDIES`; write its JSON, figures and report.md."""
 
 from __future__ import annotations
 
@@ -6,25 +6,28 @@ import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
 
 import tyro
 
 from svfb.cli.args import parse, require_output_folder, require_positive, require_seed
+from svfb.studies import STUDIES, study_named
 
-StudyName = Literal["robustness", "relearning", "cost", "wrong-feedback"]
+DESCRIPTION = (
+    "Run one study and write NAME.json, its PNG figures and report.md. Studies: "
+    + "; ".join(f"{name}: {study.summary}" for name, study in STUDIES.items())
+)
 
 
 @dataclass
 class StudyFlags:
-    """Run a study beyond the paper."""
+    """Run one study by name."""
 
-    name: tyro.conf.Positional[StudyName]
-    """The study: robustness, relearning, cost or wrong-feedback."""
+    name: tyro.conf.Positional[str]
+    """The study, one of svfb.studies.STUDIES (listed above)."""
     runs: int = 100
-    """Runs per experiment."""
+    """Runs per experiment (the robot protocol spreads them over its four orders)."""
     trials: int = 200
-    """Trials per run."""
+    """Trials per run (the robot protocol's runs are its fixed presentations)."""
     seed: int = 0
     """The seed every run's randomness comes from."""
     out: Path | None = None
@@ -34,21 +37,17 @@ class StudyFlags:
 
 
 def main(argv: list[str]) -> int:
-    flags = parse(
-        StudyFlags,
-        argv,
-        prog="svfb study",
-        description="Run a study beyond the paper: robustness, relearning, cost or wrong-feedback.",
-    )
+    flags = parse(StudyFlags, argv, prog="svfb study", description=DESCRIPTION)
+    study_type = study_named(flags.name)
     require_positive(runs=flags.runs, trials=flags.trials)
     require_seed(flags.seed)
     out = require_output_folder(flags.out or Path("studies") / flags.name)
 
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-    from svfb.studies.beyond import StudySettings, run_study, study_module
+    from svfb.report.studies import render_study
 
-    settings = StudySettings(runs=flags.runs, trials=flags.trials, seed=flags.seed)
+    study = study_type.from_budget(flags.runs, flags.trials, flags.seed)
     started = time.perf_counter()
     with Progress(
         TextColumn(f"study {flags.name}"),
@@ -58,21 +57,17 @@ def main(argv: list[str]) -> int:
         TimeElapsedColumn(),
         transient=False,
     ) as bar:
-        job = bar.add_task(flags.name, total=None)
-        data = run_study(
-            flags.name,
-            settings,
-            progress=lambda n: bar.advance(job, n),
-            on_start=lambda total: bar.update(job, total=total),
-        )
-    data["seconds"] = round(time.perf_counter() - started, 2)
-    (out / f"{flags.name}.json").write_text(json.dumps(data, indent=1))
-    report = study_module(flags.name).report(data)
-    if flags.figures:
-        from svfb.report.studies import study_figures
-
-        paths = study_figures(data, out)
-        report += "\n## Figures\n\n" + "\n".join(f"![{p.stem}]({p.name})" for p in paths) + "\n"
-    (out / "report.md").write_text(report)
+        job = bar.add_task(flags.name, total=study.total_runs())
+        result = study.run(progress=lambda n: bar.advance(job, n))
+    data = {**result.to_json(), "seconds": round(time.perf_counter() - started, 2)}
+    _write_text(out / f"{flags.name}.json", json.dumps(data, indent=1))
+    _write_text(out / "report.md", render_study(flags.name, result, out, figures=flags.figures))
     print(f"study {flags.name}: {data['seconds']} s; wrote {out / 'report.md'}")
     return 0
+
+
+def _write_text(path: Path, text: str) -> None:
+    """Write atomically, so a reader never sees half a file."""
+    temporary = path.with_name(path.name + ".tmp")
+    temporary.write_text(text)
+    temporary.replace(path)

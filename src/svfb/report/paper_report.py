@@ -27,17 +27,18 @@ def write_json(path: Path, payload: object) -> None:
     tmp.replace(path)
 
 
-def write_reproduction(
-    sim: SimulationResult, robot: RobotResult, out: Path, seconds: float
-) -> list[Path]:
-    """Write fig5.png, fig6.png, simulation.json, robot.json and report.md into ``out``."""
-    out.mkdir(parents=True, exist_ok=True)
-    fig5 = plot_convergence(
+def simulation_figure(sim: SimulationResult, out: Path) -> Path:
+    """Fig. 5: the probability of converging before n steps, beside the paper's maxima."""
+    return plot_convergence(
         {m: v.steps_to_convergence for m, v in sim.metrics.items()},
         out / "fig5.png",
         title="Probability to converge before n steps (large, no TakePicture)",
         paper_max=PAPER_MAX_STEPS,
     )
+
+
+def robot_figure(robot: RobotResult, out: Path) -> Path:
+    """Fig. 6: cumulative guidance and negative feedback over the protocol's steps."""
     panels = {
         condition: {
             model: (
@@ -48,7 +49,16 @@ def write_reproduction(
         }
         for condition, models in robot.metrics.items()
     }
-    fig6 = plot_fig6(panels, out / "fig6.png")
+    return plot_fig6(panels, out / "fig6.png")
+
+
+def write_reproduction(
+    sim: SimulationResult, robot: RobotResult, out: Path, seconds: float
+) -> list[Path]:
+    """Write fig5.png, fig6.png, simulation.json, robot.json and report.md into ``out``."""
+    out.mkdir(parents=True, exist_ok=True)
+    fig5 = simulation_figure(sim, out)
+    fig6 = robot_figure(robot, out)
     write_json(out / "simulation.json", sim.to_json())
     write_json(out / "robot.json", robot.to_json())
     report = out / "report.md"
@@ -58,15 +68,9 @@ def write_reproduction(
     return [fig5, fig6, out / "simulation.json", out / "robot.json", report]
 
 
-def render_report(sim: SimulationResult, robot: RobotResult, seconds: float) -> str:
-    s = sim.study
+def simulation_section(sim: SimulationResult) -> list[str]:
+    """The report's Section IV part: Fig. 5, its tables and the paper's orderings."""
     parts = [
-        "# svfb reproduce: the paper's results, simulated",
-        "",
-        f"Seed {s.seed}; simulation: {s.runs} runs x {s.trials} trials per model; robot protocol:"
-        f" 4 presentation orders x {robot.study.replicates} runs per model and condition."
-        f" Simulated in {seconds:.1f} s.",
-        "",
         "## Simulation (Section IV, Fig. 5)",
         "",
         "Large state space, no TakePicture, each trial's object drawn uniformly from the six;"
@@ -80,8 +84,12 @@ def render_report(sim: SimulationResult, robot: RobotResult, seconds: float) -> 
     parts += ["### The paper's orderings", ""]
     for claim, held, numbers in ordering_checks(sim):
         parts.append(f"- {'held' if held else 'did NOT hold'}: {claim} ({numbers})")
-    parts += [
-        "",
+    return parts
+
+
+def robot_section(robot: RobotResult) -> list[str]:
+    """The report's Section V part: Fig. 6, Table I and the direction of every row."""
+    parts = [
         "## Robot protocol (Section V, Table I, Fig. 6)",
         "",
         "TakePicture included, both conditions; the six objects in four random orders fixed"
@@ -102,6 +110,22 @@ def render_report(sim: SimulationResult, robot: RobotResult, seconds: float) -> 
         parts.append(
             f"- {condition}, {TABLE_ONE_LABELS[row]}: {verdict} (SVFB - FB: ours {mine:+.1f}, paper {paper:+.0f})"
         )
+    return parts
+
+
+def render_report(sim: SimulationResult, robot: RobotResult, seconds: float) -> str:
+    s = sim.config
+    parts = [
+        "# svfb reproduce: the paper's results, simulated",
+        "",
+        f"Seed {s.seed}; simulation: {s.runs} runs x {s.trials} trials per model; robot protocol:"
+        f" 4 presentation orders x {robot.config.replicates} runs per model and condition."
+        f" Simulated in {seconds:.1f} s.",
+        "",
+        *simulation_section(sim),
+        "",
+        *robot_section(robot),
+    ]
     parts += ["", "## Where our numbers differ from the paper's, and why", ""]
     parts += differences(sim, robot)
     parts += [
@@ -126,7 +150,7 @@ def differences(sim: SimulationResult, robot: RobotResult) -> list[str]:
         if summary.n_converged < summary.n:
             lines.append(
                 f"- **{model}**: {summary.n - summary.n_converged} of {summary.n} runs had not converged"
-                f" after {sim.study.trials} trials (the paper reports a maximum of {paper} steps)."
+                f" after {sim.config.trials} trials (the paper reports a maximum of {paper} steps)."
                 f" Its median is {number(summary.median)} steps."
             )
         elif not 0.75 * paper <= summary.maximum <= 1.25 * paper:

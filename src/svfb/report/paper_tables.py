@@ -136,7 +136,7 @@ def direction_checks(result: RobotResult) -> list[tuple[str, str, bool, float, f
     Returns (condition, row, same direction, ours SVFB - FB, paper SVFB - FB).
     """
     ours = result.table()
-    checks = []
+    checks: list[tuple[str, str, bool, float, float]] = []
     for condition in CONDITIONS:
         if condition not in ours:
             continue

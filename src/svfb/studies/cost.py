@@ -10,25 +10,28 @@ larger descriptor sets whose every type, colour and size combination is an objec
 from __future__ import annotations
 
 import itertools
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
 from svfb.engine import Experiment
 from svfb.learners import make_learner
-from svfb.studies.beyond import Cell, StudySettings, median_with_ci, number
-from svfb.tasks.sorting import SortingObject, make_sorting_task
+from svfb.metrics import Summary, summarize
+from svfb.studies.base import Cell, CellStudy, Measured, StudySettings
+from svfb.tasks.sorting import SortingObject, SortingTask, make_sorting_task
 
 LEARNERS = ("svfb", "fb")
 
 
-def _every_object(colours, sizes):
+def _every_object(colours: Sequence[str], sizes: Sequence[str]) -> tuple[SortingObject, ...]:
     return tuple(
         SortingObject(t, c, z)
         for t, c, z in itertools.product(("Plain", "Pattern"), colours, sizes)
     )
 
 
-def conditions() -> dict:
+def conditions() -> dict[str, SortingTask]:
     """The task variants, smallest first."""
     wider = ("Red", "Green", "Blue", "Yellow"), ("Large", "Small", "Medium")
     widest = (
@@ -55,81 +58,103 @@ def conditions() -> dict:
     }
 
 
-def cells(settings: StudySettings) -> list[Cell]:
-    return [
-        Cell((name, learner), Experiment(task, make_learner(learner), n_trials=settings.trials))
-        for name, task in conditions().items()
-        for learner in LEARNERS
-    ]
+@dataclass(frozen=True)
+class LearnerCost:
+    """One learner's teaching signals to convergence, and the values it learned."""
+
+    converged_share: float
+    teaching_signals: Summary
+    max_teaching_signals: float | None
+    """The most signals over every run; None when a run did not converge."""
+    max_teaching_signals_converged: float | None
+    """The most signals over the runs that converged; None when none did."""
+    q_values_median: float
+    states_median: float
+    q_values_per_state: float
+
+    def to_json(self) -> dict[str, object]:
+        return {
+            "converged_share": self.converged_share,
+            "teaching_signals": self.teaching_signals.as_dict(),
+            "max_teaching_signals": self.max_teaching_signals,
+            "max_teaching_signals_converged": self.max_teaching_signals_converged,
+            "q_values_median": self.q_values_median,
+            "states_median": self.states_median,
+            "q_values_per_state": self.q_values_per_state,
+        }
 
 
-def analyse(settings: StudySettings, measured: dict) -> dict:
-    from svfb.metrics import summarize
+@dataclass(frozen=True)
+class ConditionCost:
+    """One task variant: its size, the paper's two worst cases, and each learner's cost."""
 
-    out = {"conditions": {}}
-    for name, task in conditions().items():
-        n, a = task.n_states, task.n_actions
-        entry = {"n": n, "a": a, "n_plus_a2": n + a * a, "n_times_a": n * a, "learners": {}}
-        for learner in LEARNERS:
-            m = measured[(name, learner)].metrics
-            signals = m.teaching_signals
-            entry["learners"][learner] = {
-                "converged_share": float(m.converged.mean()),
-                "teaching_signals": summarize(signals, settings.seed).as_dict(),
-                "max_teaching_signals": None if np.isnan(signals).any() else float(signals.max()),
-                "max_teaching_signals_converged": float(np.nanmax(signals))
-                if (~np.isnan(signals)).any()
-                else None,
-                "q_values_median": float(np.median(m.q_values)),
-                "states_median": float(np.median(m.states)),
-                "q_values_per_state": float(np.median(m.q_values / np.maximum(m.states, 1))),
-            }
-        out["conditions"][name] = entry
-    return out
+    n: int
+    a: int
+    learners: dict[str, LearnerCost]
+
+    @property
+    def n_plus_a2(self) -> int:
+        return self.n + self.a * self.a
+
+    @property
+    def n_times_a(self) -> int:
+        return self.n * self.a
+
+    def to_json(self) -> dict[str, object]:
+        return {
+            "n": self.n,
+            "a": self.a,
+            "n_plus_a2": self.n_plus_a2,
+            "n_times_a": self.n_times_a,
+            "learners": {name: c.to_json() for name, c in self.learners.items()},
+        }
 
 
-def report(data: dict) -> str:
-    s = data["settings"]
-    lines = [
-        "# Teaching cost as the state space grows",
-        "",
-        f"With TakePicture (a = 9 actions), {s['runs']} runs × {s['trials']} trials per condition. "
-        "Worst cases are the paper's bounds; measured signals are to convergence (medians with 95% bootstrap CI, "
-        "and the maximum over converged runs).",
-        "",
-        "| condition | n | n + a² | n × a | learner | converged | median signals | max signals | Q-values | states met | Q-values per state |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
-    ]
-    verdicts = []
-    for name, e in data["conditions"].items():
-        for learner, r in e["learners"].items():
-            lines.append(
-                f"| {name} | {e['n']} | {e['n_plus_a2']} | {e['n_times_a']} | {learner} | {r['converged_share']:.0%} | "
-                f"{median_with_ci(r['teaching_signals'])} | {number(r['max_teaching_signals_converged'])} | "
-                f"{number(r['q_values_median'])} | {number(r['states_median'])} | {number(r['q_values_per_state'], 1)} |"
+@dataclass(frozen=True)
+class CostResult:
+    settings: StudySettings
+    conditions: dict[str, ConditionCost]
+
+    def to_json(self) -> dict[str, object]:
+        return {
+            "conditions": {name: c.to_json() for name, c in self.conditions.items()},
+            "study": CostStudy.name,
+            "settings": self.settings.to_json(),
+        }
+
+
+class CostStudy(CellStudy[CostResult]):
+    name = "cost"
+    summary = "worst-case and measured teaching signals as the state space grows"
+
+    def cells(self) -> list[Cell]:
+        return [
+            Cell(
+                (name, learner),
+                Experiment(task, make_learner(learner), n_trials=self.config.trials),
             )
-        sv, fb = e["learners"]["svfb"], e["learners"]["fb"]
-        sv_max, fb_max = sv["max_teaching_signals_converged"], fb["max_teaching_signals_converged"]
-        within = sv_max is not None and sv_max <= e["n_plus_a2"]
-        verdicts.append(
-            f"- **{name}** (n = {e['n']}): SVFB's most signals {number(sv_max)} "
-            f"{'≤' if within else '>'} n + a² = {e['n_plus_a2']}; FB's {number(fb_max)} against n × a = {e['n_times_a']}; "
-            f"ratio FB/SVFB of median signals "
-            f"{number(_ratio(fb['teaching_signals']['median'], sv['teaching_signals']['median']), 1)}. "
-            f"SVFB learned {number(sv['q_values_per_state'], 1)} Q-values per state met, FB {number(fb['q_values_per_state'], 1)}."
-        )
-    lines += [
-        "",
-        "## The paper's claims",
-        "",
-        *verdicts,
-        "",
-        "The bounds count every state; a teacher meets only the states its objects reach, so the measured "
-        "costs sit far below both bounds and grow with the states met, not with n.",
-        "",
-    ]
-    return "\n".join(lines)
+            for name, task in conditions().items()
+            for learner in LEARNERS
+        ]
 
-
-def _ratio(x, y):
-    return None if x is None or y in (None, 0) else x / y
+    def analyse(self, measured: Mapping[tuple[object, ...], Measured]) -> CostResult:
+        out = {}
+        for name, task in conditions().items():
+            learners = {}
+            for learner in LEARNERS:
+                m = measured[(name, learner)].metrics
+                signals = m.teaching_signals
+                converged = ~np.isnan(signals)
+                learners[learner] = LearnerCost(
+                    converged_share=float(m.converged.mean()),
+                    teaching_signals=summarize(signals, self.config.seed),
+                    max_teaching_signals=None if not converged.all() else float(signals.max()),
+                    max_teaching_signals_converged=float(np.nanmax(signals))
+                    if converged.any()
+                    else None,
+                    q_values_median=float(np.median(m.q_values)),
+                    states_median=float(np.median(m.states)),
+                    q_values_per_state=float(np.median(m.q_values / np.maximum(m.states, 1))),
+                )
+            out[name] = ConditionCost(task.n_states, task.n_actions, learners)
+        return CostResult(self.config, out)

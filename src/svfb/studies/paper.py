@@ -1,20 +1,22 @@
 """The paper's two studies: the simulation of its Section IV and the robot protocol of Section V.
 
-Each study is config -> runs -> results; results hold the per-run metrics and the
-curves the figures need, and turn into the JSON files ``svfb reproduce`` writes.
+Each is a :class:`~svfb.studies.base.Study`: config -> runs -> a result holding the
+per-run metrics and the curves the figures need, which turns into the JSON files
+``svfb reproduce`` writes.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from svfb.engine import Experiment, simulate
-from svfb.learners import make_learner
+from svfb.errors import ConfigError
+from svfb.learners import LEARNERS, make_learner
 from svfb.metrics import RunMetrics, cumulative_by_step, run_metrics
+from svfb.studies.base import Progress, Study
 from svfb.tasks.sorting import make_sorting_task
 from svfb.teacher import GuidanceProtocol, TeacherConfig
 
@@ -102,8 +104,6 @@ PAPER_TABLE_ONE = {
 PRESENTATIONS = {"small": 2, "large": 3}
 N_ORDERS = 4
 
-Progress = Callable[[int], None]
-
 
 def table_one(metrics: RunMetrics) -> dict[str, float]:
     """Table I's rows for a set of runs, each the mean over the runs of a whole-run total."""
@@ -124,7 +124,7 @@ def table_one(metrics: RunMetrics) -> dict[str, float]:
 
 
 @dataclass(frozen=True)
-class SimulationStudy:
+class SimulationConfig:
     """The paper's simulation: large condition without TakePicture, objects drawn uniformly."""
 
     runs: int = 100
@@ -134,16 +134,19 @@ class SimulationStudy:
 
     def validate(self) -> None:
         if self.runs < 1:
-            raise ValueError(f"--runs must be at least 1, got {self.runs}")
+            raise ConfigError(f"--runs must be at least 1, got {self.runs}")
         if self.trials < 1:
-            raise ValueError(f"trials must be at least 1, got {self.trials}")
+            raise ConfigError(f"trials must be at least 1, got {self.trials}")
+        if not self.models:
+            raise ConfigError("the simulation needs at least one model")
         for model in self.models:
-            make_learner(model)
+            if model not in LEARNERS:
+                raise ConfigError(f"unknown model {model!r}; choose from {', '.join(LEARNERS)}")
 
 
 @dataclass
 class SimulationResult:
-    study: SimulationStudy
+    config: SimulationConfig
     metrics: dict[str, RunMetrics] = field(default_factory=dict)
 
     def to_json(self) -> dict[str, object]:
@@ -161,32 +164,48 @@ class SimulationResult:
             "setup": {
                 "condition": "large",
                 "take_picture": False,
-                "runs": self.study.runs,
-                "trials": self.study.trials,
-                "seed": self.study.seed,
+                "runs": self.config.runs,
+                "trials": self.config.trials,
+                "seed": self.config.seed,
             },
             **models,
         }
 
 
-def run_simulation(study: SimulationStudy, progress: Progress | None = None) -> SimulationResult:
-    """Run every model of the simulation study on the same seeds (paired runs)."""
-    study.validate()
-    task = make_sorting_task(condition="large", take_picture=False)
-    teacher = TeacherConfig(guidance=GuidanceProtocol.NEW_STATES)
-    result = SimulationResult(study)
-    for model in study.models:
-        experiment = Experiment(task, make_learner(model), teacher, n_trials=study.trials)
-        record = simulate(experiment, study.runs, seed=study.seed, progress=progress)
-        result.metrics[model] = run_metrics(record, task.undesired)
-    return result
+class SimulationStudy(Study[SimulationConfig, SimulationResult]):
+    """Section IV: every model on the same seeds (paired runs)."""
+
+    name = "simulation"
+    summary = "the paper's simulation (Section IV, Fig. 5): steps and signals to convergence"
+
+    def __init__(self, config: SimulationConfig) -> None:
+        config.validate()
+        super().__init__(config)
+
+    @classmethod
+    def from_budget(cls, runs: int, trials: int, seed: int) -> SimulationStudy:
+        return cls(SimulationConfig(runs=runs, trials=trials, seed=seed))
+
+    def total_runs(self) -> int:
+        return self.config.runs * len(self.config.models)
+
+    def run(self, progress: Progress | None = None) -> SimulationResult:
+        config = self.config
+        task = make_sorting_task(condition="large", take_picture=False)
+        teacher = TeacherConfig(guidance=GuidanceProtocol.NEW_STATES)
+        result = SimulationResult(config)
+        for model in config.models:
+            experiment = Experiment(task, make_learner(model), teacher, n_trials=config.trials)
+            record = simulate(experiment, config.runs, seed=config.seed, progress=progress)
+            result.metrics[model] = run_metrics(record, task.undesired)
+        return result
 
 
 # --- Section V: robot protocol ---------------------------------------------------------
 
 
 @dataclass(frozen=True)
-class RobotStudy:
+class RobotConfig:
     """The paper's robot protocol, simulated: TakePicture, both conditions, four fixed orders.
 
     Each of the four presentation orders is run ``replicates`` times (the learner breaks
@@ -199,12 +218,12 @@ class RobotStudy:
 
     def validate(self) -> None:
         if self.replicates < 1:
-            raise ValueError(f"replicates must be at least 1, got {self.replicates}")
+            raise ConfigError(f"replicates must be at least 1, got {self.replicates}")
 
 
 @dataclass
 class RobotResult:
-    study: RobotStudy
+    config: RobotConfig
     orders: list[list[int]]
     metrics: dict[str, dict[str, RunMetrics]] = field(default_factory=dict)
     guidance_curves: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
@@ -221,9 +240,9 @@ class RobotResult:
             "study": "robot-protocol",
             "setup": {
                 "orders": self.orders,
-                "replicates_per_order": self.study.replicates,
+                "replicates_per_order": self.config.replicates,
                 "presentations": PRESENTATIONS,
-                "seed": self.study.seed,
+                "seed": self.config.seed,
                 "take_picture": True,
             },
             "conditions": self.table(),
@@ -236,36 +255,55 @@ def presentation_orders(seed: int, n_objects: int = 6, n_orders: int = N_ORDERS)
     return [rng.permutation(n_objects).tolist() for _ in range(n_orders)]
 
 
-def run_robot_protocol(study: RobotStudy, progress: Progress | None = None) -> RobotResult:
-    """Run both conditions for every model, with guidance when a state's recalled signal is missing or wrong."""
-    study.validate()
-    orders = presentation_orders(study.seed)
-    result = RobotResult(study, orders)
-    teacher = TeacherConfig(guidance=GuidanceProtocol.NEW_OR_WRONG)
-    for condition in CONDITIONS:
-        task = make_sorting_task(condition=condition, take_picture=True)
-        schedules = []
-        for order in orders:
-            objects = order * PRESENTATIONS[condition]
-            schedule = [task.start_world(obj) for obj in objects]
-            schedules += [schedule] * study.replicates
-        starts = np.array(schedules, np.int32)
-        result.metrics[condition] = {}
-        result.guidance_curves[condition] = {}
-        result.negative_feedback_curves[condition] = {}
-        for model in study.models:
-            experiment = Experiment(task, make_learner(model), teacher, n_trials=starts.shape[1])
-            record = simulate(
-                experiment, len(starts), seed=study.seed, starts=starts, progress=progress
-            )
-            result.metrics[condition][model] = run_metrics(record, task.undesired)
-            result.guidance_curves[condition][model] = cumulative_by_step(
-                record, record.guidance >= 0
-            )
-            result.negative_feedback_curves[condition][model] = cumulative_by_step(
-                record, record.feedback < 0
-            )
-    return result
+class RobotProtocolStudy(Study[RobotConfig, RobotResult]):
+    """Section V: both conditions for every model, guided when a state's recalled signal is missing or wrong."""
+
+    name = "robot-protocol"
+    summary = "the paper's robot protocol (Section V, Table I, Fig. 6), simulated"
+
+    def __init__(self, config: RobotConfig) -> None:
+        config.validate()
+        super().__init__(config)
+
+    @classmethod
+    def from_budget(cls, runs: int, trials: int, seed: int) -> RobotProtocolStudy:
+        """``runs`` spread over the four orders; a run's trials are the protocol's presentations."""
+        return cls(RobotConfig(replicates=robot_replicates(runs), seed=seed))
+
+    def total_runs(self) -> int:
+        return N_ORDERS * self.config.replicates * len(self.config.models) * len(CONDITIONS)
+
+    def run(self, progress: Progress | None = None) -> RobotResult:
+        config = self.config
+        orders = presentation_orders(config.seed)
+        result = RobotResult(config, orders)
+        teacher = TeacherConfig(guidance=GuidanceProtocol.NEW_OR_WRONG)
+        for condition in CONDITIONS:
+            task = make_sorting_task(condition=condition, take_picture=True)
+            schedules = []
+            for order in orders:
+                objects = order * PRESENTATIONS[condition]
+                schedule = [task.start_world(obj) for obj in objects]
+                schedules += [schedule] * config.replicates
+            starts = np.array(schedules, np.int32)
+            result.metrics[condition] = {}
+            result.guidance_curves[condition] = {}
+            result.negative_feedback_curves[condition] = {}
+            for model in config.models:
+                experiment = Experiment(
+                    task, make_learner(model), teacher, n_trials=starts.shape[1]
+                )
+                record = simulate(
+                    experiment, len(starts), seed=config.seed, starts=starts, progress=progress
+                )
+                result.metrics[condition][model] = run_metrics(record, task.undesired)
+                result.guidance_curves[condition][model] = cumulative_by_step(
+                    record, record.guidance >= 0
+                )
+                result.negative_feedback_curves[condition][model] = cumulative_by_step(
+                    record, record.feedback < 0
+                )
+        return result
 
 
 def robot_replicates(runs: int) -> int:

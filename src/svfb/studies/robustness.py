@@ -6,21 +6,24 @@ several signals for one action or one signal for several actions (Section VII).
 
 from __future__ import annotations
 
-from dataclasses import replace
+from collections.abc import Mapping
+from dataclasses import dataclass, replace
+from typing import Any
 
 from svfb.engine import Experiment
 from svfb.learners import make_learner
-from svfb.studies.beyond import (
+from svfb.studies.base import (
     EVERY_LEARNER,
     Cell,
+    CellStudy,
+    ConvergenceSummary,
+    Measured,
     StudySettings,
-    convergence_summary,
-    median_with_ci,
 )
 from svfb.tasks.sorting import make_sorting_task
 from svfb.teacher import TeacherConfig
 
-IMPERFECTIONS: dict[str, tuple] = {
+IMPERFECTIONS: dict[str, tuple[float, ...]] = {
     "wrong_feedback": (0.0, 0.05, 0.1, 0.2, 0.3),
     "missing_feedback": (0.0, 0.1, 0.2, 0.4, 0.6),
     "feedback_decay": (1.0, 0.998, 0.995, 0.99, 0.98),
@@ -44,88 +47,65 @@ DESCRIPTIONS = {
 }
 
 
-def cells(settings: StudySettings) -> list[Cell]:
-    task = make_sorting_task()
-    out = []
-    for imperfection, levels in IMPERFECTIONS.items():
-        for level in levels:
-            teacher = replace(TeacherConfig(), **{imperfection: level})
-            for learner in EVERY_LEARNER:
-                experiment = Experiment(
-                    task, make_learner(learner), teacher, n_trials=settings.trials
-                )
-                out.append(Cell((imperfection, level, learner), experiment))
-    return out
+@dataclass(frozen=True)
+class ImperfectionSweep:
+    """One imperfection's levels, and each learner's convergence at every level, in order."""
+
+    levels: tuple[float, ...]
+    description: str
+    learners: dict[str, list[ConvergenceSummary]]
 
 
-def analyse(settings: StudySettings, measured: dict) -> dict:
-    table = {}
-    # Cells were made level by level, so each learner's rows come in the levels' order.
-    for (imperfection, _level, learner), m in measured.items():
-        entry = table.setdefault(
-            imperfection, {"levels": list(IMPERFECTIONS[imperfection]), "learners": {}}
-        )
-        entry["learners"].setdefault(learner, []).append(
-            convergence_summary(m.metrics, settings.seed)
-        )
-    return {"learners": list(EVERY_LEARNER), "imperfections": table, "descriptions": DESCRIPTIONS}
+@dataclass(frozen=True)
+class RobustnessResult:
+    settings: StudySettings
+    learners: tuple[str, ...]
+    imperfections: dict[str, ImperfectionSweep]
+
+    def to_json(self) -> dict[str, object]:
+        return {
+            "learners": list(self.learners),
+            "imperfections": {
+                name: {
+                    "levels": list(sweep.levels),
+                    "learners": {
+                        learner: [row.to_json() for row in rows]
+                        for learner, rows in sweep.learners.items()
+                    },
+                }
+                for name, sweep in self.imperfections.items()
+            },
+            "descriptions": {name: sweep.description for name, sweep in self.imperfections.items()},
+            "study": RobustnessStudy.name,
+            "settings": self.settings.to_json(),
+        }
 
 
-def report(data: dict) -> str:
-    lines = ["# Robustness to an imperfect teacher", ""]
-    s = data["settings"]
-    lines += [
-        f"Large condition without TakePicture, {s['runs']} runs × {s['trials']} trials per cell, seed {s['seed']}.",
-        "Steps and teaching signals are medians to convergence with 95% bootstrap CIs; a run that",
-        "did not converge counts as infinite, so a median is '—' when half the runs or more did not.",
-        "FB also stands for tabular TAMER, which is the same learner under γ = 0. Q-learning gets no",
-        "teaching signals and SVRL no feedback, so only the imperfections they can notice change them.",
-        "",
-    ]
-    verdicts = []
-    for imperfection, entry in data["imperfections"].items():
-        levels = entry["levels"]
-        lines += [f"## {imperfection}", "", f"Level: {data['descriptions'][imperfection]}.", ""]
-        lines += [
-            "| learner | " + " | ".join(str(v) for v in levels) + " |",
-            "|---|" + "---|" * len(levels),
-        ]
-        for learner, rows in entry["learners"].items():
-            cells_ = [
-                f"{r['converged_share']:.0%} · {median_with_ci(r['steps'])} · {median_with_ci(r['teaching_signals'])}"
-                for r in rows
-            ]
-            lines.append(f"| {learner} | " + " | ".join(cells_) + " |")
-        lines += [
-            "",
-            "Each cell: share converged · median steps [95% CI] · median teaching signals [95% CI].",
-            "",
-        ]
-        svfb_rows, fb_rows = entry["learners"].get("svfb"), entry["learners"].get("fb")
-        if svfb_rows and fb_rows:
-            worst_s, worst_f = svfb_rows[-1], fb_rows[-1]
-            if _signals(worst_s) == _signals(worst_f) == float("inf"):
-                # No median to compare: most runs of both failed; compare how many converged.
-                better = worst_s["converged_share"] > worst_f["converged_share"]
-                verdict = (
-                    "neither converged in most runs; SVFB converged in more of them"
-                    if better
-                    else "neither converged in most runs, and SVFB did not converge in more of them"
-                )
-            else:
-                better = _signals(worst_s) < _signals(worst_f)
-                verdict = (
-                    f"SVFB's advantage in teaching signals {'held' if better else 'did not hold'}"
-                )
-            verdicts.append(
-                f"- **{imperfection}** at {levels[-1]}: SVFB converged in {worst_s['converged_share']:.0%} of runs "
-                f"(median {median_with_ci(worst_s['teaching_signals'])} signals), FB in {worst_f['converged_share']:.0%} "
-                f"({median_with_ci(worst_f['teaching_signals'])}): {verdict}."
-            )
-    lines += ["## Where the paper's advantage held", "", *verdicts, ""]
-    return "\n".join(lines)
+class RobustnessStudy(CellStudy[RobustnessResult]):
+    name = "robustness"
+    summary = "every teacher imperfection at five levels, with every learner"
 
+    def cells(self) -> list[Cell]:
+        task = make_sorting_task()
+        out = []
+        for imperfection, levels in IMPERFECTIONS.items():
+            for level in levels:
+                overrides: dict[str, Any] = {imperfection: level}
+                teacher = replace(TeacherConfig(), **overrides)
+                for learner in EVERY_LEARNER:
+                    experiment = Experiment(
+                        task, make_learner(learner), teacher, n_trials=self.config.trials
+                    )
+                    out.append(Cell((imperfection, level, learner), experiment))
+        return out
 
-def _signals(row: dict) -> float:
-    value = row["teaching_signals"]["median"]
-    return float("inf") if value is None else value
+    def analyse(self, measured: Mapping[tuple[object, ...], Measured]) -> RobustnessResult:
+        sweeps = {
+            name: ImperfectionSweep(levels, DESCRIPTIONS[name], {})
+            for name, levels in IMPERFECTIONS.items()
+        }
+        # Cells were made level by level, so each learner's rows come in the levels' order.
+        for (imperfection, _level, learner), m in measured.items():
+            rows = sweeps[str(imperfection)].learners.setdefault(str(learner), [])
+            rows.append(ConvergenceSummary.of(m.metrics, self.config.seed))
+        return RobustnessResult(self.config, EVERY_LEARNER, sweeps)

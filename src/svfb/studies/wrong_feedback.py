@@ -9,15 +9,19 @@ teacher minus under the perfect one.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from dataclasses import dataclass
+
 from svfb.engine import Experiment
 from svfb.learners import make_learner
-from svfb.studies.beyond import (
+from svfb.studies.base import (
     FEEDBACK_LEARNERS,
     Cell,
+    CellStudy,
+    ConvergenceSummary,
+    Measured,
     StudySettings,
-    convergence_summary,
-    median_with_ci,
-    number,
+    finite_or_none,
 )
 from svfb.tasks.sorting import make_sorting_task
 from svfb.teacher import TeacherConfig
@@ -25,75 +29,73 @@ from svfb.teacher import TeacherConfig
 TEACHERS = {"perfect": TeacherConfig(), "punished": TeacherConfig(punish_first_correct=True)}
 
 
-def cells(settings: StudySettings) -> list[Cell]:
-    task = make_sorting_task()
-    return [
-        Cell(
-            (name, learner),
-            Experiment(task, make_learner(learner), teacher, n_trials=settings.trials),
-        )
-        for name, teacher in TEACHERS.items()
-        for learner in FEEDBACK_LEARNERS
-    ]
+@dataclass(frozen=True)
+class Recovery:
+    """One learner under the perfect teacher and under the punishing one."""
 
+    perfect: ConvergenceSummary
+    punished: ConvergenceSummary
 
-def analyse(settings: StudySettings, measured: dict) -> dict:
-    out = {"learners": {}}
-    for learner in FEEDBACK_LEARNERS:
-        perfect = convergence_summary(measured[("perfect", learner)].metrics, settings.seed)
-        punished = convergence_summary(measured[("punished", learner)].metrics, settings.seed)
-        out["learners"][learner] = {
-            "perfect": perfect,
-            "punished": punished,
-            "extra_steps": _minus(punished["steps"]["median"], perfect["steps"]["median"]),
-            "extra_signals": _minus(
-                punished["teaching_signals"]["median"], perfect["teaching_signals"]["median"]
-            ),
+    @property
+    def extra_steps(self) -> float | None:
+        """Median steps to convergence when punished minus when perfect (None: not converged)."""
+        return _minus(self.punished.steps.median, self.perfect.steps.median)
+
+    @property
+    def extra_signals(self) -> float | None:
+        return _minus(self.punished.teaching_signals.median, self.perfect.teaching_signals.median)
+
+    def to_json(self) -> dict[str, object]:
+        return {
+            "perfect": self.perfect.to_json(),
+            "punished": self.punished.to_json(),
+            "extra_steps": self.extra_steps,
+            "extra_signals": self.extra_signals,
         }
-    return out
 
 
-def _minus(x, y):
-    return None if x is None or y is None else x - y
+@dataclass(frozen=True)
+class WrongFeedbackResult:
+    settings: StudySettings
+    learners: dict[str, Recovery]
+
+    def to_json(self) -> dict[str, object]:
+        return {
+            "learners": {name: r.to_json() for name, r in self.learners.items()},
+            "study": WrongFeedbackStudy.name,
+            "settings": self.settings.to_json(),
+        }
 
 
-def report(data: dict) -> str:
-    s = data["settings"]
-    lines = [
-        "# Correcting wrong feedback",
-        "",
-        f"Large condition without TakePicture, {s['runs']} runs × {s['trials']} trials. The teacher punishes the "
-        "intended action the first time it is taken in each state, then teaches correctly.",
-        "",
-        "| learner | converged (perfect / punished) | steps, perfect | steps, punished | extra steps | signals, perfect | signals, punished | extra signals |",
-        "|---|---|---|---|---|---|---|---|",
-    ]
-    for learner, r in data["learners"].items():
-        p, q = r["perfect"], r["punished"]
-        lines.append(
-            f"| {learner} | {p['converged_share']:.0%} / {q['converged_share']:.0%} | {median_with_ci(p['steps'])} | "
-            f"{median_with_ci(q['steps'])} | {number(r['extra_steps'])} | {median_with_ci(p['teaching_signals'])} | "
-            f"{median_with_ci(q['teaching_signals'])} | {number(r['extra_signals'])} |"
+class WrongFeedbackStudy(CellStudy[WrongFeedbackResult]):
+    name = "wrong-feedback"
+    summary = "the intended action punished the first time; the cost of recovering"
+
+    def cells(self) -> list[Cell]:
+        task = make_sorting_task()
+        return [
+            Cell(
+                (name, learner),
+                Experiment(task, make_learner(learner), teacher, n_trials=self.config.trials),
+            )
+            for name, teacher in TEACHERS.items()
+            for learner in FEEDBACK_LEARNERS
+        ]
+
+    def analyse(self, measured: Mapping[tuple[object, ...], Measured]) -> WrongFeedbackResult:
+        seed = self.config.seed
+        return WrongFeedbackResult(
+            self.config,
+            {
+                learner: Recovery(
+                    ConvergenceSummary.of(measured[("perfect", learner)].metrics, seed),
+                    ConvergenceSummary.of(measured[("punished", learner)].metrics, seed),
+                )
+                for learner in FEEDBACK_LEARNERS
+            },
         )
-    sv, fb = data["learners"].get("svfb"), data["learners"].get("fb")
-    lines += ["", "## The paper's claim", ""]
-    if sv and fb:
-        es, ef = sv["extra_signals"], fb["extra_signals"]
-        held = es is not None and (ef is None or es < ef)
-        lines.append(
-            f"- SVFB needed {number(es)} extra teaching signals ({number(sv['extra_steps'])} extra steps) to recover, "
-            f"FB {number(ef)} ({number(fb['extra_steps'])} steps): the claim that SVFB corrects wrong feedback more "
-            f"easily {'held' if held else 'did not hold'}."
-        )
-        rel_s = _share(sv)
-        rel_f = _share(fb)
-        lines.append(
-            f"- Relative to each learner's own perfect-teacher cost: SVFB +{number(rel_s, 0)}%, FB +{number(rel_f, 0)}%."
-        )
-    lines.append("")
-    return "\n".join(lines)
 
 
-def _share(r):
-    base = r["perfect"]["teaching_signals"]["median"]
-    return None if r["extra_signals"] is None or not base else 100.0 * r["extra_signals"] / base
+def _minus(x: float, y: float) -> float | None:
+    a, b = finite_or_none(x), finite_or_none(y)
+    return None if a is None or b is None else a - b

@@ -54,7 +54,7 @@ def build_task(
         TaskError: naming the first state, action or probability that is wrong.
     """
     state_list = list(states)
-    index = {}
+    index: dict[State, int] = {}
     for state in state_list:
         if state in index:
             raise TaskError(f"task {name!r}: state {state!r} is listed twice")

@@ -1,0 +1,123 @@
+"""The report of one stored teaching session: its Table I column and Fig. 6, as ``svfb reproduce`` writes them.
+
+The session is replayed into a one-run step record and measured with the simulation's
+own metrics code; its training time comes from the events' timestamps.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from svfb.errors import StoreError
+from svfb.metrics import cumulative_by_step, run_metrics
+from svfb.studies.paper import PAPER_TABLE_ONE, TABLE_ONE_LABELS, table_one
+
+
+@dataclass(frozen=True)
+class SessionTable:
+    """A session's Table I column, its Fig. 6 curves, and the settings it was taught with."""
+
+    settings: Any
+    """The session's :class:`svfb.teach.session.SessionSettings`."""
+    row: dict[str, float]
+    guidance_curve: np.ndarray
+    negative_feedback_curve: np.ndarray
+    trials: int
+
+
+def session_table(events: Sequence[Any]) -> SessionTable:
+    """Replay a session's events and measure them.
+
+    Raises:
+        StoreError: the events do not replay (a corrupt or foreign log).
+    """
+    from svfb.tasks.sorting import SortingTask
+    from svfb.teach.replay import (
+        ReplayError,
+        q_values_learned,
+        replay,
+        step_record,
+        training_minutes,
+    )
+    from svfb.teacher import plan_intended_actions
+
+    try:
+        rebuilt = replay(list(events))
+    except ReplayError as error:
+        raise StoreError(f"the session does not replay: {error}") from None
+    task = rebuilt.run.task
+    if not isinstance(task, SortingTask):
+        raise StoreError(f"the session's task {task.name!r} is not the sorting task")
+    record = step_record(
+        rebuilt.steps, task, plan_intended_actions(task), q_values_learned(rebuilt.run)
+    )
+    row = table_one(run_metrics(record, task.undesired))
+    row["training_time_minutes"] = training_minutes(list(events))
+    if record.n_steps:
+        guidance = cumulative_by_step(record, (record.guidance >= 0).astype(float))
+        negative = cumulative_by_step(record, (record.feedback < 0).astype(float))
+    else:
+        guidance, negative = np.zeros(0), np.zeros(0)
+    return SessionTable(rebuilt.settings, row, guidance, negative, record.n_trials)
+
+
+def write_session_report(session: int, table: SessionTable, out: Path) -> list[Path]:
+    """Write robot.json, fig6.png and report.md for ``session`` into ``out``; return their paths."""
+    from svfb.report.figures import plot_fig6
+
+    settings = table.settings
+    condition, learner, row = settings.condition, settings.learner, table.row
+    out.mkdir(parents=True, exist_ok=True)
+    robot = out / "robot.json"
+    payload = {
+        "session": session,
+        "settings": settings.to_dict(),
+        "conditions": {condition: {learner: row}},
+    }
+    _write_text(robot, json.dumps(payload, indent=1))
+    figure = plot_fig6(
+        {condition: {learner: (table.guidance_curve, table.negative_feedback_curve)}},
+        out / "fig6.png",
+    )
+    report = out / "report.md"
+    _write_text(report, session_markdown(session, table))
+    return [robot, Path(figure), report]
+
+
+def session_markdown(session: int, table: SessionTable) -> str:
+    """The session's report.md: its Table I column beside the paper's, and Fig. 6."""
+    settings = table.settings
+    condition, learner, row = settings.condition, settings.learner, table.row
+    paper = PAPER_TABLE_ONE[condition][learner]
+    lines = [
+        f"# Teaching session {session}",
+        "",
+        f"Learner {learner}, {condition} condition, {'with' if settings.picture else 'without'} TakePicture, "
+        f"{table.trials} trials, taught by a person.",
+        "",
+        "## Table I",
+        "",
+        f"| | this session | paper ({condition} {learner}, mean of 4) |",
+        "|---|---|---|",
+    ]
+    for key in (
+        "training_time_minutes",
+        *[k for k in TABLE_ONE_LABELS if k != "training_time_minutes"],
+    ):
+        digits = 1 if key == "training_time_minutes" else 0
+        lines.append(f"| {TABLE_ONE_LABELS[key]} | {row[key]:.{digits}f} | {paper[key]} |")
+    lines += ["", "## Fig. 6", "", "![cumulative guidance and negative feedback](fig6.png)", ""]
+    return "\n".join(lines)
+
+
+def _write_text(path: Path, text: str) -> None:
+    """Write atomically, so a reader never sees half a file."""
+    temporary = path.with_name(path.name + ".tmp")
+    temporary.write_text(text)
+    temporary.replace(path)

@@ -1,0 +1,229 @@
+"""The shape every study has: a config, the runs it simulates, and a typed result.
+
+A :class:`Study` is built from its config (or from a plain budget of runs, trials and a
+seed, as ``svfb study`` gives it), says how many runs it will simulate, and runs them
+into a result whose ``to_json()`` is what ``svfb study``/``svfb reproduce`` write.
+Rendering a result (markdown, figures) belongs to :mod:`svfb.report`, never here.
+
+Most studies are grids of experiments: :class:`CellStudy` simulates each distinct
+:class:`Cell` once and hands the measured cells to the study's ``analyse``.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, replace
+from typing import ClassVar, Generic, Protocol, Self, TypeVar
+
+import numpy as np
+
+from svfb.engine import Experiment, StepRecord, simulate
+from svfb.errors import ConfigError
+from svfb.metrics import RunMetrics, Summary, run_metrics, summarize
+from svfb.teacher import TeacherConfig
+
+Progress = Callable[[int], None]
+"""Called with the number of runs just finished."""
+
+
+class StudyResult(Protocol):
+    """What every study's result can do: become the JSON its command writes."""
+
+    def to_json(self) -> dict[str, object]: ...
+
+
+ConfigT = TypeVar("ConfigT")
+ResultT = TypeVar("ResultT", bound=StudyResult)
+
+
+class Study(ABC, Generic[ConfigT, ResultT]):
+    """A study: its config in, its typed result out.
+
+    Subclasses set ``name`` (the ``svfb study NAME`` it answers to) and ``summary``
+    (one line for ``--help`` and the reports), and implement the three methods below.
+    """
+
+    name: ClassVar[str]
+    summary: ClassVar[str]
+
+    def __init__(self, config: ConfigT) -> None:
+        self.config = config
+
+    @classmethod
+    @abstractmethod
+    def from_budget(cls, runs: int, trials: int, seed: int) -> Self:
+        """The study at a budget of ``runs`` runs of ``trials`` trials, seeded by ``seed``."""
+
+    @abstractmethod
+    def total_runs(self) -> int:
+        """How many runs :meth:`run` simulates (the length of its progress bar)."""
+
+    @abstractmethod
+    def run(self, progress: Progress | None = None) -> ResultT:
+        """Simulate every run and return the result."""
+
+
+@dataclass(frozen=True)
+class StudySettings:
+    """The budget of a study beyond the paper: runs per experiment, trials per run, seed."""
+
+    runs: int = 100
+    trials: int = 200
+    seed: int = 0
+
+    def validate(self) -> None:
+        if self.runs < 1 or self.trials < 1:
+            raise ConfigError("runs and trials must be at least 1")
+        if self.seed < 0:
+            raise ConfigError(f"the seed must be non-negative, got {self.seed}")
+
+    def to_json(self) -> dict[str, int]:
+        return {"runs": self.runs, "trials": self.trials, "seed": self.seed}
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One experiment of a study, under a key its analysis looks it up by."""
+
+    key: tuple[object, ...]
+    experiment: Experiment
+    keep_record: bool = False
+    """Keep the step record (for analyses that slice it); otherwise only its metrics."""
+
+
+@dataclass(frozen=True)
+class Measured:
+    """What one cell's runs gave: their metrics, and the step record if the cell kept it."""
+
+    metrics: RunMetrics
+    record: StepRecord | None = None
+
+    def kept_record(self) -> StepRecord:
+        if self.record is None:
+            raise RuntimeError("this cell did not keep its step record (Cell.keep_record)")
+        return self.record
+
+
+def canonical_teacher(
+    teacher: TeacherConfig, uses_guidance: bool, uses_feedback: bool = True
+) -> TeacherConfig:
+    """The teacher with the settings a learner cannot notice reset, so equal cells run once."""
+    if not uses_guidance:
+        teacher = replace(
+            teacher, wrong_guidance=0.0, missing_guidance=0.0, synonyms=1, shared_signal=0
+        )
+    if not uses_feedback:
+        teacher = replace(
+            teacher,
+            wrong_feedback=0.0,
+            missing_feedback=0.0,
+            feedback_decay=1.0,
+            late_feedback=0,
+            punish_first_correct=False,
+        )
+    return teacher
+
+
+def _cell_signature(cell: Cell) -> tuple[object, ...]:
+    """What makes two cells the same simulation."""
+    ex = cell.experiment
+    teacher = canonical_teacher(ex.teacher, ex.learner.uses_guidance, ex.learner.uses_feedback)
+    return (
+        ex.task.name,
+        id(ex.task),
+        ex.learner,
+        teacher,
+        ex.n_trials,
+        ex.switch_trial,
+        id(ex.changed_task),
+    )
+
+
+class CellStudy(Study[StudySettings, ResultT]):
+    """A study that is a grid of experiments at one budget of runs and trials.
+
+    Subclasses list their cells and analyse the measured ones; cells that are the same
+    simulation for the learner (a teacher setting it cannot notice) are run once.
+    """
+
+    def __init__(self, config: StudySettings) -> None:
+        config.validate()
+        super().__init__(config)
+        self._cells = self.cells()
+        self._unique: dict[tuple[object, ...], Cell] = {}
+        for cell in self._cells:
+            signature = _cell_signature(cell)
+            if signature not in self._unique or cell.keep_record:
+                self._unique[signature] = cell
+
+    @classmethod
+    def from_budget(cls, runs: int, trials: int, seed: int) -> Self:
+        return cls(StudySettings(runs=runs, trials=trials, seed=seed))
+
+    @abstractmethod
+    def cells(self) -> list[Cell]:
+        """The experiments this study simulates."""
+
+    @abstractmethod
+    def analyse(self, measured: Mapping[tuple[object, ...], Measured]) -> ResultT:
+        """The result, from every cell's measurement under the cell's key."""
+
+    def total_runs(self) -> int:
+        return self.config.runs * len(self._unique)
+
+    def run(self, progress: Progress | None = None) -> ResultT:
+        done: dict[tuple[object, ...], Measured] = {}
+        for signature, cell in self._unique.items():
+            record = simulate(
+                cell.experiment, self.config.runs, seed=self.config.seed, progress=progress
+            )
+            done[signature] = Measured(
+                run_metrics(record, cell.experiment.task.undesired),
+                record if cell.keep_record else None,
+            )
+        measured = {cell.key: done[_cell_signature(cell)] for cell in self._cells}
+        return self.analyse(measured)
+
+
+FEEDBACK_LEARNERS = ("svfb", "fb", "advise", "advise-guided", "coach", "preprogrammed")
+"""Every learner taught by feedback. TAMER is FB under γ = 0 (tests/test_peers.py), so FB stands for it."""
+
+EVERY_LEARNER = (*FEEDBACK_LEARNERS, "svrl", "q-learning")
+"""The feedback learners and the two that learn from the goal-based reward."""
+
+
+@dataclass(frozen=True)
+class ConvergenceSummary:
+    """How a set of runs converged: the share that did, and the cost to convergence."""
+
+    converged_share: float
+    steps: Summary
+    teaching_signals: Summary
+    guidance: Summary
+    feedback: Summary
+
+    @classmethod
+    def of(cls, metrics: RunMetrics, seed: int = 0) -> ConvergenceSummary:
+        """Share converged, and median (95% bootstrap CI) of steps and signals to convergence."""
+        return cls(
+            converged_share=float(np.mean(metrics.converged)),
+            steps=summarize(metrics.steps_to_convergence, seed=seed),
+            teaching_signals=summarize(metrics.teaching_signals, seed=seed),
+            guidance=summarize(metrics.guidance, seed=seed),
+            feedback=summarize(metrics.feedback, seed=seed),
+        )
+
+    def to_json(self) -> dict[str, object]:
+        return {
+            "converged_share": self.converged_share,
+            "steps": self.steps.as_dict(),
+            "teaching_signals": self.teaching_signals.as_dict(),
+            "guidance": self.guidance.as_dict(),
+            "feedback": self.feedback.as_dict(),
+        }
+
+
+def finite_or_none(value: float) -> float | None:
+    """A median or maximum for JSON and comparisons: ``None`` where runs did not converge."""
+    return float(value) if np.isfinite(value) else None

@@ -1,0 +1,139 @@
+"""Task specs: the ``KIND:NAME`` strings that name a finite task (``sorting:large``,
+``gymnasium:Taxi-v4``, ``python:my_tasks:gridworld``), and the registry of their kinds.
+
+``svfb run --task SPEC`` and the teaching console both call :func:`load_task_spec`, so
+it imports nothing from the command line. Every mistake in a spec is a one-line
+:class:`~svfb.errors.TaskError`.
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable, Mapping
+from typing import Any
+
+from svfb.errors import TaskError
+from svfb.tasks.finite import FiniteTask
+
+TaskLoader = Callable[[str, dict[str, Any], "int | None"], FiniteTask]
+"""``loader(name, kwargs, time_limit)``: the task a spec's NAME part names."""
+
+SORTING_VARIANTS: Mapping[str, Mapping[str, object]] = {
+    "small": dict(condition="small", take_picture=False),
+    "large": dict(condition="large", take_picture=False),
+    "small-picture": dict(condition="small", take_picture=True),
+    "large-picture": dict(condition="large", take_picture=True),
+}
+"""The sorting task's named variants: the paper's two conditions, with or without TakePicture."""
+
+
+def load_sorting(name: str, kwargs: dict[str, Any], time_limit: int | None) -> FiniteTask:
+    from svfb.tasks.sorting import make_sorting_task
+
+    if name not in SORTING_VARIANTS:
+        raise TaskError(
+            f"unknown sorting variant {name!r}; choose from {', '.join(SORTING_VARIANTS)}"
+        )
+    settings = {**SORTING_VARIANTS[name], **kwargs}
+    if time_limit is not None:
+        settings["time_limit"] = time_limit
+    try:
+        return make_sorting_task(**settings)
+    except TypeError as error:
+        raise TaskError(f"sorting:{name}: bad task arguments {kwargs}: {error}") from None
+
+
+def load_gymnasium(name: str, kwargs: dict[str, Any], time_limit: int | None) -> FiniteTask:
+    from svfb.tasks.gym import finite_task_from_gymnasium
+
+    if name.startswith("svfb/Sorting"):
+        raise TaskError(
+            f"{name} has no transition model P; use --task sorting:large (or small, -picture)"
+        )
+    return finite_task_from_gymnasium(name, time_limit=time_limit, **kwargs)
+
+
+def load_python(name: str, kwargs: dict[str, Any], time_limit: int | None) -> FiniteTask:
+    """``python:MODULE:FUNCTION``: a task a user wrote (e.g. with ``build_task``), by import path.
+
+    The function is called with the spec's keyword arguments (and ``time_limit`` when
+    given) and must return a :class:`FiniteTask`.
+    """
+    module_name, sep, function_name = name.rpartition(":")
+    if not sep or not module_name or not function_name:
+        raise TaskError(f"python: expected python:MODULE:FUNCTION, got python:{name}")
+    try:
+        module = importlib.import_module(module_name)
+    except ImportError as error:
+        raise TaskError(f"python:{name}: cannot import {module_name!r}: {error}") from None
+    make = getattr(module, function_name, None)
+    if not callable(make):
+        raise TaskError(f"python:{name}: {module_name} has no function {function_name!r}")
+    arguments = dict(kwargs) if time_limit is None else {**kwargs, "time_limit": time_limit}
+    try:
+        task = make(**arguments)
+    except TypeError as error:
+        raise TaskError(f"python:{name}: bad task arguments {arguments}: {error}") from None
+    if not isinstance(task, FiniteTask):
+        raise TaskError(
+            f"python:{name} returned {type(task).__name__}, not a FiniteTask (see build_task)"
+        )
+    return task
+
+
+TASK_KINDS: dict[str, TaskLoader] = {
+    "sorting": load_sorting,
+    "gymnasium": load_gymnasium,
+    "python": load_python,
+}
+"""Every spec kind, by the prefix before its first colon. A new kind is one line here."""
+
+SPEC_FORMS = "sorting:VARIANT, gymnasium:ENV_ID or python:MODULE:FUNCTION"
+
+
+def load_task_spec(
+    spec: str, kwargs: dict[str, Any] | None = None, time_limit: int | None = None
+) -> FiniteTask:
+    """The finite task ``spec`` names, built with ``kwargs`` (and ``time_limit`` if given).
+
+    Raises:
+        TaskError: one line naming what is wrong with the spec or its arguments.
+    """
+    kind, sep, name = spec.partition(":")
+    if not sep or not name:
+        raise TaskError(f"--task must be {SPEC_FORMS}, got {spec!r}")
+    loader = TASK_KINDS.get(kind)
+    if loader is None:
+        raise TaskError(f"unknown task kind {kind!r} in {spec!r}; use {SPEC_FORMS}")
+    return loader(name, dict(kwargs or {}), time_limit)
+
+
+def parse_task_kwargs(pairs: tuple[str, ...] | list[str]) -> dict[str, Any]:
+    """``("is_slippery=false", "map_name=8x8")`` -> ``{"is_slippery": False, "map_name": "8x8"}``.
+
+    Values read as true/false, none/null, an int, a float, or else text.
+    """
+    kwargs: dict[str, Any] = {}
+    for pair in pairs:
+        name, sep, text = pair.partition("=")
+        name = name.strip()
+        if not sep or not name.isidentifier():
+            raise TaskError(f"--task-kwargs: expected NAME=VALUE, got {pair!r}")
+        if name in kwargs:
+            raise TaskError(f"--task-kwargs: {name} is given twice")
+        kwargs[name] = _value(text.strip())
+    return kwargs
+
+
+def _value(text: str) -> Any:
+    lowered = text.lower()
+    if lowered in ("true", "false"):
+        return lowered == "true"
+    if lowered in ("none", "null"):
+        return None
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return text
