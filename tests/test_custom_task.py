@@ -90,3 +90,30 @@ def test_the_example_is_short_and_runs():
     )
     assert done.returncode == 0, done.stderr
     assert "svfb: 50/50 runs converged" in done.stdout
+
+
+def test_svfb_run_teaches_a_task_named_by_its_python_function(tmp_path, monkeypatch):
+    import json
+
+    from svfb.cli import main
+
+    (tmp_path / "my_corridor.py").write_text(
+        "from svfb.tasks.custom import build_task\n\n"
+        "def corridor(length=4, time_limit=100):\n"
+        "    return build_task('corridor', range(length + 1), ['left', 'right'],\n"
+        "                      lambda c, a: min(length, c + 1) if a == 'right' else max(0, c - 1),\n"
+        "                      [0], lambda c: c == length, time_limit=time_limit)\n"
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))
+    out = tmp_path / "out"
+    argv = ["run", "--task", "python:my_corridor:corridor", "--task-kwargs", "length=3"]
+    assert main([*argv, "--runs", "2", "--trials", "20", "--out", str(out)]) == 0
+    written = json.loads((out / "run.json").read_text())
+    assert written["task"]["name"] == "corridor" and written["task"]["states"] == 4
+
+
+def test_a_python_spec_that_returns_no_task_is_named():
+    from svfb.tasks.specs import load_task_spec
+
+    with pytest.raises(TaskError, match="returned dict, not a FiniteTask"):
+        load_task_spec("python:builtins:dict")

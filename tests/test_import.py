@@ -8,7 +8,7 @@ import sys
 
 def test_import_svfb_loads_no_web_stack_or_plotting():
     code = (
-        "import sys, svfb, svfb.engine, svfb.metrics, svfb.session, svfb.studies.paper;"
+        "import sys, svfb, svfb.engine, svfb.metrics, svfb.session, svfb.studies, svfb.tasks.specs;"
         "heavy = [m for m in ('fastapi', 'uvicorn', 'starlette', 'matplotlib', 'rich', 'tyro') if m in sys.modules];"
         "print(','.join(heavy))"
     )

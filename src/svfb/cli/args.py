@@ -8,6 +8,8 @@ tyro's own, so every field's docstring explains its flag.
 
 from __future__ import annotations
 
+import contextlib
+from collections.abc import Iterator
 from pathlib import Path
 from typing import TypeVar
 
@@ -99,3 +101,15 @@ def require_output_folder(out: Path) -> Path:
             f"cannot write to output folder {str(out)!r}: {error.strerror or error}"
         ) from None
     return out
+
+
+@contextlib.contextmanager
+def writing_into(out: Path) -> Iterator[None]:
+    """Turn a failure to write the results into ``out`` (disk full, a folder in a file's way) into one line."""
+    try:
+        yield
+    except OSError as error:
+        raise CommandError(
+            f"cannot write the results into {str(out)!r}: {error.strerror or error}"
+            + (f" ({error.filename})" if error.filename else "")
+        ) from None

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
 from pathlib import Path
 
 import tyro
 
-from svfb.cli.args import parse, require_output_folder
+from svfb.cli.args import parse, require_output_folder, writing_into
+from svfb.errors import StoreError
 
 
 @dataclass(frozen=True)
@@ -33,8 +35,16 @@ def main(argv: list[str]) -> int:
     from svfb.report.session_report import session_table, write_session_report
 
     store = open_existing_store(flags.db)
-    table = session_table(store.events(flags.session))
-    written = write_session_report(flags.session, table, require_output_folder(flags.out))
+    try:
+        events = store.events(flags.session)
+    except json.JSONDecodeError as error:
+        raise StoreError(
+            f"{flags.db}: session {flags.session} holds an event that is not JSON ({error.msg})"
+        ) from None
+    table = session_table(events)
+    out = require_output_folder(flags.out)
+    with writing_into(out):
+        written = write_session_report(flags.session, table, out)
     print(
         f"svfb report: session {flags.session}: {table.row['steps']:.0f} steps;"
         f" wrote {', '.join(str(p) for p in written)}"

@@ -6,7 +6,13 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from svfb.cli.args import parse, require_output_folder, require_positive, require_seed
+from svfb.cli.args import (
+    parse,
+    require_output_folder,
+    require_positive,
+    require_seed,
+    writing_into,
+)
 
 DESCRIPTION = (
     "Reproduce the paper's results: the simulation of its Section IV (Fig. 5 and the"
@@ -79,7 +85,8 @@ def main(argv: list[str]) -> int:
         sim_result = simulation.run(progress=advance)
         robot_result = robot.run(progress=advance)
     seconds = time.perf_counter() - started
-    paths = write_reproduction(sim_result, robot_result, flags.out, seconds)
+    with writing_into(flags.out):
+        paths = write_reproduction(sim_result, robot_result, flags.out, seconds)
 
     for table in [*simulation_tables(sim_result), robot_table(robot_result)]:
         rich_table = RichTable(title=table.title, title_justify="left")

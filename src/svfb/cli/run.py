@@ -17,7 +17,13 @@ from typing import Any
 import numpy as np
 
 from svfb.cli import CommandError
-from svfb.cli.args import parse, require_output_folder, require_positive, require_seed
+from svfb.cli.args import (
+    parse,
+    require_output_folder,
+    require_positive,
+    require_seed,
+    writing_into,
+)
 from svfb.errors import ConfigError
 
 DESCRIPTION = (
@@ -140,12 +146,13 @@ def main(argv: list[str]) -> int:
             "summary": {metric: s.as_dict() for metric, s in summaries[name].items()},
         }
     run_json = flags.out / "run.json"
-    run_json.write_text(json.dumps(result, indent=1) + "\n")
-    plot = plot_convergence(
-        {name: m.steps_to_convergence for name, m in metrics.items()},
-        flags.out / "convergence.png",
-        title=f"{task.name}\nprobability of converging before n steps ({flags.runs} runs per learner)",
-    )
+    with writing_into(flags.out):
+        run_json.write_text(json.dumps(result, indent=1) + "\n")
+        plot = plot_convergence(
+            {name: m.steps_to_convergence for name, m in metrics.items()},
+            flags.out / "convergence.png",
+            title=f"{task.name}\nprobability of converging before n steps ({flags.runs} runs per learner)",
+        )
     console.print(_summary_table(summaries, flags.trials))
     for name, m in metrics.items():
         missing = int((~m.converged).sum())

@@ -9,7 +9,13 @@ from pathlib import Path
 
 import tyro
 
-from svfb.cli.args import parse, require_output_folder, require_positive, require_seed
+from svfb.cli.args import (
+    parse,
+    require_output_folder,
+    require_positive,
+    require_seed,
+    writing_into,
+)
 from svfb.studies import STUDIES, study_named
 
 DESCRIPTION = (
@@ -60,8 +66,9 @@ def main(argv: list[str]) -> int:
         job = bar.add_task(flags.name, total=study.total_runs())
         result = study.run(progress=lambda n: bar.advance(job, n))
     data = {**result.to_json(), "seconds": round(time.perf_counter() - started, 2)}
-    _write_text(out / f"{flags.name}.json", json.dumps(data, indent=1))
-    _write_text(out / "report.md", render_study(flags.name, result, out, figures=flags.figures))
+    with writing_into(out):
+        _write_text(out / f"{flags.name}.json", json.dumps(data, indent=1))
+        _write_text(out / "report.md", render_study(flags.name, result, out, figures=flags.figures))
     print(f"study {flags.name}: {data['seconds']} s; wrote {out / 'report.md'}")
     return 0
 

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from svfb.errors import StoreError
+from svfb.errors import ConfigError, SessionError, StoreError
 from svfb.metrics import cumulative_by_step, run_metrics
 from svfb.studies.paper import PAPER_TABLE_ONE, TABLE_ONE_LABELS, table_one
 
@@ -36,6 +36,7 @@ def session_table(events: Sequence[Any]) -> SessionTable:
 
     Raises:
         StoreError: the events do not replay (a corrupt or foreign log).
+        SessionError: the session has no steps to measure yet.
     """
     from svfb.tasks.sorting import SortingTask
     from svfb.teach.replay import (
@@ -49,21 +50,24 @@ def session_table(events: Sequence[Any]) -> SessionTable:
 
     try:
         rebuilt = replay(list(events))
-    except ReplayError as error:
+    except (ReplayError, ConfigError) as error:
         raise StoreError(f"the session does not replay: {error}") from None
+    except ValueError as error:
+        # Settings a stored log holds are validated with ValueError until the session
+        # settings raise ConfigError themselves; here they are a corrupt store.
+        raise StoreError(f"the session's stored settings are unusable: {error}") from None
     task = rebuilt.run.task
     if not isinstance(task, SortingTask):
         raise StoreError(f"the session's task {task.name!r} is not the sorting task")
+    if not rebuilt.steps:
+        raise SessionError("the session has no steps yet: nothing to report")
     record = step_record(
         rebuilt.steps, task, plan_intended_actions(task), q_values_learned(rebuilt.run)
     )
     row = table_one(run_metrics(record, task.undesired))
     row["training_time_minutes"] = training_minutes(list(events))
-    if record.n_steps:
-        guidance = cumulative_by_step(record, (record.guidance >= 0).astype(float))
-        negative = cumulative_by_step(record, (record.feedback < 0).astype(float))
-    else:
-        guidance, negative = np.zeros(0), np.zeros(0)
+    guidance = cumulative_by_step(record, (record.guidance >= 0).astype(float))
+    negative = cumulative_by_step(record, (record.feedback < 0).astype(float))
     return SessionTable(rebuilt.settings, row, guidance, negative, record.n_trials)
 
 

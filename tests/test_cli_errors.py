@@ -1,0 +1,125 @@
+"""The command line's two kinds of failure: a user's mistake is one line and exit status 2;
+a bug keeps its traceback.
+
+Every bad input below used to reach the user only through a blanket ``except
+(ValueError, OSError)``; each now raises a :class:`svfb.errors.UserError` of its own.
+"""
+
+from __future__ import annotations
+
+import sqlite3
+
+import pytest
+
+import svfb.report.session_report
+import svfb.studies.cost
+import svfb.tasks.specs
+from svfb.cli import CommandError, main
+from svfb.errors import UserError
+from svfb.teach.store import EventStore
+
+
+def one_line_error(capsys, argv: list[str], command: str) -> str:
+    assert main(argv) == 2
+    error = capsys.readouterr().err.strip()
+    assert error.startswith(f"svfb {command}: error:"), error
+    assert "\n" not in error and "Traceback" not in error
+    return error
+
+
+def test_command_error_is_a_user_error():
+    assert issubclass(CommandError, UserError)
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["run", "--runs", "many"], "--runs: invalid literal for int()"),
+        (["run", "--runs"], "--runs needs a value"),
+        (["run", "--no-such-flag"], "unrecognized arguments: --no-such-flag"),
+        (["report"], "missing session"),
+        (["study"], "missing name"),
+        (["study", "nope"], "unknown study 'nope'; choose from simulation, robot-protocol"),
+        (["run", "--task", "python:no_such_module_here:make"], "cannot import"),
+        (["run", "--task", "python:json:no_function"], "json has no function 'no_function'"),
+        (["run", "--task", "python:json:dumps"], "bad task arguments"),
+        (["run", "--task", "wat:x"], "unknown task kind 'wat'"),
+        (["reproduce", "--models", "svfb", "sarsa"], "unknown model 'sarsa'"),
+    ],
+)
+def test_bad_flags_are_one_line(capsys, tmp_path, argv, message):
+    error = one_line_error(capsys, [*argv, "--out", str(tmp_path)], argv[0])
+    assert message in error
+
+
+def test_a_results_file_that_cannot_be_written_is_one_line(capsys, tmp_path):
+    (tmp_path / "cost.json").mkdir()  # a folder where the study's JSON goes
+    argv = ["study", "cost", "--runs", "1", "--trials", "2", "--no-figures", "--out", str(tmp_path)]
+    error = one_line_error(capsys, argv, "study")
+    assert "cannot write the results into" in error
+
+
+@pytest.fixture
+def store_path(tmp_path):
+    path = tmp_path / "teaching.db"
+    store = EventStore(path)
+    store.create_session({"learner": "svfb", "condition": "small"})  # 1: no steps
+    store.create_session({"learner": "svfb", "condition": "huge"})  # 2: bad settings
+    store.create_session({"learner": "svfb", "condition": "small"})  # 3: not JSON
+    store.close()
+    db = sqlite3.connect(path)
+    db.execute("UPDATE events SET payload = '{not json' WHERE session = 3")
+    db.commit()
+    db.close()
+    return path
+
+
+@pytest.mark.parametrize(
+    ("session", "message"),
+    [
+        ("1", "no steps yet"),
+        ("2", "stored settings are unusable"),
+        ("3", "not JSON"),
+        ("9", "no session 9"),
+    ],
+)
+def test_report_on_a_bad_store_is_one_line(capsys, tmp_path, store_path, session, message):
+    argv = ["report", session, "--db", str(store_path), "--out", str(tmp_path / "out")]
+    assert message in one_line_error(capsys, argv, "report")
+
+
+def test_report_on_a_file_that_is_no_database(capsys, tmp_path):
+    junk = tmp_path / "junk.db"
+    junk.write_bytes(b"\x00garbage" * 100)
+    error = one_line_error(capsys, ["report", "1", "--db", str(junk)], "report")
+    assert "not a usable SQLite database" in error
+
+
+@pytest.mark.parametrize("bug", [RuntimeError, ValueError, OSError])
+def test_a_bug_in_run_keeps_its_traceback(monkeypatch, tmp_path, bug):
+    def broken(*args, **kwargs):
+        raise bug("injected bug")
+
+    monkeypatch.setattr(svfb.tasks.specs, "load_task_spec", broken)
+    with pytest.raises(bug, match="injected bug"):
+        main(["run", "--task", "sorting:small", "--runs", "1", "--out", str(tmp_path)])
+
+
+@pytest.mark.parametrize("bug", [RuntimeError, ValueError])
+def test_a_bug_in_a_study_keeps_its_traceback(monkeypatch, tmp_path, bug):
+    def broken(*args, **kwargs):
+        raise bug("injected bug")
+
+    monkeypatch.setattr(svfb.studies.cost.CostStudy, "analyse", broken)
+    argv = ["study", "cost", "--runs", "1", "--trials", "2", "--no-figures", "--out", str(tmp_path)]
+    with pytest.raises(bug, match="injected bug"):
+        main(argv)
+
+
+def test_a_bug_in_the_session_report_keeps_its_traceback(monkeypatch, tmp_path, store_path):
+    def broken(*args, **kwargs):
+        raise ValueError("injected bug")
+
+    monkeypatch.setattr(svfb.report.session_report, "session_table", broken)
+    with pytest.raises(ValueError, match="injected bug"):
+        main(["report", "1", "--db", str(store_path), "--out", str(tmp_path / "out")])
