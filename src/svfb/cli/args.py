@@ -52,7 +52,7 @@ def flag_error_message(event: tyro_errors.ParseErrorEvent) -> str | None:
     """One line saying what tyro rejected, or None for an event kind it does not know."""
     if isinstance(event, tyro_errors.MissingArgs):
         names = ", ".join(a.arg.display_name() for a in event.missing_arguments)
-        return f"missing {names}; see {event.prog} --help"
+        return f"missing argument: {names}; see {event.prog} --help"
     if isinstance(event, tyro_errors.UnrecognizedArgs):
         return f"unrecognized arguments: {' '.join(event.tokens)}"
     if isinstance(event, tyro_errors.InvalidChoice):

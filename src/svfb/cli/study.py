@@ -6,6 +6,7 @@ import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Annotated
 
 import tyro
 
@@ -28,7 +29,7 @@ DESCRIPTION = (
 class StudyFlags:
     """Run one study by name."""
 
-    name: tyro.conf.Positional[str]
+    name: tyro.conf.Positional[Annotated[str, tyro.conf.arg(metavar="{" + ",".join(STUDIES) + "}")]]
     """The study, one of svfb.studies.STUDIES (listed above)."""
     runs: int = 100
     """Runs per experiment (the robot protocol spreads them over its four orders)."""
