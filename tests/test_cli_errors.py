@@ -77,7 +77,6 @@ def store_path(tmp_path):
 @pytest.mark.parametrize(
     ("session", "message"),
     [
-        ("1", "no steps yet"),
         ("2", "stored settings are unusable"),
         ("3", "not JSON"),
         ("9", "no session 9"),
@@ -86,6 +85,12 @@ def store_path(tmp_path):
 def test_report_on_a_bad_store_is_one_line(capsys, tmp_path, store_path, session, message):
     argv = ["report", session, "--db", str(store_path), "--out", str(tmp_path / "out")]
     assert message in one_line_error(capsys, argv, "report")
+
+
+def test_a_session_without_steps_reports_zeros(tmp_path, store_path):
+    out = tmp_path / "out"
+    assert main(["report", "1", "--db", str(store_path), "--out", str(out)]) == 0
+    assert "| #steps | 0 | 135 |" in (out / "report.md").read_text()
 
 
 def test_report_on_a_file_that_is_no_database(capsys, tmp_path):

@@ -14,20 +14,22 @@ from typing import Any
 
 import numpy as np
 
-from svfb.errors import ConfigError, SessionError, StoreError
+from svfb.errors import ConfigError, StoreError
 from svfb.metrics import cumulative_by_step, run_metrics
-from svfb.studies.paper import PAPER_TABLE_ONE, TABLE_ONE_LABELS, table_one
+from svfb.studies.paper import PAPER_TABLE_ONE, TABLE_ONE_LABELS, TABLE_ONE_ROWS, table_one
 
 
 @dataclass(frozen=True)
 class SessionTable:
-    """A session's Table I column, its Fig. 6 curves, and the settings it was taught with."""
+    """A session's Table I column, the paper's mean for its cell, and its Fig. 6 curves."""
 
     settings: Any
-    """The session's :class:`svfb.teach.session.SessionSettings`."""
+    """The session's settings (:class:`svfb.teach.replay.SessionSettings`)."""
     row: dict[str, float]
-    guidance_curve: np.ndarray
-    negative_feedback_curve: np.ndarray
+    paper: dict[str, float] | None
+    """The paper's Table I cell; None for a learner the paper did not test with people."""
+    curves: tuple[np.ndarray, np.ndarray]
+    """Cumulative guidance and cumulative negative feedback, by step."""
     trials: int
 
 
@@ -36,7 +38,6 @@ def session_table(events: Sequence[Any]) -> SessionTable:
 
     Raises:
         StoreError: the events do not replay (a corrupt or foreign log).
-        SessionError: the session has no steps to measure yet.
     """
     from svfb.tasks.sorting import SortingTask
     from svfb.teach.replay import (
@@ -59,16 +60,25 @@ def session_table(events: Sequence[Any]) -> SessionTable:
     task = rebuilt.run.task
     if not isinstance(task, SortingTask):
         raise StoreError(f"the session's task {task.name!r} is not the sorting task")
-    if not rebuilt.steps:
-        raise SessionError("the session has no steps yet: nothing to report")
     record = step_record(
         rebuilt.steps, task, plan_intended_actions(task), q_values_learned(rebuilt.run)
     )
-    row = table_one(run_metrics(record, task.undesired))
+    if record.n_steps:
+        row = table_one(run_metrics(record, task.undesired))
+        curves = (
+            cumulative_by_step(record, (record.guidance >= 0).astype(float)),
+            cumulative_by_step(record, (record.feedback < 0).astype(float)),
+        )
+    else:
+        # A session with no steps yet has a column of zeros, not an error.
+        row = dict.fromkeys(TABLE_ONE_ROWS, 0.0)
+        row["q_values"] = float(q_values_learned(rebuilt.run))
+        curves = (np.zeros(0), np.zeros(0))
     row["training_time_minutes"] = training_minutes(list(events))
-    guidance = cumulative_by_step(record, (record.guidance >= 0).astype(float))
-    negative = cumulative_by_step(record, (record.feedback < 0).astype(float))
-    return SessionTable(rebuilt.settings, row, guidance, negative, record.n_trials)
+    settings = rebuilt.settings
+    cell = PAPER_TABLE_ONE.get(settings.condition, {}).get(settings.learner)
+    paper = None if cell is None else {k: float(v) for k, v in cell.items()}
+    return SessionTable(settings, row, paper, curves, record.n_trials)
 
 
 def write_session_report(session: int, table: SessionTable, out: Path) -> list[Path]:
@@ -85,10 +95,7 @@ def write_session_report(session: int, table: SessionTable, out: Path) -> list[P
         "conditions": {condition: {learner: row}},
     }
     _write_text(robot, json.dumps(payload, indent=1))
-    figure = plot_fig6(
-        {condition: {learner: (table.guidance_curve, table.negative_feedback_curve)}},
-        out / "fig6.png",
-    )
+    figure = plot_fig6({condition: {learner: table.curves}}, out / "fig6.png")
     report = out / "report.md"
     _write_text(report, session_markdown(session, table))
     return [robot, Path(figure), report]
@@ -98,7 +105,9 @@ def session_markdown(session: int, table: SessionTable) -> str:
     """The session's report.md: its Table I column beside the paper's, and Fig. 6."""
     settings = table.settings
     condition, learner, row = settings.condition, settings.learner, table.row
-    paper = PAPER_TABLE_ONE[condition][learner]
+    # The paper's own numbers as it printed them; a learner it did not test has none.
+    cell = PAPER_TABLE_ONE.get(condition, {}).get(learner)
+    paper: dict[str, object] = dict(cell) if cell else dict.fromkeys(TABLE_ONE_LABELS, "—")
     lines = [
         f"# Teaching session {session}",
         "",
