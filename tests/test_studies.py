@@ -108,3 +108,21 @@ def test_trials_between_counts_from_the_first_trial_kept():
         <= np.diff(record.run_offsets) - tail.run_offsets[1:] + tail.run_offsets[:-1]
     )
     assert np.all(run_metrics(tail).steps_to_convergence[early] == 0)
+
+
+def test_every_registered_study_has_a_renderer():
+    assert set(RENDERERS) == set(STUDIES)
+
+
+@pytest.mark.parametrize("name", list(STUDIES))
+def test_every_study_runs_from_a_budget_and_counts_its_runs(name, tmp_path):
+    study = STUDIES[name].from_budget(runs=2, trials=4, seed=3)
+    finished = []
+    result = study.run(progress=finished.append)
+    assert sum(finished) == study.total_runs() > 0
+    data = json.loads(json.dumps(result.to_json()))
+    assert data["study"] == name
+    report = RENDERERS[name].markdown(result)
+    assert report.startswith("# ")
+    paths = RENDERERS[name].figures(result, tmp_path)
+    assert paths and all(p.parent == tmp_path and p.stat().st_size > 0 for p in paths)

@@ -92,6 +92,7 @@ def main(argv: list[str]) -> int:
     from svfb.engine import Experiment, simulate
     from svfb.metrics import run_metrics, summarize
     from svfb.report.convergence import plot_convergence
+    from svfb.report.output import write_text
 
     console = Console()
     console.print(task.describe())
@@ -147,7 +148,7 @@ def main(argv: list[str]) -> int:
         }
     run_json = flags.out / "run.json"
     with writing_into(flags.out):
-        run_json.write_text(json.dumps(result, indent=1) + "\n")
+        write_text(run_json, json.dumps(result, indent=1) + "\n")
         plot = plot_convergence(
             {name: m.steps_to_convergence for name, m in metrics.items()},
             flags.out / "convergence.png",

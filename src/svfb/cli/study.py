@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -52,6 +51,7 @@ def main(argv: list[str]) -> int:
 
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
+    from svfb.report.output import write_json, write_text
     from svfb.report.studies import render_study
 
     study = study_type.from_budget(flags.runs, flags.trials, flags.seed)
@@ -68,14 +68,7 @@ def main(argv: list[str]) -> int:
         result = study.run(progress=lambda n: bar.advance(job, n))
     data = {**result.to_json(), "seconds": round(time.perf_counter() - started, 2)}
     with writing_into(out):
-        _write_text(out / f"{flags.name}.json", json.dumps(data, indent=1))
-        _write_text(out / "report.md", render_study(flags.name, result, out, figures=flags.figures))
+        write_json(out / f"{flags.name}.json", data)
+        write_text(out / "report.md", render_study(flags.name, result, out, figures=flags.figures))
     print(f"study {flags.name}: {data['seconds']} s; wrote {out / 'report.md'}")
     return 0
-
-
-def _write_text(path: Path, text: str) -> None:
-    """Write atomically, so a reader never sees half a file."""
-    temporary = path.with_name(path.name + ".tmp")
-    temporary.write_text(text)
-    temporary.replace(path)

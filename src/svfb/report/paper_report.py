@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
@@ -10,6 +9,7 @@ import numpy as np
 from svfb.metrics import summarize
 from svfb.report.convergence import plot_convergence
 from svfb.report.figures import plot_fig6
+from svfb.report.output import write_json, write_text
 from svfb.report.paper_tables import (
     direction_checks,
     number,
@@ -18,13 +18,6 @@ from svfb.report.paper_tables import (
     simulation_tables,
 )
 from svfb.studies.paper import PAPER_MAX_STEPS, TABLE_ONE_LABELS, RobotResult, SimulationResult
-
-
-def write_json(path: Path, payload: object) -> None:
-    """Write JSON atomically: a reader never sees half a file."""
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(json.dumps(payload, indent=1))
-    tmp.replace(path)
 
 
 def simulation_figure(sim: SimulationResult, out: Path) -> Path:
@@ -61,10 +54,7 @@ def write_reproduction(
     fig6 = robot_figure(robot, out)
     write_json(out / "simulation.json", sim.to_json())
     write_json(out / "robot.json", robot.to_json())
-    report = out / "report.md"
-    tmp = report.with_suffix(".md.tmp")
-    tmp.write_text(render_report(sim, robot, seconds))
-    tmp.replace(report)
+    report = write_text(out / "report.md", render_report(sim, robot, seconds))
     return [fig5, fig6, out / "simulation.json", out / "robot.json", report]
 
 

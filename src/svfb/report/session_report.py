@@ -6,7 +6,6 @@ own metrics code; its training time comes from the events' timestamps.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -16,6 +15,7 @@ import numpy as np
 
 from svfb.errors import ConfigError, StoreError
 from svfb.metrics import cumulative_by_step, run_metrics
+from svfb.report.output import write_json, write_text
 from svfb.studies.paper import PAPER_TABLE_ONE, TABLE_ONE_LABELS, TABLE_ONE_ROWS, table_one
 
 
@@ -94,10 +94,10 @@ def write_session_report(session: int, table: SessionTable, out: Path) -> list[P
         "settings": settings.to_dict(),
         "conditions": {condition: {learner: row}},
     }
-    _write_text(robot, json.dumps(payload, indent=1))
+    write_json(robot, payload)
     figure = plot_fig6({condition: {learner: table.curves}}, out / "fig6.png")
     report = out / "report.md"
-    _write_text(report, session_markdown(session, table))
+    write_text(report, session_markdown(session, table))
     return [robot, Path(figure), report]
 
 
@@ -127,10 +127,3 @@ def session_markdown(session: int, table: SessionTable) -> str:
         lines.append(f"| {TABLE_ONE_LABELS[key]} | {row[key]:.{digits}f} | {paper[key]} |")
     lines += ["", "## Fig. 6", "", "![cumulative guidance and negative feedback](fig6.png)", ""]
     return "\n".join(lines)
-
-
-def _write_text(path: Path, text: str) -> None:
-    """Write atomically, so a reader never sees half a file."""
-    temporary = path.with_name(path.name + ".tmp")
-    temporary.write_text(text)
-    temporary.replace(path)
