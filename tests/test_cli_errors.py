@@ -44,6 +44,15 @@ def test_command_error_is_a_user_error():
         (["run", "--task", "python:json:no_function"], "json has no function 'no_function'"),
         (["run", "--task", "python:json:dumps"], "bad task arguments"),
         (["run", "--task", "wat:x"], "unknown task kind 'wat'"),
+        (["run", "--task", "sorting:small", "--task-kwargs", "objects=x"], "unknown task argument"),
+        (
+            ["run", "--task", "sorting:large", "--task-kwargs", "swapped_rule=yes"],
+            "swapped_rule must be true or false",
+        ),
+        (
+            ["run", "--task", "sorting:large", "--task-kwargs", "time_limit=true"],
+            "time_limit must be an integer",
+        ),
         (["reproduce", "--models", "svfb", "sarsa"], "unknown model 'sarsa'"),
     ],
 )

@@ -26,6 +26,16 @@ SORTING_VARIANTS: Mapping[str, Mapping[str, object]] = {
 }
 """The sorting task's named variants: the paper's two conditions, with or without TakePicture."""
 
+SORTING_SETTINGS: Mapping[str, type] = {
+    "condition": str,
+    "take_picture": bool,
+    "swapped_rule": bool,
+    "time_limit": int,
+}
+_KIND_WORDS = {str: "text", bool: "true or false", int: "an integer"}
+"""The sorting settings a spec's keyword arguments may set, and their types (descriptor
+sets and objects are tuples of values, which only Python can give: ``make_sorting_task``)."""
+
 
 def load_sorting(name: str, kwargs: dict[str, Any], time_limit: int | None) -> FiniteTask:
     from svfb.tasks.sorting import make_sorting_task
@@ -34,13 +44,19 @@ def load_sorting(name: str, kwargs: dict[str, Any], time_limit: int | None) -> F
         raise TaskError(
             f"unknown sorting variant {name!r}; choose from {', '.join(SORTING_VARIANTS)}"
         )
+    for key, value in kwargs.items():
+        kind = SORTING_SETTINGS.get(key)
+        if kind is None:
+            raise TaskError(
+                f"sorting:{name}: unknown task argument {key!r}; choose from {', '.join(SORTING_SETTINGS)}"
+            )
+        # bool is an int in Python, so a flag's true/false must not pass as a time limit.
+        if not isinstance(value, kind) or (kind is int and isinstance(value, bool)):
+            raise TaskError(f"sorting:{name}: {key} must be {_KIND_WORDS[kind]}, got {value!r}")
     settings = {**SORTING_VARIANTS[name], **kwargs}
     if time_limit is not None:
         settings["time_limit"] = time_limit
-    try:
-        return make_sorting_task(**settings)
-    except TypeError as error:
-        raise TaskError(f"sorting:{name}: bad task arguments {kwargs}: {error}") from None
+    return make_sorting_task(**settings)
 
 
 def load_gymnasium(name: str, kwargs: dict[str, Any], time_limit: int | None) -> FiniteTask:
