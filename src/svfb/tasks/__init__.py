@@ -3,5 +3,15 @@
 from svfb.tasks import gym  # noqa: F401  (registers svfb/Sorting-v0 with Gymnasium)
 from svfb.tasks.finite import FiniteTask, TaskError
 from svfb.tasks.sorting import Action, SortingConfig, SortingTask, make_sorting_task
+from svfb.tasks.specs import TASK_KINDS, load_task_spec
 
-__all__ = ["Action", "FiniteTask", "SortingConfig", "SortingTask", "TaskError", "make_sorting_task"]
+__all__ = [
+    "TASK_KINDS",
+    "Action",
+    "FiniteTask",
+    "SortingConfig",
+    "SortingTask",
+    "TaskError",
+    "load_task_spec",
+    "make_sorting_task",
+]
