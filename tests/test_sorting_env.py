@@ -60,6 +60,27 @@ def test_placing_a_plain_object_in_z1_succeeds():
     assert (reward, terminated, truncated, info["success"]) == (1.0, True, False, True)
 
 
+def test_picture_after_the_pick_leaves_the_descriptor_unknown():
+    env = gymnasium.make("svfb/Sorting-v0", condition="small", take_picture=True).unwrapped
+    names = env.task.state_names
+    env.reset(seed=0, options={"object": 0})  # Plain
+    trace = [
+        names[env.step(int(a))[0]]
+        for a in (
+            Action.TakePicture,
+            Action.RightHandMoveLeft,
+            Action.RightHandPick,
+            Action.TakePicture,
+        )
+    ]
+    assert trace == [
+        "lh=z3 rh=z1 object=z2 D=Plain",
+        "lh=z3 rh=z2 object=z2 D=Plain",
+        "lh=z3 rh=z2 object=rh D=Plain",
+        "lh=z3 rh=z2 object=rh D=Unknown",
+    ]
+
+
 def test_truncates_at_the_time_limit():
     env = gymnasium.make("svfb/Sorting-v0", time_limit=5).unwrapped
     env.reset(seed=0)

@@ -5,7 +5,12 @@ from __future__ import annotations
 import pytest
 
 from svfb.tasks.finite import TaskError
-from svfb.tasks.sorting import Action, SortingConfig, make_sorting_task
+from svfb.tasks.sorting import (
+    Action,
+    SortingConfig,
+    make_sorting_task,
+    reachable_perceived_states,
+)
 from svfb.teacher import plan_intended_actions
 
 
@@ -93,6 +98,100 @@ def test_take_picture_reveals_only_an_object_on_z2():
     assert task.state_names[task.observation[start]].endswith("object=unknown D=Unknown")
     held = world_of(task, "z3", "z1", "rh", 3, photographed=False)
     assert not step(task, held, Action.TakePicture)[0].photographed
+
+
+def test_picture_of_an_empty_z2_forgets_a_held_objects_descriptor():
+    # docs/sorting-task.md, Actions (corrected): z2 is empty while the object is held,
+    # so the picture shows nothing and D becomes Unknown; the hand holding it is known.
+    task = make_sorting_task(condition="small", take_picture=True)
+    seen = world_of(task, "z2", "z1", "lh", 3, photographed=True)
+    assert task.state_names[task.observation[seen]] == "lh=z2 rh=z1 object=lh D=Pattern"
+    after, ends, _ = step(task, seen, Action.TakePicture)
+    assert (after.left_hand, after.right_hand, after.location, after.object_index) == (
+        "z2",
+        "z1",
+        "lh",
+        3,
+    )
+    assert not after.photographed and not ends
+    blind = world_of(task, "z2", "z1", "lh", 3, photographed=False)
+    assert task.state_names[task.observation[blind]] == "lh=z2 rh=z1 object=lh D=Unknown"
+    assert task.undesired[task.observation[blind]]
+    # Put back on z2 and photographed again, it is identified again.
+    back, _, _ = step(task, blind, Action.LeftHandPlace)
+    assert (back.location, back.photographed) == ("z2", False)
+    again, _, _ = step(task, world_of(task, "z2", "z1", "z2", 3, False), Action.TakePicture)
+    assert (again.location, again.photographed) == ("z2", True)
+
+
+@pytest.mark.parametrize("condition", ["small", "large"])
+def test_picture_off_z2_changes_nothing_else(condition):
+    task = make_sorting_task(condition=condition, take_picture=True)
+    picture = task.action_names.index("TakePicture")
+    for w in range(task.n_worlds):
+        before, after = task.decode_world(w), task.decode_world(int(task.next_world[w, picture, 0]))
+        assert not task.terminal[w, picture, 0]
+        assert (after.left_hand, after.right_hand, after.object_index) == (
+            before.left_hand,
+            before.right_hand,
+            before.object_index,
+        )
+        if before.location in ("lh", "rh"):
+            assert (after.location, after.photographed) == (before.location, False)
+        elif before.location in ("z2", "unknown"):
+            assert (after.location, after.photographed) == ("z2", True)
+        else:  # on z1 or z3: the trial has ended there; the camera does not see it
+            assert after == before
+
+
+def test_held_object_photographed_blind_is_brought_back_and_photographed():
+    # Hand-worked: Pattern object 3 in the left hand over z3, its descriptor lost by a
+    # picture. Placing it in z3 now would be a guess (expected reward 0), so the teacher
+    # brings it back over z2, puts it down, photographs it, picks it and sorts it.
+    task = make_sorting_task(condition="large", take_picture=True)
+    intended = plan_intended_actions(task)
+    w = world_of(task, "z3", "z1", "lh", 3, photographed=False)
+    path = []
+    for _ in range(10):
+        a = int(intended[task.observation[w]])
+        path.append(task.action_names[a])
+        if task.terminal[w, a, 0]:
+            assert task.success[w, a, 0]
+            break
+        w = int(task.next_world[w, a, 0])
+    assert path == [
+        "LeftHandMoveRight",
+        "LeftHandPlace",
+        "TakePicture",
+        "LeftHandPick",
+        "LeftHandMoveLeft",
+        "LeftHandPlace",
+    ]
+    # The teacher never intends a picture while the object is held.
+    picture = task.action_names.index("TakePicture")
+    held = [
+        task.observation[w]
+        for w in range(task.n_worlds)
+        if task.decode_world(w).location in ("lh", "rh")
+    ]
+    assert not any(intended[s] == picture for s in held)
+
+
+@pytest.mark.parametrize(
+    "condition,picture,acted,perceived,undesired",
+    [
+        ("small", False, 24, 32, 8),
+        ("small", True, 40, 52, 16),
+        ("large", False, 72, 96, 24),
+        ("large", True, 88, 116, 32),
+    ],
+)
+def test_reachable_perceived_states(condition, picture, acted, perceived, undesired):
+    task = make_sorting_task(condition=condition, take_picture=picture)
+    states = reachable_perceived_states(task)
+    assert states.sum() == acted
+    assert (states & task.undesired).sum() == undesired
+    assert reachable_perceived_states(task, after_placement=True).sum() == perceived
 
 
 def test_small_condition_sees_only_the_type():

@@ -282,6 +282,10 @@ def _apply(action: Action, left: int, right: int, location: int, photographed: b
     if action is Action.TakePicture:
         if lies_on == Z2:
             return left, right, Z2, True, False
+        if location in (IN_LEFT, IN_RIGHT):
+            # The camera sees only z2, which is empty: the picture shows nothing and the
+            # descriptor becomes Unknown (the paper's own undesired state, Section V).
+            return left, right, location, False, False
     elif action is Action.LeftHandMoveLeft:
         if left == 0:
             return 1, right, location, photographed, False
@@ -307,3 +311,29 @@ def _apply(action: Action, left: int, right: int, location: int, photographed: b
         if location == IN_RIGHT:
             return left, right, right_zone, photographed, right_zone != Z2
     return left, right, location, photographed, False
+
+
+def reachable_perceived_states(task: FiniteTask, *, after_placement: bool = False) -> np.ndarray:
+    """``bool [S]``: the perceived states some sequence of actions reaches from a trial start.
+
+    Args:
+        task: the task (any :class:`FiniteTask`; the sorting task is the one it is for).
+        after_placement: also count the states a trial ends in (the object put in z1 or
+            z3), which are perceived but never acted in.
+    """
+    possible = task.probability > 0
+    reached = task.start_probability > 0
+    frontier = reached.copy()
+    while frontier.any():
+        # Worlds a trial goes on from: an ending transition stops the trial there.
+        going_on = possible[frontier] & ~task.terminal[frontier]
+        following = np.zeros_like(reached)
+        following[task.next_world[frontier][going_on]] = True
+        frontier = following & ~reached
+        reached |= following
+    states = np.zeros(task.n_states, bool)
+    states[task.observation[reached]] = True
+    if after_placement:
+        ending = possible & task.terminal & reached[:, None, None]
+        states[task.observation[task.next_world[ending]]] = True
+    return states
