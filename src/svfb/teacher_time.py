@@ -1,0 +1,112 @@
+"""The teacher time model: the clock time a simulated robot protocol would take a person.
+
+The paper reports training time in minutes (Table I, Fig. 6) and simulations count
+steps; the model is ``seconds = seconds_per_step * steps + seconds_per_guidance *
+guidance``, fitted by least squares to Table I. Human sessions keep their real clock.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from svfb.engine import StepRecord
+
+# Table I of the paper, per cell (condition, model): training time in minutes, steps,
+# guidance signals, averaged over its four experiments.
+PAPER_TRAINING_TIMES: dict[tuple[str, str], tuple[float, float, float]] = {
+    ("small", "svfb"): (25.0, 135.0, 29.0),
+    ("small", "fb"): (33.0, 235.0, 0.0),
+    ("large", "svfb"): (31.0, 166.0, 50.0),
+    ("large", "fb"): (67.0, 470.0, 0.0),
+}
+
+
+@dataclass(frozen=True)
+class TeacherTimeModel:
+    """Seconds a step takes, and the extra seconds a guidance signal adds to its step."""
+
+    seconds_per_step: float
+    seconds_per_guidance: float
+
+    def step_seconds(self, record: StepRecord) -> np.ndarray:
+        """``float [n_steps]``: the modelled duration of every step of the record."""
+        guided = (record.guidance >= 0).astype(float)
+        return self.seconds_per_step + self.seconds_per_guidance * guided
+
+    def step_clock(self, record: StepRecord) -> np.ndarray:
+        """``float [n_steps]``: seconds from the start of its run to the end of each step."""
+        seconds = self.step_seconds(record)
+        if record.n_steps == 0:
+            return seconds
+        total = np.cumsum(seconds)
+        # Subtract the running total at each run's start so that every run starts at 0.
+        run_starts = record.run_offsets[:-1]
+        before = np.where(run_starts > 0, total[np.maximum(run_starts - 1, 0)], 0.0)
+        lengths = np.diff(record.run_offsets)
+        return total - np.repeat(before, lengths)
+
+    def training_minutes(self, record: StepRecord) -> np.ndarray:
+        """``float [R]``: the modelled training time of each run, in minutes."""
+        run_of_step = np.repeat(np.arange(record.n_runs), np.diff(record.run_offsets))
+        seconds = np.bincount(
+            run_of_step, weights=self.step_seconds(record), minlength=record.n_runs
+        )
+        return seconds / 60.0
+
+    def minutes(self, steps: float | np.ndarray, guidance: float | np.ndarray) -> np.ndarray:
+        """Modelled minutes for given numbers of steps and guidance signals."""
+        return (
+            self.seconds_per_step * np.asarray(steps, float)
+            + self.seconds_per_guidance * np.asarray(guidance, float)
+        ) / 60.0
+
+
+@dataclass(frozen=True)
+class TimeModelFit:
+    """A least-squares fit of the time model and how well it fits."""
+
+    model: TeacherTimeModel
+    observed_minutes: np.ndarray
+    fitted_minutes: np.ndarray
+
+    @property
+    def residual_minutes(self) -> np.ndarray:
+        """Observed minus fitted, per data point."""
+        return self.observed_minutes - self.fitted_minutes
+
+    @property
+    def rms_minutes(self) -> float:
+        return float(np.sqrt(np.mean(self.residual_minutes**2)))
+
+
+def fit_teacher_time(
+    minutes: np.ndarray | list[float],
+    steps: np.ndarray | list[float],
+    guidance: np.ndarray | list[float],
+) -> TimeModelFit:
+    """Least-squares ``60 * minutes ≈ a * steps + b * guidance`` (no intercept).
+
+    Args:
+        minutes: observed training times.
+        steps: the steps of each observation.
+        guidance: the guidance signals of each observation.
+    """
+    minutes, steps, guidance = (np.asarray(x, float) for x in (minutes, steps, guidance))
+    if not minutes.shape == steps.shape == guidance.shape or minutes.ndim != 1:
+        raise ValueError("minutes, steps and guidance must be 1-D and of one length")
+    design = np.column_stack([steps, guidance])
+    (per_step, per_guidance), *_ = np.linalg.lstsq(design, 60.0 * minutes, rcond=None)
+    model = TeacherTimeModel(float(per_step), float(per_guidance))
+    return TimeModelFit(model, minutes, model.minutes(steps, guidance))
+
+
+def paper_time_fit() -> TimeModelFit:
+    """The time model fitted to the paper's Table I (its four cells)."""
+    minutes, steps, guidance = zip(*PAPER_TRAINING_TIMES.values(), strict=True)
+    return fit_teacher_time(list(minutes), list(steps), list(guidance))
+
+
+PAPER_TIME_MODEL = paper_time_fit().model
+"""The default model: Table I's fit."""
