@@ -51,6 +51,33 @@ def paper_value(condition: str, model: str, row: str) -> float:
     return cell[row]
 
 
+# Section V: "the feedback-only model converged after at most 36 minutes, while the model
+# with guidance converged within 17 minutes. In the large state space however, the
+# feedback-only model did not completely converge after an hour of training, while the
+# model with guidance converged after at most 24 minutes."
+PAPER_CONVERGED_MINUTES = {
+    ("small", "svfb"): "17",
+    ("small", "fb"): "36",
+    ("large", "svfb"): "24",
+    ("large", "fb"): "not all after 60",
+}
+
+
+def minutes_to_convergence(record, task, reading: str) -> np.ndarray:
+    """``float [R]``: modelled minutes to the end of each run's convergence step (NaN: never)."""
+    steps = readings.steps_to_convergence(record, reading, task)
+    clock = PAPER_TIME_MODEL.step_clock(record)
+    minutes = np.full(len(steps), np.nan)
+    for run, count in enumerate(steps):
+        if not np.isnan(count):
+            last = record.run_offsets[run] + int(count) - 1
+            minutes[run] = clock[last] / 60 if count > 0 else 0.0
+    return minutes
+
+
+CONVERGED: dict[tuple[str, str], dict[str, np.ndarray]] = {}
+
+
 def robot_rows(runs: int, seed: int) -> dict[tuple[str, str], dict[str, float]]:
     orders = presentation_orders(seed)
     replicates = robot_replicates(runs)
@@ -69,6 +96,10 @@ def robot_rows(runs: int, seed: int) -> dict[tuple[str, str], dict[str, float]]:
         experiment = Experiment(task, make_learner(model), teacher, n_trials=starts.shape[1])
         record = simulate(experiment, len(starts), seed=seed, starts=starts)
         metrics = run_metrics(record, task.undesired)
+        CONVERGED[(condition, model)] = {
+            reading: minutes_to_convergence(record, task, reading)
+            for reading in readings.CONVERGENCE_READINGS
+        }
         rows[(condition, model)] = {
             "training_time_minutes": PAPER_TIME_MODEL.training_minutes(record).mean(),
             "steps": metrics.total_steps.mean(),
@@ -112,6 +143,20 @@ def print_robot(rows: dict[tuple[str, str], dict[str, float]]) -> None:
             print(f"| {q} / {s} | " + " | ".join(ratios) + " |")
     paper = [f"{paper_value(*c, 'q_values') / paper_value(*c, 'states'):.2f}" for c in CELLS]
     print("| paper | " + " | ".join(paper) + " |")
+    print(
+        "\n| robot protocol: modelled minutes to convergence, max (converged runs) | "
+        + " | ".join(f"{c} {m.upper()} (paper {PAPER_CONVERGED_MINUTES[(c, m)]})" for c, m in CELLS)
+        + " |"
+    )
+    print("|---" * (len(CELLS) + 1) + "|")
+    for reading in readings.CONVERGENCE_READINGS:
+        cells = []
+        for cell in CELLS:
+            minutes = CONVERGED[cell][reading]
+            converged = ~np.isnan(minutes)
+            top = np.nanmax(minutes) if converged.any() else np.nan
+            cells.append(f"{top:.1f} ({converged.sum()}/{len(minutes)})")
+        print(f"| {reading} | " + " | ".join(cells) + " |")
 
 
 def print_convergence(runs: int, trials: int, seed: int) -> None:
