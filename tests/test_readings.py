@@ -194,3 +194,9 @@ def test_unknown_readings_are_refused(small_picture):
         readings.state_reading("seen", record, small_picture)
     with pytest.raises(ValueError, match="#Q-values"):
         readings.q_value_reading("all", record, "svfb", 9)
+
+
+def test_defaults_are_readings():
+    assert readings.DEFAULT_STATE_READING in readings.STATE_READINGS
+    assert readings.DEFAULT_Q_VALUE_READING in readings.Q_VALUE_READINGS
+    assert readings.DEFAULT_CONVERGENCE_READING in readings.CONVERGENCE_READINGS

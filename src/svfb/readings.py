@@ -19,6 +19,8 @@ from svfb.teacher import plan_intended_actions
 STATE_READINGS = ("acted-in", "perceived")
 """acted-in: distinct states the robot chose an action in.
 perceived: those, and the state each trial ends in after its final placement."""
+DEFAULT_STATE_READING = "perceived"
+"""Table I's #states (docs/decisions.md: its values per state come out 7 vs 3)."""
 
 
 def states_acted_in(record: StepRecord) -> np.ndarray:
@@ -82,6 +84,8 @@ def state_reading(name: str, record: StepRecord, task: FiniteTask) -> np.ndarray
 Q_VALUE_READINGS = ("moved", "written")
 """moved: Task Model entries whose value differs from the initial one at the end of the run.
 written: Task Model entries any update wrote, Algorithm 1's line-8 transfer included."""
+DEFAULT_Q_VALUE_READING = "written"
+"""Table I's #Q-values (docs/decisions.md: the only reading with SVFB above FB in both conditions)."""
 
 # Learners whose Task Model takes Algorithm 1's line-8 transfer of a recalled signal's
 # values (every action of the state), and learners whose every step writes one entry
@@ -156,6 +160,8 @@ first-intended-trial: the steps before the run's first trial of intended actions
 (learning "converges" once it has done the task right once);
 settled-path: a correct placement in as many steps as the run's last trial from the same
 first state takes (behaviour has stopped changing, on whatever path it settled)."""
+DEFAULT_CONVERGENCE_READING = "settled-path"
+"""The simulation study's reading (docs/decisions.md: every run converges, maxima closest to the paper's)."""
 
 
 def shortest_steps(task: FiniteTask, intended: np.ndarray | None = None) -> np.ndarray:
