@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 from fastapi.testclient import TestClient
 
+from svfb.teach.access import AccessPolicy
 from svfb.teach.live import LiveSession
 from svfb.teach.replay import SessionSettings
 from svfb.teach.server import create_app
@@ -26,7 +27,9 @@ def store(tmp_path):
 
 def make_client(store: EventStore, **settings) -> tuple[TestClient, LiveSession]:
     live = LiveSession.start(store, SessionSettings(**{"seed": 3, "pace": "teacher", **settings}))
-    return TestClient(create_app(live)), live
+    # The test client calls itself "testserver"; it is this machine's only name here.
+    policy = AccessPolicy(frozenset({"testserver"}))
+    return TestClient(create_app(live, policy)), live
 
 
 class Tab:

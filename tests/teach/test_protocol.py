@@ -79,8 +79,8 @@ def test_bad_input_gets_one_line_and_stores_nothing(store):
             assert reply["type"] == "error" and words in reply["message"], reply
         assert tab.send({"type": "place", "object": 2})["type"] == "ack"
         for message, words in [
-            ({"type": "guide", "gesture": 10}, "does not exist"),
-            ({"type": "guide", "gesture": -3}, "does not exist"),
+            ({"type": "guide", "gesture": 10}, "out of range"),
+            ({"type": "guide", "gesture": -3}, "out of range"),
             ({"type": "guide", "gesture": "a"}, "is a number"),
             ({"type": "guide", "gesture": True}, "is a number"),
             ({"type": "guide"}, "needs a 'gesture'"),

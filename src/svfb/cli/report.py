@@ -53,30 +53,16 @@ def main(argv: list[str]) -> int:
 
 
 def session_table(events) -> dict:
-    """The session's Table I column, and its Fig. 6 curves."""
-    import numpy as np
+    """The session's Table I column, and its Fig. 6 curves (zeros for a session with no steps)."""
+    from svfb.teach.summary import session_table as measure
 
-    from svfb.metrics import cumulative_by_step, run_metrics
-    from svfb.studies.paper import table_one
-    from svfb.teach.replay import q_values_learned, replay, step_record, training_minutes
-    from svfb.teacher import plan_intended_actions
-
-    rebuilt = replay(events)
-    task = rebuilt.run.task
-    record = step_record(
-        rebuilt.steps, task, plan_intended_actions(task), q_values_learned(rebuilt.run)
-    )
-    row = table_one(run_metrics(record, task.undesired))
-    row["training_time_minutes"] = training_minutes(events)
-    curves = (
-        (
-            cumulative_by_step(record, (record.guidance >= 0).astype(float)),
-            cumulative_by_step(record, (record.feedback < 0).astype(float)),
-        )
-        if record.n_steps
-        else (np.zeros(0), np.zeros(0))
-    )
-    return {"settings": rebuilt.settings, "row": row, "curves": curves, "trials": record.n_trials}
+    table = measure(events)
+    return {
+        "settings": table.settings,
+        "row": table.row,
+        "curves": table.curves,
+        "trials": table.trials,
+    }
 
 
 def write_session_report(session: int, table: dict, out: Path) -> list[Path]:
@@ -96,7 +82,8 @@ def write_session_report(session: int, table: dict, out: Path) -> list[Path]:
     temporary.write_text(json.dumps(payload, indent=1))
     temporary.replace(robot)
     figure = plot_fig6({condition: {learner: table["curves"]}}, out / "fig6.png")
-    paper = PAPER_TABLE_ONE[condition][learner]
+    # The paper taught only svfb and fb with people; other learners have no column to compare.
+    paper = PAPER_TABLE_ONE[condition].get(learner, dict.fromkeys(TABLE_ONE_LABELS, "—"))
     lines = [
         f"# Teaching session {session}",
         "",

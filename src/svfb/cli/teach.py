@@ -20,8 +20,8 @@ from svfb.cli.args import parse
 class TeachFlags:
     """Flags of ``svfb teach``."""
 
-    learner: Literal["svfb", "fb"] = "svfb"
-    """svfb learns from feedback and unlabeled guidance; fb from feedback only."""
+    learner: str = "svfb"
+    """The learner to teach: svfb learns from feedback and unlabeled guidance, fb from feedback only; any learner a person can teach (tamer, advise, coach) works too."""
     condition: Literal["small", "large"] = "large"
     """small: the robot perceives only the object's type; large: type, colour and size."""
     picture: bool = True
@@ -29,13 +29,15 @@ class TeachFlags:
     port: int = 8765
     """Port to serve on (0 picks a free one)."""
     host: str = "127.0.0.1"
-    """Address to bind; the default keeps the console on this machine."""
+    """Address to bind; the default keeps the console on this machine. Any other address needs an access token (one is generated and printed in the link unless --token gives it)."""
+    token: str | None = None
+    """Access token every request must carry (the printed link carries it); required beyond loopback, optional on it."""
     db: Path = Path("teaching.db")
     """SQLite file that stores every session's events."""
     open: bool = False
     """Open the console in the default browser."""
     gestures: int = 12
-    """How many gesture symbols the palette offers."""
+    """How many gesture symbols the palette offers (1 to 24)."""
     seed: int | None = None
     """Seed of the learner's tie-breaking (drawn at random and stored if not given)."""
     pace: Literal["timed", "teacher"] = "timed"
@@ -60,51 +62,60 @@ def main(argv: list[str]) -> int:
     # The web stack is imported only here, so the rest of svfb stays free of it.
     import uvicorn
 
+    from svfb.errors import ConfigError
+    from svfb.teach.access import AccessPolicy, is_loopback, new_token
     from svfb.teach.live import LiveSession
     from svfb.teach.replay import ReplayError, SessionSettings
     from svfb.teach.server import create_app
     from svfb.teach.store import EventStore, StoreError
 
-    lock = _lock_database(flags.db)
+    # Everything a flag can get wrong is refused before any file is created.
+    settings = SessionSettings(
+        learner=flags.learner,
+        condition=flags.condition,
+        picture=flags.picture,
+        gestures=flags.gestures,
+        seed=secrets.randbelow(2**31) if flags.seed is None else flags.seed,
+        pace=flags.pace,
+        guidance_window=flags.guidance_window,
+        feedback_window=flags.feedback_window,
+    )
     try:
-        store = EventStore(flags.db)
-    except StoreError as error:
+        settings.validate()
+    except ConfigError as error:
         raise CommandError(str(error)) from None
+    if flags.session is not None and flags.resume == "no":
+        raise CommandError(
+            "--session names a session to resume; it cannot be combined with --resume no"
+        )
+    if flags.token is not None and len(flags.token) < 16:
+        raise CommandError("--token must be at least 16 characters")
+    token = flags.token
+    if token is None and not is_loopback(flags.host):
+        token = new_token()
+    policy = AccessPolicy.for_binding(flags.host, token)
     listener = _listen(flags.host, flags.port)
+    created = [p for p in (flags.db, flags.db.with_name(flags.db.name + ".lock")) if not p.exists()]
     try:
-        session = flags.session if flags.session is not None else store.latest_session()
-        resume = session is not None and flags.resume != "no"
-        if flags.session is not None and flags.resume == "no":
-            raise CommandError(
-                "--session names a session to resume; it cannot be combined with --resume no"
-            )
-        if resume and flags.resume == "ask" and flags.session is None and sys.stdin.isatty():
-            resume = _ask_to_resume(store, session)
+        lock = _lock_database(flags.db)
+    except CommandError:
+        listener.close()
+        raise
+    store = None
+    try:
         try:
-            if resume:
-                live = LiveSession.resume(store, session)
-                print(
-                    f"svfb teach: resuming session {live.session} ({len(live.steps)} steps so far; "
-                    f"its stored settings: {_describe(live.settings)})",
-                    flush=True,
-                )
-            else:
-                settings = SessionSettings(
-                    learner=flags.learner,
-                    condition=flags.condition,
-                    picture=flags.picture,
-                    gestures=flags.gestures,
-                    seed=secrets.randbelow(2**31) if flags.seed is None else flags.seed,
-                    pace=flags.pace,
-                    guidance_window=flags.guidance_window,
-                    feedback_window=flags.feedback_window,
-                )
-                live = LiveSession.start(store, settings)
-                print(f"svfb teach: new session {live.session} ({_describe(settings)})", flush=True)
+            store = EventStore(flags.db)
+            live = _open_session(store, flags, settings, LiveSession)
         except (StoreError, ReplayError) as error:
             raise CommandError(str(error)) from None
         host, port = listener.getsockname()[:2]
-        address = f"http://{host}:{port}/"
+        shown = f"[{host}]" if ":" in host else host
+        address = f"http://{shown}:{port}/" + (f"?token={token}" if token else "")
+        if not is_loopback(flags.host):
+            print(
+                f"svfb teach: serving beyond this machine ({flags.host}); only the link with its token gets in",
+                flush=True,
+            )
         print(
             f"svfb teach: console at {address}  (Ctrl+C stops; every event is already saved in {flags.db})",
             flush=True,
@@ -112,14 +123,67 @@ def main(argv: list[str]) -> int:
         if flags.open:
             webbrowser.open(address)
         server = uvicorn.Server(
-            uvicorn.Config(create_app(live), log_level="warning", lifespan="off")
+            uvicorn.Config(create_app(live, policy), log_level="warning", lifespan="off")
         )
         server.run(sockets=[listener])
-        store.close()
+    except BaseException:
+        # A refusal leaves nothing behind that was not there before.
+        if store is not None:
+            store.close()
+            store = None
+        lock.close()
+        if not _has_sessions(flags.db):
+            for path in created:
+                for leftover in (path, Path(f"{path}-wal"), Path(f"{path}-shm")):
+                    leftover.unlink(missing_ok=True)
+        raise
     finally:
+        if store is not None:
+            store.close()
         listener.close()
         lock.close()
     return 0
+
+
+def _open_session(store, flags: TeachFlags, settings, session_type):
+    """Resume the session the flags name (or the latest, unless it ended), or start one."""
+    session = flags.session if flags.session is not None else store.latest_session()
+    resume = session is not None and flags.resume != "no"
+    if resume and flags.session is None and _ended(store, session):
+        print(f"svfb teach: session {session} has ended; starting a new one", flush=True)
+        resume = False
+    if resume and flags.resume == "ask" and flags.session is None and sys.stdin.isatty():
+        resume = _ask_to_resume(store, session)
+    if resume:
+        live = session_type.resume(store, session)
+        print(
+            f"svfb teach: resuming session {live.session} ({len(live.steps)} steps so far; "
+            f"its stored settings: {_describe(live.settings)})",
+            flush=True,
+        )
+        return live
+    live = session_type.start(store, settings)
+    print(f"svfb teach: new session {live.session} ({_describe(settings)})", flush=True)
+    return live
+
+
+def _ended(store, session: int) -> bool:
+    from svfb.teach.store import CLOSE
+
+    return any(e.kind == CLOSE for e in store.events(session))
+
+
+def _has_sessions(db: Path) -> bool:
+    """Whether ``db`` holds a session (so a refusal must not remove it)."""
+    import sqlite3
+
+    if not db.exists() or db.stat().st_size == 0:
+        return False
+    try:
+        with sqlite3.connect(f"file:{db}?mode=ro", uri=True) as raw:
+            return raw.execute("SELECT COUNT(*) FROM sessions").fetchone()[0] > 0
+    except sqlite3.Error:
+        return True  # not ours to judge, and never ours to delete
 
 
 def _describe(settings) -> str:

@@ -133,6 +133,23 @@ class WorldState:
     photographed: bool
 
 
+@dataclass(frozen=True)
+class PerceivedState:
+    """A perceived state of the sorting task, by its parts.
+
+    ``type``, ``colour`` and ``size`` are ``"Unknown"`` where the robot has not seen the
+    feature yet, and ``None`` where its condition never perceives that feature.
+    """
+
+    index: int
+    left_hand: str
+    right_hand: str
+    location: str
+    type: str
+    colour: str | None
+    size: str | None
+
+
 @dataclass(frozen=True, eq=False)
 class SortingTask(FiniteTask):
     """The sorting task; a :class:`FiniteTask` that can also decode its world states."""
@@ -147,6 +164,25 @@ class SortingTask(FiniteTask):
             )
         location = UNKNOWN if self.config.take_picture else Z2
         return _world_index(1, 0, location, object_index, not self.config.take_picture, self.config)
+
+    def describe_state(self, state: int) -> PerceivedState:
+        """What the robot perceives in ``state``, part by part (the inverse of its index)."""
+        names = self.config.descriptor_names
+        if not 0 <= state < len(self.state_names):
+            raise TaskError(f"state {state} does not exist (0..{len(self.state_names) - 1})")
+        descriptor, rest = state % len(names), state // len(names)
+        location, rest = rest % 6, rest // 6
+        right, left = rest % 2, rest // 2
+        parts = names[descriptor].split("/")
+        return PerceivedState(
+            state,
+            LEFT_HAND_ZONES[left],
+            RIGHT_HAND_ZONES[right],
+            OBJECT_LOCATIONS[location],
+            parts[0],
+            parts[1] if len(parts) > 1 else None,
+            parts[2] if len(parts) > 2 else None,
+        )
 
     def decode_world(self, world: int) -> WorldState:
         n_objects = len(self.config.objects)

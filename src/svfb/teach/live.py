@@ -2,26 +2,34 @@
 
 Each command is checked against the session's phase first, then applied to the
 :class:`~svfb.session.InteractiveRun` (the simulation's learner code), then committed to
-the store; only then is it acknowledged. :meth:`LiveSession.view` is what the page draws.
+the store; only then is it acknowledged. An undo is an appended event after which the
+learner is rebuilt from the log, so it is exactly the learner that never got the signal.
+:meth:`LiveSession.view` is what the page draws.
 """
 
 from __future__ import annotations
 
 import random
+from dataclasses import asdict
 from typing import Any
 
 import numpy as np
 
 from svfb.engine import CONTINUES, FAILED, SUCCEEDED, TRUNCATED
-from svfb.session import Phase, SessionError
+from svfb.errors import ConfigError, SessionError
+from svfb.session import ActResult, Phase
+from svfb.tasks.sorting import SortingTask
 from svfb.teach.replay import (
     LoggedStep,
     SessionSettings,
+    act_payload,
     check_pace,
+    effective_events,
     learner_digest,
     replay,
+    undo_target,
 )
-from svfb.teach.store import ACT, FEEDBACK, OBJECT, OPEN, PACE, Event, EventStore
+from svfb.teach.store import ACT, CLOSE, FEEDBACK, OBJECT, OPEN, PACE, UNDO, Event, EventStore
 
 OUTCOME_NAMES = {
     CONTINUES: "continues",
@@ -31,8 +39,12 @@ OUTCOME_NAMES = {
 }
 
 
-class CommandError(ValueError):
+class CommandError(SessionError):
     """A teacher's command that cannot be carried out now; nothing was changed or stored."""
+
+
+def _is_int(value: Any) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
 
 
 class LiveSession:
@@ -42,14 +54,23 @@ class LiveSession:
     """
 
     def __init__(self, store: EventStore, session: int, events: list[Event]) -> None:
-        rebuilt = replay(events)
         self.store = store
         self.session = session
+        self._random = random.Random()
+        self._load(events)
+
+    def _load(self, events: list[Event]) -> None:
+        """Rebuild everything from the log (at start, resume and after an undo)."""
+        rebuilt = replay(events)
         self.settings = rebuilt.settings
         self.run = rebuilt.run
-        self.task = self.run.task
+        self.task: SortingTask = self.run.task  # type: ignore[assignment]
         self.steps: list[LoggedStep] = rebuilt.steps
+        self.trial_objects = rebuilt.trial_objects
+        self.closed = rebuilt.closed
         self._pending: Event | None = rebuilt.pending_act
+        self._pending_result: ActResult | None = rebuilt.pending_result
+        self._events = list(events)
         self.pace = self.settings.pace
         self.guidance_window = self.settings.guidance_window
         self.feedback_window = self.settings.feedback_window
@@ -58,9 +79,7 @@ class LiveSession:
                 self.pace = event.payload["pace"]
                 self.guidance_window = event.payload["guidance_window"]
                 self.feedback_window = event.payload["feedback_window"]
-        self.objects_placed = sum(e.kind == OBJECT for e in events)
-        self.last_outcome: int | None = self.steps[-1].outcome if self.steps else None
-        self._random = random.Random()
+        self._summary: dict[str, Any] | None = None
 
     @classmethod
     def start(cls, store: EventStore, settings: SessionSettings) -> LiveSession:
@@ -73,8 +92,13 @@ class LiveSession:
     def resume(cls, store: EventStore, session: int) -> LiveSession:
         events = store.events(session)
         live = cls(store, session, events)  # replays, and checks, before anything is written
-        store.append(session, OPEN, {"resumed": True})
+        live._log(OPEN, {"resumed": True})
         return live
+
+    def _log(self, kind: str, payload: dict[str, Any]) -> Event:
+        event = self.store.append(self.session, kind, payload)
+        self._events.append(event)
+        return event
 
     # --- the teacher's commands --------------------------------------------------------
 
@@ -82,12 +106,17 @@ class LiveSession:
     def phase(self) -> Phase:
         return self.run.phase
 
+    def _check_open(self) -> None:
+        if self.closed:
+            raise CommandError("this session has ended; start a new session to teach again")
+
     def place_object(self, choice: Any) -> Event:
         """Put object ``choice`` (0..5) on z2, or a random one for ``"random"``."""
+        self._check_open()
         n_objects = len(self.task.config.objects)
         if choice == "random":
             index = self._random.randrange(n_objects)
-        elif isinstance(choice, int) and not isinstance(choice, bool) and 0 <= choice < n_objects:
+        elif _is_int(choice) and 0 <= choice < n_objects:
             index = choice
         else:
             raise CommandError(f"object must be 0..{n_objects - 1} or 'random', got {choice!r}")
@@ -97,23 +126,20 @@ class LiveSession:
             )
         world = self.task.start_world(index)
         self.run.start_trial(world)
-        event = self.store.append(
-            self.session,
-            OBJECT,
-            {
-                "object": index,
-                "world": world,
-                "trial": self.run.trial,
-                "random": choice == "random",
-            },
+        trial = self.run.trial
+        self.trial_objects.append(index)
+        return self._log(
+            OBJECT, {"object": index, "world": world, "trial": trial, "random": choice == "random"}
         )
-        self.objects_placed += 1
-        self.last_outcome = None
-        return event
 
-    def act(self, gesture: Any) -> Event:
-        """The robot acts, after guidance ``gesture`` (an int) or none (``None``)."""
-        if gesture is not None and (not isinstance(gesture, int) or isinstance(gesture, bool)):
+    def act(self, gesture: Any, window_closed: bool = False) -> Event:
+        """The robot acts, after guidance ``gesture`` (an int) or none (``None``).
+
+        The gesture's type is checked here; its range, and whether the learner takes
+        guidance at all, by the run itself (one check each, one place each).
+        """
+        self._check_open()
+        if gesture is not None and not _is_int(gesture):
             raise CommandError(
                 f"a gesture is a number 0..{self.settings.gestures - 1}, got {gesture!r}"
             )
@@ -121,72 +147,75 @@ class LiveSession:
             raise CommandError("no object is on the table: place one first")
         if self.run.phase is Phase.FEEDBACK:
             raise CommandError("the robot has acted and waits for feedback (nod or shake)")
-        if gesture is not None and not 0 <= gesture < self.settings.gestures:
-            raise CommandError(
-                f"gesture {gesture} does not exist (0..{self.settings.gestures - 1})"
-            )
         trial = self.run.trial
         try:
             result = self.run.act(gesture)
         except SessionError as error:
             raise CommandError(str(error)) from None
-        event = self.store.append(
-            self.session,
-            ACT,
-            {
-                "trial": trial,
-                "state": result.state,
-                "guidance": result.guidance,
-                "recalled": result.recalled,
-                "action": result.action,
-                "world_before": result.world_before,
-                "world_after": result.world_after,
-                "outcome": result.outcome,
-            },
-        )
-        self._pending = event
+        payload = act_payload(trial, result)
+        if window_closed:
+            payload["window_closed"] = True
+        event = self._log(ACT, payload)
+        self._pending, self._pending_result = event, result
         return event
 
-    def give_feedback(self, value: Any) -> Event:
+    def give_feedback(self, value: Any, window_closed: bool = False) -> Event:
         """Feedback on the robot's last action: +1 (nod), -1 (shake) or None (no signal)."""
+        self._check_open()
         if value is not None and (isinstance(value, bool) or value not in (1, -1)):
             raise CommandError(f"feedback is +1 (nod), -1 (shake) or none, got {value!r}")
         if self.run.phase is not Phase.FEEDBACK or self._pending is None:
+            last = self._events[-1] if self._events else None
+            if last is not None and last.kind == FEEDBACK and last.payload.get("window_closed"):
+                raise CommandError(
+                    "the feedback window closed: that action counted as no feedback (undo takes it back)"
+                )
             raise CommandError("the robot has not acted yet: there is nothing to give feedback on")
         stored = 0 if value is None else int(value)
-        try:
-            self.run.give_feedback(None if value is None else stored)
-        except SessionError as error:
-            raise CommandError(str(error)) from None
-        event = self.store.append(self.session, FEEDBACK, {"value": stored})
-        a = self._pending.payload
-        self.steps.append(
-            LoggedStep(
-                a["trial"],
-                a["state"],
-                a["guidance"],
-                a["recalled"],
-                a["action"],
-                a["world_before"],
-                a["world_after"],
-                a["outcome"],
-                stored,
-                self._pending.time,
-                event.time,
+        self.run.give_feedback(None if value is None else stored)
+        payload: dict[str, Any] = {"value": stored}
+        if window_closed:
+            payload["window_closed"] = True
+        event = self._log(FEEDBACK, payload)
+        assert self._pending_result is not None
+        self.steps.append(LoggedStep.of(self._pending, self._pending_result, event))
+        self._pending, self._pending_result = None, None
+        return event
+
+    def undo(self) -> Event:
+        """Take back the latest signal (a feedback, or a guidance with the act it caused).
+
+        Only within the current step: once an object is placed nothing before it can be
+        taken back. The undo is appended; the learner is then rebuilt from the log.
+        """
+        self._check_open()
+        effective = effective_events(self._events)
+        target = undo_target(effective)
+        if target is None:
+            raise CommandError("nothing to undo: the robot has had no signal since the object")
+        if target.kind == ACT and target.payload["guidance"] < 0:
+            raise CommandError(
+                "nothing to undo: the robot acted unguided; give feedback, or undo the feedback"
             )
-        )
-        self._pending = None
-        self.last_outcome = a["outcome"] if a["outcome"] != CONTINUES else None
+        event = self.store.append(self.session, UNDO, {"undoes": target.seq, "kind": target.kind})
+        self._load([*self._events, event])
+        return event
+
+    def end(self) -> Event:
+        """Close the session: no more signals; the page shows its Table I."""
+        self._check_open()
+        event = self._log(CLOSE, {"steps": len(self.steps)})
+        self.closed = True
         return event
 
     def set_pace(self, pace: Any, guidance_window: Any, feedback_window: Any) -> Event:
         """Change the step rhythm: the robot waits for the teacher, or for timed windows."""
+        self._check_open()
         try:
             check_pace(pace, guidance_window, feedback_window)
-        except ValueError as error:
+        except ConfigError as error:
             raise CommandError(str(error)) from None
-        event = self.store.append(
-            self.session,
+        event = self._log(
             PACE,
             {
                 "pace": pace,
@@ -217,48 +246,111 @@ class LiveSession:
         best = values.argmax(axis=1)
         return [int(b) if values[g, b] > initial else -1 for g, b in enumerate(best)]
 
+    def progress(self) -> list[dict[str, Any]]:
+        """Per object: its trials, how many were sorted, and whether its latest trial was
+        done by the robot alone (sorted, no shake, no guidance)."""
+        by_trial: dict[int, list[LoggedStep]] = {}
+        for step in self.steps:
+            by_trial.setdefault(step.trial, []).append(step)
+        rows = []
+        for index, obj in enumerate(self.task.config.objects):
+            trials = [t for t, o in enumerate(self.trial_objects) if o == index]
+            finished = [
+                t for t in trials if by_trial.get(t) and by_trial[t][-1].outcome != CONTINUES
+            ]
+            sorted_ = [t for t in finished if by_trial[t][-1].outcome == SUCCEEDED]
+            latest = by_trial[finished[-1]] if finished else None
+            alone = latest is not None and (
+                latest[-1].outcome == SUCCEEDED
+                and all(s.feedback >= 0 and s.guidance < 0 for s in latest)
+            )
+            rows.append(
+                {
+                    "object": index,
+                    "label": obj.label,
+                    "trials": len(finished),
+                    "sorted": len(sorted_),
+                    "alone": alone,
+                }
+            )
+        return rows
+
+    def summary(self) -> dict[str, Any]:
+        """Table I of the session beside the paper's (computed once the session has ended)."""
+        if self._summary is None or not self.closed:
+            from svfb.teach.summary import session_table
+
+            table = session_table(self._events)
+            self._summary = {"rows": table.rows(), "trials": table.trials}
+        return self._summary
+
+    def _perceived(self, state: int) -> dict[str, Any]:
+        return asdict(self.task.describe_state(state))
+
+    def _world(self, world: int) -> dict[str, Any]:
+        w = self.task.decode_world(world)
+        obj = self.task.config.objects[w.object_index]
+        return {
+            "left_hand": w.left_hand,
+            "right_hand": w.right_hand,
+            "location": w.location,
+            "photographed": w.photographed,
+            "object": {
+                "index": w.object_index,
+                "type": obj.type,
+                "colour": obj.colour,
+                "size": obj.size,
+                "label": obj.label,
+            },
+        }
+
     def view(self) -> dict[str, Any]:
         run, task = self.run, self.task
         config = task.config
-        world = None
-        perceived = None
+        world = world_before = perceived = None
+        pending = self._pending_result if run.phase is Phase.FEEDBACK else None
         if run.world >= 0:
-            w = task.decode_world(run.world)
-            obj = config.objects[w.object_index]
-            world = {
-                "left_hand": w.left_hand,
-                "right_hand": w.right_hand,
-                "location": w.location,
-                "photographed": w.photographed,
-                "object": {
-                    "index": w.object_index,
-                    "type": obj.type,
-                    "colour": obj.colour,
-                    "size": obj.size,
-                },
-            }
-            perceived = _perceived(task, run.state)
+            # While the robot waits for feedback, the table already shows what its action
+            # did: the teacher judges an action they can see.
+            world = self._world(pending.world_after if pending else run.world)
+            world_before = self._world(run.world)
+            perceived = self._perceived(pending.state if pending else run.state)
         last = None
-        if self._pending is not None or self.steps:
-            if self._pending is not None:
-                a, feedback = self._pending.payload, None
+        if pending is not None or self.steps:
+            a: ActResult | LoggedStep
+            if pending is not None:
+                a, feedback = pending, None
+                trial = run.trial
             else:
                 step = self.steps[-1]
-                a, feedback = step.__dict__, step.feedback
+                a, feedback, trial = step, step.feedback, step.trial
             last = {
-                "state": a["state"],
-                "perceived": _perceived(task, a["state"]),
-                "guidance": a["guidance"],
-                "recalled": a["recalled"],
-                "action": a["action"],
-                "action_name": task.action_names[a["action"]],
-                "outcome": OUTCOME_NAMES[a["outcome"]],
-                "reward": feedback if self.settings.learner in ("svfb", "fb") else None,
+                "trial": trial,
+                "state": a.state,
+                "perceived": self._perceived(a.state),
+                "guidance": a.guidance,
+                "recalled": a.recalled,
+                "action": a.action,
+                "action_name": task.action_names[a.action],
+                "changed": a.world_after != a.world_before,
+                "outcome": OUTCOME_NAMES[a.outcome],
+                "reward": feedback if self.run.learner.uses_feedback else None,
             }
         steps = self.steps
+        last_outcome = steps[-1].outcome if steps and run.phase is Phase.OBJECT else None
         guidance = np.cumsum([s.guidance >= 0 for s in steps]).tolist() if steps else []
         negative = np.cumsum([s.feedback < 0 for s in steps]).tolist() if steps else []
         teaching = self.run.learner_state.teaching_values[: self.settings.gestures]
+        progress = self.progress()
+        effective = effective_events(self._events)
+        target = undo_target(effective)
+        undoable = (
+            None
+            if self.closed
+            or target is None
+            or (target.kind == ACT and target.payload["guidance"] < 0)
+            else target.kind
+        )
         return {
             "type": "view",
             "session": self.session,
@@ -277,12 +369,14 @@ class LiveSession:
                 "guidance_window": self.guidance_window,
                 "feedback_window": self.feedback_window,
             },
-            "phase": run.phase.value,
+            "phase": "ended" if self.closed else run.phase.value,
             "world": world,
+            "world_before": world_before,
             "perceived": perceived,
             "recalled": run.recalled_signal() if run.phase is Phase.GUIDANCE else None,
             "last": last,
-            "last_outcome": None if self.last_outcome is None else OUTCOME_NAMES[self.last_outcome],
+            "last_outcome": None if last_outcome is None else OUTCOME_NAMES[last_outcome],
+            "undoable": undoable,
             "counters": {
                 "trial": run.trial + 1,
                 "steps": len(steps),
@@ -296,22 +390,9 @@ class LiveSession:
                 "initial": self.run.learner.initial_value,
                 "meanings": self.gesture_meanings(),
             },
+            "progress": progress,
+            "learned": all(p["alone"] for p in progress),
+            "ended": self.closed,
+            "summary": self.summary() if self.closed else None,
             "digest": self.digest(),
         }
-
-
-def _perceived(task, state: int) -> dict[str, Any]:
-    """A perceived state's parts, by name; descriptor parts the robot lacks read "Unknown"."""
-    name = task.state_names[state]
-    parts = dict(item.split("=", 1) for item in name.split(" "))
-    descriptor = parts["D"].split("/")
-    kinds = ("type", "colour", "size")
-    described = {k: (descriptor[i] if i < len(descriptor) else None) for i, k in enumerate(kinds)}
-    return {
-        "index": state,
-        "name": name,
-        "left_hand": parts["lh"],
-        "right_hand": parts["rh"],
-        "location": parts["object"],
-        **described,
-    }

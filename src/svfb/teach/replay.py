@@ -14,16 +14,25 @@ from typing import Any, Literal
 import numpy as np
 
 from svfb.engine import STEP_FIELDS, StepRecord
-from svfb.learners import make_learner
-from svfb.session import InteractiveRun, SessionError
+from svfb.errors import ConfigError, StoreError
+from svfb.learners import LEARNERS, make_learner
+from svfb.session import ActResult, InteractiveRun, SessionError
 from svfb.tasks.sorting import SortingTask, make_sorting_task
-from svfb.teach.store import ACT, FEEDBACK, OBJECT, OPEN, PACE, SETTINGS, Event
+from svfb.teach.store import ACT, CLOSE, FEEDBACK, OBJECT, OPEN, PACE, SETTINGS, UNDO, Event
 
 Pace = Literal["teacher", "timed"]
 
+MAX_GESTURES = 24
+"""The page draws 24 distinct gesture symbols, so a session offers at most that many."""
 
-class ReplayError(ValueError):
+
+class ReplayError(StoreError):
     """A stored session that does not replay to what was logged."""
+
+
+def teachable_learners() -> tuple[str, ...]:
+    """The learners a person can teach in the console (learner metadata decides)."""
+    return tuple(name for name in LEARNERS if make_learner(name).teachable_by_person())
 
 
 @dataclass(frozen=True)
@@ -40,12 +49,21 @@ class SessionSettings:
     feedback_window: float = 3.0
 
     def validate(self) -> None:
-        if self.learner not in ("svfb", "fb"):
-            raise ValueError(f"learner must be 'svfb' or 'fb', got {self.learner!r}")
+        teachable = teachable_learners()
+        if self.learner not in teachable:
+            raise ConfigError(
+                f"learner must be one a person can teach ({', '.join(teachable)}), got {self.learner!r}"
+            )
         if self.condition not in ("small", "large"):
-            raise ValueError(f"condition must be 'small' or 'large', got {self.condition!r}")
-        if not 1 <= self.gestures <= 36:
-            raise ValueError(f"gestures must be between 1 and 36, got {self.gestures}")
+            raise ConfigError(f"condition must be 'small' or 'large', got {self.condition!r}")
+        if (
+            not isinstance(self.gestures, int)
+            or isinstance(self.gestures, bool)
+            or not 1 <= self.gestures <= MAX_GESTURES
+        ):
+            raise ConfigError(
+                f"gestures must be between 1 and {MAX_GESTURES} (the page's symbols), got {self.gestures!r}"
+            )
         check_pace(self.pace, self.guidance_window, self.feedback_window)
 
     def to_dict(self) -> dict[str, Any]:
@@ -64,12 +82,17 @@ class SessionSettings:
         return InteractiveRun(task, make_learner(self.learner), self.gestures, self.seed)
 
 
-def check_pace(pace: str, guidance_window: float, feedback_window: float) -> None:
+def check_pace(pace: object, guidance_window: object, feedback_window: object) -> None:
+    """The step rhythm's settings, checked once for the flags, the store and the page."""
     if pace not in ("teacher", "timed"):
-        raise ValueError(f"pace must be 'teacher' or 'timed', got {pace!r}")
+        raise ConfigError(f"pace must be 'teacher' or 'timed', got {pace!r}")
     for name, value in (("guidance window", guidance_window), ("feedback window", feedback_window)):
-        if not isinstance(value, int | float) or isinstance(value, bool) or not 0.2 <= value <= 60:
-            raise ValueError(f"the {name} must be between 0.2 and 60 seconds, got {value!r}")
+        if (
+            not isinstance(value, int | float)
+            or isinstance(value, bool)
+            or not 0.2 <= float(value) <= 60
+        ):
+            raise ConfigError(f"the {name} must be between 0.2 and 60 seconds, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -84,9 +107,75 @@ class LoggedStep:
     world_before: int
     world_after: int
     outcome: int
+    reward: float  # the task's goal-based reward of the step (ActResult.reward)
     feedback: int
     acted_at: float
     feedback_at: float
+
+    @classmethod
+    def of(cls, act: Event, result: ActResult, feedback: Event) -> LoggedStep:
+        """The one place a logged step is built: its act, what the act did, its feedback."""
+        return cls(
+            int(act.payload["trial"]),
+            result.state,
+            result.guidance,
+            result.recalled,
+            result.action,
+            result.world_before,
+            result.world_after,
+            result.outcome,
+            result.reward,
+            int(feedback.payload["value"]),
+            act.time,
+            feedback.time,
+        )
+
+
+def act_payload(trial: int, result: ActResult) -> dict[str, Any]:
+    """What an ``act`` event stores: enough to check a replay against it."""
+    return {
+        "trial": trial,
+        "state": result.state,
+        "guidance": result.guidance,
+        "recalled": result.recalled,
+        "action": result.action,
+        "world_before": result.world_before,
+        "world_after": result.world_after,
+        "outcome": result.outcome,
+    }
+
+
+UNDOABLE = (ACT, FEEDBACK)
+
+
+def effective_events(events: list[Event]) -> list[Event]:
+    """The events with every undone one left out (the undo events too).
+
+    An undo takes back the latest act or feedback still in force, and nothing before
+    the step it belongs to: an object placed ends what can be taken back.
+    """
+    kept: list[Event] = []
+    for event in events:
+        if event.kind != UNDO:
+            kept.append(event)
+            continue
+        target = undo_target(kept)
+        if target is None or target.seq != event.payload.get("undoes"):
+            raise ReplayError(
+                f"event {event.seq} undoes event {event.payload.get('undoes')!r}, which is not the latest signal"
+            )
+        kept.remove(target)
+    return kept
+
+
+def undo_target(events: list[Event]) -> Event | None:
+    """The signal an undo would take back now, or None."""
+    for event in reversed(events):
+        if event.kind in UNDOABLE:
+            return event
+        if event.kind in (OBJECT, SETTINGS, CLOSE):
+            return None
+    return None
 
 
 @dataclass
@@ -97,23 +186,38 @@ class Replayed:
     run: InteractiveRun
     steps: list[LoggedStep]
     pending_act: Event | None  # an act still waiting for feedback
-    events: list[Event]
+    pending_result: ActResult | None  # what that act did
+    events: list[Event]  # every stored event, undone ones included
+    trial_objects: list[int]  # the object placed in each trial
+    closed: bool  # the teacher ended the session
 
 
 def replay(events: list[Event]) -> Replayed:
-    """Feed a session's logged signals to a fresh learner; check each action against the log."""
+    """Feed a session's logged signals to a fresh learner; check each action against the log.
+
+    Undone signals are left out, so the learner is exactly the one that never got them.
+    """
     if not events or events[0].kind != SETTINGS:
         raise ReplayError("the session's log does not start with its settings")
-    settings = SessionSettings.from_dict(events[0].payload)
-    settings.validate()
+    try:
+        settings = SessionSettings.from_dict(events[0].payload)
+        settings.validate()
+    except (ConfigError, TypeError) as error:
+        raise ReplayError(f"the session's stored settings are unusable: {error}") from None
     run = settings.make_run()
     steps: list[LoggedStep] = []
+    trial_objects: list[int] = []
     pending: Event | None = None
-    for event in events[1:]:
+    result: ActResult | None = None
+    closed = False
+    for event in effective_events(events)[1:]:
         p = event.payload
         try:
+            if closed and event.kind != OPEN:
+                raise ReplayError(f"event {event.seq} ({event.kind}) comes after the session ended")
             if event.kind == OBJECT:
                 run.start_trial(int(p["world"]))
+                trial_objects.append(int(p["object"]))
             elif event.kind == ACT:
                 guidance = int(p["guidance"])
                 result = run.act(None if guidance < 0 else guidance)
@@ -132,33 +236,22 @@ def replay(events: list[Event]) -> Replayed:
             elif event.kind == FEEDBACK:
                 value = int(p["value"])
                 run.give_feedback(None if value == 0 else value)
-                assert pending is not None
-                a = pending.payload
-                steps.append(
-                    LoggedStep(
-                        int(a["trial"]),
-                        int(a["state"]),
-                        int(a["guidance"]),
-                        int(a["recalled"]),
-                        int(a["action"]),
-                        int(a["world_before"]),
-                        int(a["world_after"]),
-                        int(a["outcome"]),
-                        value,
-                        pending.time,
-                        event.time,
-                    )
-                )
-                pending = None
+                assert pending is not None and result is not None
+                steps.append(LoggedStep.of(pending, result, event))
+                pending, result = None, None
+            elif event.kind == CLOSE:
+                closed = True
             elif event.kind not in (OPEN, PACE):
                 raise ReplayError(f"event {event.seq} has unknown kind {event.kind!r}")
-        except (KeyError, TypeError) as error:
+        except (KeyError, TypeError, ValueError) as error:
+            if isinstance(error, ReplayError):
+                raise
+            if isinstance(error, SessionError):
+                raise ReplayError(
+                    f"event {event.seq} ({event.kind}) does not fit the session: {error}"
+                ) from None
             raise ReplayError(f"event {event.seq} ({event.kind}) is malformed: {error}") from None
-        except SessionError as error:
-            raise ReplayError(
-                f"event {event.seq} ({event.kind}) does not fit the session: {error}"
-            ) from None
-    return Replayed(settings, run, steps, pending, events)
+    return Replayed(settings, run, steps, pending, result, events, trial_objects, closed)
 
 
 def learner_digest(run: InteractiveRun) -> str:
@@ -191,7 +284,7 @@ def step_record(
     intentions are not logged, so convergence is measured against the simulated teacher.
     """
     n = len(steps)
-    columns = {
+    columns: dict[str, np.ndarray] = {
         "trial": np.array([s.trial for s in steps], np.int32),
         "state": np.array([s.state for s in steps], np.int32),
         "guidance": np.array([s.guidance for s in steps], np.int16),
@@ -199,7 +292,7 @@ def step_record(
         "action": np.array([s.action for s in steps], np.int8),
         "intended": np.array([intended[s.state] for s in steps], np.int8),
         "feedback": np.array([s.feedback for s in steps], np.int8),
-        "reward": np.array([_goal_reward(task, s) for s in steps], np.float32),
+        "reward": np.array([s.reward for s in steps], np.float32),
         "outcome": np.array([s.outcome for s in steps], np.int8),
     }
     assert set(columns) == set(STEP_FIELDS)
@@ -215,9 +308,3 @@ def step_record(
 def q_values_learned(run: InteractiveRun) -> int:
     """Task Model entries moved from their initial value (the engine's count)."""
     return int(np.count_nonzero(run.learner_state.task_values != run.learner.initial_value))
-
-
-def _goal_reward(task: SortingTask, step: LoggedStep) -> float:
-    outcomes = np.flatnonzero(task.next_world[step.world_before, step.action] == step.world_after)
-    k = int(outcomes[0]) if len(outcomes) else 0
-    return float(task.reward[step.world_before, step.action, k])

@@ -1,7 +1,8 @@
 """The teaching console's web server: the static page, and a WebSocket per open tab.
 
-The first tab to connect teaches; any other tab gets a read-only view and says so.
-Every teacher message is answered: ``ack`` once its event is committed, or ``error``
+The first tab to connect teaches; any other tab gets a read-only view and says so, and
+the longest-waiting viewer becomes the teacher when the teaching tab closes. Every
+request passes :mod:`svfb.teach.access` first (Host, Origin, token). Every teacher message is answered: ``ack`` once its event is committed, or ``error``
 with a one-line reason (nothing is stored then). After each change every tab gets the
 new ``view``. In the timed pace the server itself gives the null signals when a window
 closes, as Algorithm 1 allows.
@@ -10,22 +11,39 @@ closes, as Algorithm 1 allows.
 from __future__ import annotations
 
 import asyncio
+import dataclasses
 import json
+import secrets
 import time
 from importlib import resources
 from typing import Any
 
-from fastapi import FastAPI, WebSocket, WebSocketDisconnect
+from fastapi import FastAPI, Request, WebSocket, WebSocketDisconnect
 from fastapi.responses import FileResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
 
+from svfb.errors import ConfigError
 from svfb.session import Phase
+from svfb.teach.access import TOKEN_COOKIE, AccessPolicy, GuardedApp
 from svfb.teach.live import CommandError, LiveSession
+from svfb.teach.replay import MAX_GESTURES, teachable_learners
 from svfb.teach.store import StoreError
 
 MAX_MESSAGE_CHARS = 4096
 READ_ONLY = "This session is being taught in another tab: this tab is a read-only view."
-COMMANDS = ("place", "guide", "act", "feedback", "pace", "digest", "view")
+NOW_TEACHER = "The teaching tab closed: you teach now."
+COMMANDS = (
+    "place",
+    "guide",
+    "act",
+    "feedback",
+    "undo",
+    "end",
+    "new_session",
+    "pace",
+    "digest",
+    "view",
+)
 
 
 class TeachingConsole:
@@ -34,7 +52,7 @@ class TeachingConsole:
     def __init__(self, live: LiveSession) -> None:
         self.live = live
         self.teacher: WebSocket | None = None
-        self.sockets: set[WebSocket] = set()
+        self.sockets: list[WebSocket] = []  # in the order they connected
         self.lock = asyncio.Lock()
         self.timer: asyncio.Task | None = None
         self.deadline: float | None = None
@@ -49,8 +67,10 @@ class TeachingConsole:
         if kind == "place":
             event = live.place_object(message.get("object"))
         elif kind == "guide":
-            if "gesture" not in message:
-                raise CommandError("a guide message needs a 'gesture'")
+            if message.get("gesture") is None:
+                raise CommandError(
+                    "a guide message needs a 'gesture' number; send {'type': 'act'} to let the robot act unguided"
+                )
             event = live.act(message["gesture"])
         elif kind == "act":
             event = live.act(None)
@@ -58,6 +78,12 @@ class TeachingConsole:
             if "value" not in message:
                 raise CommandError("a feedback message needs a 'value': 1, -1 or null")
             event = live.give_feedback(message["value"])
+        elif kind == "undo":
+            event = live.undo()
+        elif kind == "end":
+            event = live.end()
+        elif kind == "new_session":
+            return self.new_session(message)
         elif kind == "pace":
             event = live.set_pace(
                 message.get("pace"),
@@ -68,7 +94,25 @@ class TeachingConsole:
             return None
         return {"seq": event.seq, "kind": event.kind}
 
-    async def handle(self, socket: WebSocket, text: str) -> None:
+    def new_session(self, message: dict[str, Any]) -> dict[str, Any]:
+        """Start a fresh session on the same store, once the current one has ended."""
+        if not self.live.closed:
+            raise CommandError("end this session first: 'new session' follows the end")
+        current = self.live.settings
+        settings = dataclasses.replace(
+            current,
+            learner=message.get("learner", current.learner),
+            condition=message.get("condition", current.condition),
+            seed=secrets.randbelow(2**31),
+        )
+        try:
+            live = LiveSession.start(self.live.store, settings)
+        except ConfigError as error:
+            raise CommandError(str(error)) from None
+        self.live = live
+        return {"seq": 0, "kind": "settings", "session": live.session}
+
+    async def handle(self, socket: WebSocket, text: str | None) -> None:
         try:
             message = _parse(text)
         except CommandError as error:
@@ -102,7 +146,7 @@ class TeachingConsole:
             except CommandError as error:
                 await self.send(socket, {"type": "error", "id": reply_id, "message": str(error)})
                 return
-            except StoreError as error:
+            except StoreError as error:  # the disk, not the teacher: stop taking signals
                 self.broken = (
                     f"The session could not be saved ({error}); restart svfb teach to resume it."
                 )
@@ -121,23 +165,26 @@ class TeachingConsole:
             self.timer = None
         self.deadline = None
         live = self.live
-        if live.pace != "timed" or self.teacher is None or self.broken:
+        if live.pace != "timed" or self.teacher is None or self.broken or live.closed:
             return
         if live.phase is Phase.GUIDANCE:
-            wait, message = live.guidance_window, {"type": "act"}
+            wait, window = live.guidance_window, "guidance"
         elif live.phase is Phase.FEEDBACK:
-            wait, message = live.feedback_window, {"type": "feedback", "value": None}
+            wait, window = live.feedback_window, "feedback"
         else:
             return
         self.deadline = time.time() + wait
-        self.timer = asyncio.get_running_loop().create_task(self._window_closes(wait, message))
+        self.timer = asyncio.get_running_loop().create_task(self._window_closes(wait, window))
 
-    async def _window_closes(self, wait: float, message: dict[str, Any]) -> None:
+    async def _window_closes(self, wait: float, window: str) -> None:
         await asyncio.sleep(wait)
         async with self.lock:
             self.timer = None
-            try:
-                self.apply(message)  # a null signal
+            try:  # a null signal, marked so that a late nod is told the window closed
+                if window == "guidance":
+                    self.live.act(None, window_closed=True)
+                else:
+                    self.live.give_feedback(None, window_closed=True)
             except (CommandError, StoreError):
                 return
             self.schedule()
@@ -157,7 +204,8 @@ class TeachingConsole:
         try:
             await socket.send_text(json.dumps(message))
         except Exception:  # a tab that went away; its disconnect is handled by its own loop
-            self.sockets.discard(socket)
+            if socket in self.sockets:
+                self.sockets.remove(socket)
 
     async def broadcast(self) -> None:
         view = self.view()
@@ -166,7 +214,7 @@ class TeachingConsole:
 
     async def connect(self, socket: WebSocket) -> None:
         await socket.accept()
-        self.sockets.add(socket)
+        self.sockets.append(socket)
         role = "teacher" if self.teacher is None else "viewer"
         if role == "teacher":
             self.teacher = socket
@@ -185,11 +233,25 @@ class TeachingConsole:
         await self.send(socket, self.view())
 
     async def disconnect(self, socket: WebSocket) -> None:
-        self.sockets.discard(socket)
+        if socket in self.sockets:
+            self.sockets.remove(socket)
         if socket is self.teacher:
-            self.teacher = None
+            # The longest-waiting viewer teaches now; with none, the timed pace stops.
+            self.teacher = self.sockets[0] if self.sockets else None
+            if self.teacher is not None:
+                await self.send(
+                    self.teacher,
+                    {
+                        "type": "welcome",
+                        "role": "teacher",
+                        "session": self.live.session,
+                        "message": NOW_TEACHER,
+                    },
+                )
             async with self.lock:
-                self.schedule()  # no teacher: the timed pace stops
+                self.schedule()
+            if self.teacher is not None:
+                await self.send(self.teacher, self.view())
 
 
 def _parse(text: str | None) -> dict[str, Any]:
@@ -201,6 +263,8 @@ def _parse(text: str | None) -> dict[str, Any]:
         message = json.loads(text)
     except json.JSONDecodeError as error:
         raise CommandError(f"malformed message, not JSON: {error.msg}") from None
+    except RecursionError:  # deep nesting well under the size limit
+        raise CommandError("malformed message: nested too deeply") from None
     if not isinstance(message, dict) or not isinstance(message.get("type"), str):
         raise CommandError("malformed message: expected an object with a 'type'")
     if message["type"] not in COMMANDS:
@@ -212,16 +276,30 @@ def _parse(text: str | None) -> dict[str, Any]:
     return message
 
 
-def create_app(live: LiveSession) -> FastAPI:
-    """The console's app for one live session."""
+def create_app(live: LiveSession, policy: AccessPolicy | None = None) -> FastAPI:
+    """The console's app for one live session; ``policy`` defaults to this machine only."""
+    policy = AccessPolicy() if policy is None else policy
     console = TeachingConsole(live)
     app = FastAPI(title="svfb teaching console", docs_url=None, redoc_url=None, openapi_url=None)
+    app.add_middleware(GuardedApp, policy=policy)
     static = resources.files("svfb.teach") / "static"
     app.state.console = console
 
     @app.get("/")
-    async def index() -> FileResponse:
-        return FileResponse(str(static / "index.html"), media_type="text/html")
+    async def index(request: Request) -> FileResponse:
+        response = FileResponse(str(static / "index.html"), media_type="text/html")
+        if policy.token is not None:
+            # The link's token becomes a cookie, so the page's own requests and its
+            # WebSocket carry it; SameSite keeps other sites' pages from sending it.
+            response.set_cookie(
+                TOKEN_COOKIE, policy.token, httponly=True, samesite="strict", path="/"
+            )
+        response.headers["Cache-Control"] = "no-store"
+        return response
+
+    @app.get("/api/limits")
+    async def limits() -> JSONResponse:
+        return JSONResponse({"max_gestures": MAX_GESTURES, "learners": list(teachable_learners())})
 
     @app.get("/api/view")
     async def view() -> JSONResponse:

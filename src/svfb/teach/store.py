@@ -29,7 +29,9 @@ PACE = "pace"  # the step rhythm changed
 OBJECT = "object"  # the teacher put an object on z2: a trial starts
 ACT = "act"  # the robot perceived, recalled a signal and acted (guidance given, if any)
 FEEDBACK = "feedback"  # the teacher's feedback on the last action: +1, -1 or 0 for none
-EVENT_KINDS = (SETTINGS, OPEN, PACE, OBJECT, ACT, FEEDBACK)
+UNDO = "undo"  # the teacher took back the latest signal ({"undoes": its seq}); nothing is deleted
+CLOSE = "close"  # the teacher ended the session
+EVENT_KINDS = (SETTINGS, OPEN, PACE, OBJECT, ACT, FEEDBACK, UNDO, CLOSE)
 
 _SCHEMA = """
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -108,6 +110,11 @@ class EventStore:
         try:
             if "meta" in tables:
                 self._check_meta()
+                # Damage inside the data pages shows only when they are read: look now,
+                # so every command that opens the store says so in one line.
+                (verdict,) = self._db.execute("PRAGMA quick_check").fetchone()
+                if verdict != "ok":
+                    raise sqlite3.DatabaseError(verdict)
             else:
                 # One script, one transaction: a store is created whole or not at all.
                 self._db.executescript(
@@ -166,7 +173,7 @@ class EventStore:
                     cursor = self._db.execute(
                         "INSERT INTO sessions (created, settings) VALUES (?, ?)", (now, text)
                     )
-                    session = int(cursor.lastrowid)
+                    session = int(cursor.lastrowid or 0)
                     self._db.execute(
                         "INSERT INTO events (session, seq, time, kind, payload) VALUES (?, 0, ?, ?, ?)",
                         (session, now, SETTINGS, text),
@@ -200,37 +207,42 @@ class EventStore:
 
     # --- reading ---------------------------------------------------------------------
 
+    def _read(self, sql: str, arguments: tuple = ()) -> list[tuple]:
+        """Rows of one query; a file damaged inside its pages is a :class:`StoreError`."""
+        with self._lock:
+            try:
+                return self._db.execute(sql, arguments).fetchall()
+            except sqlite3.DatabaseError as error:
+                raise StoreError(f"{self.path} is damaged ({error})") from None
+
     def events(self, session: int) -> list[Event]:
         """Every event of ``session`` in order."""
-        with self._lock:
-            rows = self._db.execute(
-                "SELECT seq, time, kind, payload FROM events WHERE session = ? ORDER BY seq",
-                (session,),
-            ).fetchall()
+        rows = self._read(
+            "SELECT seq, time, kind, payload FROM events WHERE session = ? ORDER BY seq",
+            (session,),
+        )
         if not rows:
             raise StoreError(f"no session {session} in {self.path}")
         return [Event(session, seq, t, kind, json.loads(payload)) for seq, t, kind, payload in rows]
 
     def settings(self, session: int) -> dict[str, Any]:
-        with self._lock:
-            row = self._db.execute(
-                "SELECT settings FROM sessions WHERE id = ?", (session,)
-            ).fetchone()
+        rows = self._read("SELECT settings FROM sessions WHERE id = ?", (session,))
+        row = rows[0] if rows else None
         if row is None:
             raise StoreError(f"no session {session} in {self.path}")
         return json.loads(row[0])
 
     def sessions(self) -> list[SessionSummary]:
         """Every session, oldest first."""
-        with self._lock:
-            rows = self._db.execute(
-                """
-                SELECT s.id, s.created, s.settings, COUNT(e.id),
-                       SUM(e.kind = 'feedback'), SUM(e.kind = 'object'), MAX(e.time)
-                FROM sessions s LEFT JOIN events e ON e.session = s.id
-                GROUP BY s.id ORDER BY s.id
-                """
-            ).fetchall()
+        rows = self._read(
+            """
+            SELECT s.id, s.created, s.settings, COUNT(e.id),
+                   SUM(e.kind = 'feedback') - SUM(e.kind = 'undo' AND e.payload LIKE '%"feedback"%'),
+                   SUM(e.kind = 'object'), MAX(e.time)
+            FROM sessions s LEFT JOIN events e ON e.session = s.id
+            GROUP BY s.id ORDER BY s.id
+            """
+        )
         return [
             SessionSummary(
                 int(i),
@@ -245,6 +257,5 @@ class EventStore:
         ]
 
     def latest_session(self) -> int | None:
-        with self._lock:
-            row = self._db.execute("SELECT MAX(id) FROM sessions").fetchone()
+        (row,) = self._read("SELECT MAX(id) FROM sessions")
         return None if row[0] is None else int(row[0])
