@@ -24,14 +24,21 @@ function say(text, kind = "info") {
 // --- the connection -----------------------------------------------------------------
 
 let socket = null;
+let retryDelay = 500;
 
 function connect() {
   const scheme = location.protocol === "https:" ? "wss" : "ws";
   socket = new WebSocket(`${scheme}://${location.host}/ws`);
+  socket.onopen = () => { retryDelay = 500; };
   socket.onmessage = (event) => receive(JSON.parse(event.data));
   socket.onclose = () => {
+    // The server may be restarting: try again by itself, a little slower each time.
+    consoleState.role = null;
+    consoleState.pending.clear();
     document.body.dataset.role = "disconnected";
-    say("Connection to the server lost. Every acknowledged event is saved; restart `svfb teach` and reload to resume.", "error");
+    say("Connection to the server lost; reconnecting… Every acknowledged event is saved.", "error");
+    setTimeout(connect, retryDelay);
+    retryDelay = Math.min(retryDelay * 2, 5000);
   };
 }
 
@@ -53,9 +60,12 @@ function send(message) {
 
 function receive(message) {
   if (message.type === "welcome") {
+    const reconnected = document.body.dataset.role === "disconnected";
     consoleState.role = message.role;
     document.body.dataset.role = message.role;
-    if (message.message) say(message.message, "warning");
+    if (message.message) say(message.message, message.role === "viewer" ? "warning" : "info");
+    else say(reconnected ? "Reconnected." : "");
+    if (consoleState.view) draw(consoleState.view);
   } else if (message.type === "view") {
     consoleState.view = message;
     draw(message);
@@ -64,6 +74,7 @@ function receive(message) {
   } else if (message.type === "ack") {
     consoleState.pending.delete(message.id);
     consoleState.awaitingView = true;
+    if (message.kind === "pace") paceDirty = false;
     $("saved").textContent = `saved ✓ (event ${message.seq})`;
   } else if (message.type === "error") {
     if (message.id !== undefined) consoleState.pending.delete(message.id);
@@ -80,12 +91,23 @@ function guide(gesture) { say(""); send({ type: "guide", gesture }); }
 function actWithoutGuidance() { say(""); send({ type: "act" }); }
 function feedback(value) { say(""); send({ type: "feedback", value }); }
 
+function undo() { say(""); send({ type: "undo" }); }
+
+function typing(target) {
+  // Keys go to the console unless the teacher is typing: a radio or a button keeps them.
+  return (target instanceof HTMLInputElement && target.type !== "radio" && target.type !== "checkbox")
+    || target instanceof HTMLSelectElement || target instanceof HTMLTextAreaElement;
+}
+
 document.addEventListener("keydown", (event) => {
-  if (event.target instanceof HTMLInputElement || event.ctrlKey || event.metaKey || event.altKey) return;
+  if (typing(event.target) || event.ctrlKey || event.metaKey || event.altKey) return;
+  if (document.querySelector("dialog[open]")) return;
   const view = consoleState.view;
   if (!view) return;
   const key = event.key.toLowerCase();
-  if (key === "y") feedback(1);
+  if (key === "?") $("keys").showModal();
+  else if (key === "z") undo();
+  else if (key === "y") feedback(1);
   else if (key === "n") feedback(-1);
   else if (key === ".") feedback(null);
   else if (key === " ") actWithoutGuidance();
@@ -102,6 +124,13 @@ $("act-now").onclick = actWithoutGuidance;
 $("nod").onclick = () => feedback(1);
 $("shake").onclick = () => feedback(-1);
 $("no-feedback").onclick = () => feedback(null);
+$("undo").onclick = undo;
+let paceDirty = false;  // an unapplied choice in the pace form survives the next view
+$("pace-form").addEventListener("input", () => { paceDirty = true; });
+$("pace-form").addEventListener("change", (event) => {
+  paceDirty = true;
+  if (event.target.type === "radio") event.target.blur();  // the shortcuts keep working
+});
 $("pace-form").onsubmit = (event) => {
   event.preventDefault();
   const chosen = document.querySelector("input[name=pace]:checked");
@@ -112,6 +141,26 @@ $("pace-form").onsubmit = (event) => {
     feedback_window: parseFloat($("feedback-window").value),
   });
 };
+
+const GUIDE_SEEN = "svfb-console-guide-seen";
+$("open-guide").onclick = () => $("guide").showModal();
+$("close-guide").onclick = () => { $("guide").close(); };
+$("guide").addEventListener("close", () => { try { localStorage.setItem(GUIDE_SEEN, "1"); } catch (e) { /* private mode */ } });
+$("open-keys").onclick = () => $("keys").showModal();
+$("close-keys").onclick = () => $("keys").close();
+$("end-session").onclick = () => $("end-dialog").showModal();
+$("cancel-end").onclick = () => $("end-dialog").close();
+$("confirm-end").onclick = () => { $("end-dialog").close(); send({ type: "end" }); };
+$("new-session-form").onsubmit = (event) => {
+  event.preventDefault();
+  send({ type: "new_session", learner: $("new-learner").value, condition: $("new-condition").value });
+};
+
+function firstRun() {
+  let seen = null;
+  try { seen = localStorage.getItem(GUIDE_SEEN); } catch (e) { seen = null; }
+  if (!seen) $("guide").showModal();
+}
 
 // --- drawing ------------------------------------------------------------------------
 
@@ -141,7 +190,9 @@ function build(view) {
     const button = document.createElement("button");
     button.className = "gesture";
     button.dataset.gesture = g;
-    button.innerHTML = `<span class="symbol">${SYMBOLS[g]}</span><kbd>${GESTURE_KEYS[g]}</kbd>`;
+    button.innerHTML = `<span class="symbol" aria-hidden="true">${SYMBOLS[g]}</span><kbd aria-hidden="true">${GESTURE_KEYS[g]}</kbd>`;
+    button.setAttribute("aria-label", `gesture ${g + 1} (${SYMBOLS[g]}), key ${GESTURE_KEYS[g]}`);
+    button.title = `gesture ${g + 1}, key ${GESTURE_KEYS[g]}`;
     button.onclick = () => guide(g);
     palette.append(button);
   }
@@ -151,6 +202,7 @@ function build(view) {
     `<rect x="${ZONE_X[z] - 90}" y="150" width="180" height="130" rx="10" class="zone"></rect>` +
     `<text x="${ZONE_X[z]}" y="272" class="zone-label">${z}${z === "z3" ? " (robot's left)" : z === "z1" ? " (robot's right)" : ""}</text>`
   ).join("") + `<text x="300" y="24" class="robot-label">robot</text>`;
+  $("hands").innerHTML = handShape("L") + handShape("R");
   builtFor = view.session;
 }
 
@@ -172,34 +224,77 @@ function draw(view) {
   drawControls(view);
   drawHeatmap(view);
   drawChart(view);
+  drawProgress(view);
+  drawEnd(view);
+  document.body.dataset.phase = view.phase;
   if (view.broken) say(view.broken, "error");
 }
 
-function drawTable(view) {
-  const hands = $("hands");
-  const layer = $("object-layer");
-  const w = view.world;
-  if (!w) {
-    hands.innerHTML = handShape("L", "z3") + handShape("R", "z1");
-    layer.innerHTML = "";
-    return;
-  }
-  hands.innerHTML = handShape("L", w.left_hand) + handShape("R", w.right_hand);
-  const o = w.object;
-  let x, y;
-  if (w.location === "lh") { x = ZONE_X[w.left_hand] - 22; y = 95; }
-  else if (w.location === "rh") { x = ZONE_X[w.right_hand] + 22; y = 95; }
-  else { x = ZONE_X[w.location === "unknown" ? "z2" : w.location]; y = 210; }
-  layer.innerHTML = objectShape(o, x, y) +
-    `<text x="${x}" y="${y - 38}" class="object-label">${o.size} ${o.colour} ${o.type === "Plain" ? "Plain (unicolour)" : "Pattern"}` +
-    `${w.photographed ? "" : " · not yet photographed"}</text>`;
+function drawProgress(view) {
+  $("progress").innerHTML = view.progress.map((p) =>
+    `<li data-object="${p.object}" data-alone="${p.alone}">${p.alone ? "✓" : "·"} ${p.label}: ` +
+    `${p.sorted} of ${p.trials} trial${p.trials === 1 ? "" : "s"} sorted${p.alone ? ", last one on its own" : ""}</li>`
+  ).join("");
+  const learned = $("learned");
+  const was = !learned.hidden;
+  learned.hidden = !view.learned;
+  if (view.learned && !was) learned.classList.add("celebrate");
 }
 
-function handShape(label, zone) {
-  const x = ZONE_X[zone] + (label === "L" ? -22 : 22);
-  return `<g class="hand"><line x1="${x}" y1="40" x2="${x}" y2="70"></line>` +
-    `<rect x="${x - 18}" y="60" width="36" height="26" rx="6"></rect>` +
-    `<text x="${x}" y="79">${label}</text></g>`;
+function drawEnd(view) {
+  const dialog = $("summary");
+  if (!view.ended) {
+    if (dialog.open) dialog.close();
+    return;
+  }
+  const rows = view.summary.rows;
+  $("summary-title").textContent = `Session ${view.session} summary: Table I (${view.learner}, ${view.condition} condition)`;
+  $("summary-table").innerHTML =
+    `<tr><th scope="col"></th><th scope="col">this session</th><th scope="col">paper (mean of 4)</th></tr>` +
+    rows.map((r) => `<tr data-key="${r.key}"><th scope="row">${r.label}</th><td>${r.session}</td><td>${r.paper === null ? "—" : r.paper}</td></tr>`).join("");
+  $("new-learner").value = view.learner === "fb" ? "fb" : "svfb";
+  $("new-condition").value = view.condition;
+  $("new-session").disabled = consoleState.role !== "teacher";
+  if (!dialog.open) dialog.showModal();
+}
+
+function handX(label, zone) { return ZONE_X[zone] + (label === "L" ? -22 : 22); }
+
+function drawTable(view) {
+  const layer = $("object-layer");
+  const w = view.world;
+  const left = w ? w.left_hand : "z2", right = w ? w.right_hand : "z1";
+  // Hands move by a CSS transition: the teacher sees the action happen.
+  $("hand-L").style.transform = `translate(${handX("L", left)}px, 0px)`;
+  $("hand-R").style.transform = `translate(${handX("R", right)}px, 0px)`;
+  if (!w) {
+    layer.innerHTML = "";
+    $("table-text").textContent = `No object on the table; the left hand is over ${left}, the right hand over ${right}.`;
+    return;
+  }
+  const o = w.object;
+  let x, y;
+  if (w.location === "lh") { x = handX("L", w.left_hand); y = 110; }
+  else if (w.location === "rh") { x = handX("R", w.right_hand); y = 110; }
+  else { x = ZONE_X[w.location === "unknown" ? "z2" : w.location]; y = 210; }
+  let group = $("object");
+  if (!group || group.dataset.object !== String(o.index) || group.dataset.trial !== String(view.counters.trial)) {
+    layer.innerHTML = `<g id="object" data-object="${o.index}" data-trial="${view.counters.trial}">${objectShape(o, 0, 0)}` +
+      `<text x="0" y="-38" class="object-label"></text></g>`;
+    group = $("object");
+  }
+  group.style.transform = `translate(${x}px, ${y}px)`;
+  const kind = o.type === "Plain" ? "Plain (unicolour)" : "Pattern (striped)";
+  group.querySelector("text").textContent = `${o.size} ${o.colour} ${kind}${w.photographed ? "" : " · not yet photographed"}`;
+  const where = { lh: "in the left hand", rh: "in the right hand", unknown: "on z2" }[w.location] || `on ${w.location}`;
+  $("table-text").textContent = `The ${o.size} ${o.colour} ${kind} object is ${where}; the left hand is over ${w.left_hand}, the right hand over ${w.right_hand}.`;
+}
+
+function handShape(label) {
+  return `<g class="hand" id="hand-${label}" style="transform: translate(${handX(label, label === "L" ? "z2" : "z1")}px, 0px)">` +
+    `<line x1="0" y1="40" x2="0" y2="70"></line>` +
+    `<rect x="-18" y="60" width="36" height="26" rx="6"></rect>` +
+    `<text x="0" y="79">${label}</text></g>`;
 }
 
 function known(value) {
@@ -208,7 +303,9 @@ function known(value) {
 }
 
 function gestureLabel(g) {
-  return g >= 0 ? `<span class="symbol">${SYMBOLS[g]}</span>` : `<span class="unknown">none</span>`;
+  return g >= 0
+    ? `<span class="symbol" aria-hidden="true">${SYMBOLS[g]}</span><span class="visually-hidden">gesture ${g + 1}</span>`
+    : `<span class="unknown">none</span>`;
 }
 
 function drawTransparency(view) {
@@ -232,9 +329,12 @@ function drawTransparency(view) {
     chosen.dataset.action = view.last.action;
     chosen.textContent = view.last.action_name;
     action.dataset.action = view.phase === "feedback" ? view.last.action : -1;
-    action.textContent = view.phase === "feedback"
-      ? `The robot did: ${view.last.action_name}. Nod or shake?`
+    const did = view.last.changed
+      ? `The robot did ${view.last.action_name}: the table shows the result.`
+      : `The robot did ${view.last.action_name}: nothing changed (it could not do that here).`;
+    action.textContent = view.phase === "feedback" ? `${did} Nod or shake?`
       : view.phase === "guidance" ? "The robot is about to act: guide it, or let it act."
+      : view.phase === "ended" ? "This session has ended."
       : "Place an object on z2.";
     $("reward").textContent = view.phase === "feedback" ? "(waiting)" :
       view.last.reward === 1 ? "+1 (nod)" : view.last.reward === -1 ? "−1 (shake)" : "none";
@@ -245,7 +345,9 @@ function drawTransparency(view) {
     action.textContent = view.phase === "object" ? "Place an object on z2 to start a trial." : "The robot is about to act.";
     $("reward").textContent = "–";
   }
-  action.classList.toggle("acting", view.phase === "feedback");
+  const acting = view.phase === "feedback";
+  action.classList.toggle("acting", acting && view.last && view.last.changed);
+  action.classList.toggle("noop", acting && view.last && !view.last.changed);
   $("outcome").textContent = view.last_outcome ? `Last trial: ${view.last_outcome}.` : "";
   $("outcome").dataset.outcome = view.last_outcome || "";
 }
@@ -269,13 +371,23 @@ function drawControls(view) {
   document.querySelectorAll("#palette button").forEach((b) => {
     b.disabled = !teacher || view.phase !== "guidance" || !view.uses_guidance;
   });
-  $("palette").title = view.uses_guidance ? "" : "the feedback-only learner takes no guidance";
+  const noGuidance = `The ${view.learner.toUpperCase()} learner learns from feedback only: it takes no guidance, so the gestures are off and it has no Teaching Model. Teach it with nod and shake.`;
+  $("palette-note").hidden = view.uses_guidance;
+  $("palette-note").textContent = view.uses_guidance ? "" : noGuidance;
+  $("beliefs-note").hidden = view.uses_guidance;
+  $("beliefs-note").textContent = view.uses_guidance ? "" : noGuidance;
   $("act-now").disabled = !teacher || view.phase !== "guidance";
   ["nod", "shake", "no-feedback"].forEach((id) => { $(id).disabled = !teacher || view.phase !== "feedback"; });
+  $("undo").disabled = !teacher || !view.undoable;
+  $("undo").title = view.undoable === "act" ? "take back the gesture and the act it caused" : view.undoable ? "take back the last feedback" : "nothing to undo";
+  $("end-session").disabled = !teacher || view.ended;
+  $("pace-form").querySelectorAll("input, button").forEach((e) => { e.disabled = !teacher || view.ended; });
   const pace = view.pace;
-  document.querySelectorAll("input[name=pace]").forEach((r) => { r.checked = r.value === pace.pace; });
-  if (document.activeElement !== $("guidance-window")) $("guidance-window").value = pace.guidance_window;
-  if (document.activeElement !== $("feedback-window")) $("feedback-window").value = pace.feedback_window;
+  if (!paceDirty) {
+    document.querySelectorAll("input[name=pace]").forEach((r) => { r.checked = r.value === pace.pace; });
+    $("guidance-window").value = pace.guidance_window;
+    $("feedback-window").value = pace.feedback_window;
+  }
   clearInterval(countdownTimer);
   if (view.deadline_in !== null && view.deadline_in !== undefined) {
     const end = Date.now() + view.deadline_in * 1000;
@@ -293,15 +405,17 @@ function drawControls(view) {
 function drawHeatmap(view) {
   const { values, initial, meanings } = view.teaching;
   const names = view.action_names;
-  let html = "<tr><th>gesture</th>" + names.map((n) => `<th class="action-name" title="${n}">${n}</th>`).join("") +
-    "<th>believed meaning</th></tr>";
+  let html = "<tr><th scope=\"col\">gesture</th>" + names.map((n) => `<th scope="col" class="action-name" title="${n}">${n}</th>`).join("") +
+    "<th scope=\"col\">believed meaning</th></tr>";
   values.forEach((row, g) => {
-    html += `<tr data-gesture="${g}"><th>${gestureLabel(g)}</th>`;
+    html += `<tr data-gesture="${g}"><th scope="row" aria-label="gesture ${g + 1} (${SYMBOLS[g]})">${gestureLabel(g)}</th>`;
     row.forEach((v, a) => {
       // Blue above the starting value (nodded), red below (shaken), white at it.
       const d = Math.max(-1, Math.min(1, (v - initial) / (v >= initial ? 1 - initial : 1 + initial)));
       const colour = d >= 0 ? `rgba(40,90,220,${d.toFixed(3)})` : `rgba(220,50,40,${(-d).toFixed(3)})`;
-      html += `<td style="background:${colour}" title="${names[a]}: ${v.toFixed(2)}"></td>`;
+      const mark = v > initial + 1e-9 ? "+" : v < initial - 1e-9 ? "−" : "";
+      const words = mark === "+" ? "raised by nods" : mark === "−" ? "lowered by shakes" : "unchanged";
+      html += `<td style="background:${colour}" class="${d > 0.55 || d < -0.55 ? "strong" : ""}" title="${names[a]}: ${v.toFixed(2)}" aria-label="${names[a]}: ${v.toFixed(2)}, ${words}">${mark}</td>`;
     });
     const m = meanings[g];
     html += `<td class="meaning" data-gesture="${g}" data-action="${m}">${m >= 0 ? names[m] : "<span class=unknown>not yet known</span>"}</td></tr>`;
@@ -341,6 +455,10 @@ function drawChart(view) {
   };
   line(guidance, "#285adc");
   line(negative, "#dc3228");
+  $("chart-text").textContent = guidance.length
+    ? `After ${guidance.length} steps: ${guidance[guidance.length - 1]} with guidance, ${negative[negative.length - 1]} with negative feedback.`
+    : "No steps yet.";
 }
 
 connect();
+firstRun();
