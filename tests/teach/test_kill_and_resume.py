@@ -6,56 +6,12 @@ import json
 import re
 import signal
 import sqlite3
-import subprocess
-import sys
-import time
 
 import pytest
-from websockets.sync.client import connect
+from conftest import Server, svfb
 
 from svfb.tasks.sorting import make_sorting_task
 from svfb.teacher import plan_intended_actions
-
-CLI = "import sys; from svfb.cli import main; sys.exit(main(sys.argv[1:]))"
-
-
-def svfb(*args: str, timeout: float = 60) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-c", CLI, *args], capture_output=True, text=True, timeout=timeout
-    )
-
-
-class Server:
-    """``svfb teach`` in a subprocess, on a free port of 127.0.0.1."""
-
-    def __init__(self, *args: str) -> None:
-        self.process = subprocess.Popen(
-            [sys.executable, "-u", "-c", CLI, "teach", "--port", "0", *args],
-            stdout=subprocess.PIPE,
-            stderr=subprocess.STDOUT,
-            text=True,
-            stdin=subprocess.DEVNULL,
-        )
-        self.lines = []
-        deadline = time.time() + 60
-        while time.time() < deadline:
-            line = self.process.stdout.readline()
-            if not line:
-                break
-            self.lines.append(line)
-            found = re.search(r"http://127\.0\.0\.1:(\d+)/", line)
-            if found:
-                self.port = int(found.group(1))
-                return
-        self.process.kill()
-        raise AssertionError("svfb teach did not print its address:\n" + "".join(self.lines))
-
-    def tab(self):
-        return connect(f"ws://127.0.0.1:{self.port}/ws", open_timeout=10)
-
-    def stop(self, sig=signal.SIGTERM) -> None:
-        self.process.send_signal(sig)
-        self.process.wait(timeout=20)
 
 
 def exchange(ws, message: dict) -> tuple[dict, dict | None]:

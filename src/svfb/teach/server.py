@@ -215,7 +215,24 @@ class TeachingConsole:
     async def connect(self, socket: WebSocket) -> None:
         await socket.accept()
         self.sockets.append(socket)
-        role = "teacher" if self.teacher is None else "viewer"
+        # A tab that taught before the connection dropped (a server restart) teaches
+        # again, even if a viewer tab reconnected first; that viewer goes back to watching.
+        reclaims = (
+            socket.query_params.get("was") == "teacher"
+            and self.teacher is not None
+            and self.teacher.query_params.get("was") != "teacher"
+        )
+        role = "teacher" if self.teacher is None or reclaims else "viewer"
+        if reclaims and self.teacher is not None:
+            await self.send(
+                self.teacher,
+                {
+                    "type": "welcome",
+                    "role": "viewer",
+                    "session": self.live.session,
+                    "message": READ_ONLY,
+                },
+            )
         if role == "teacher":
             self.teacher = socket
         await self.send(

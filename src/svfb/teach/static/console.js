@@ -28,16 +28,20 @@ let retryDelay = 500;
 
 function connect() {
   const scheme = location.protocol === "https:" ? "wss" : "ws";
-  socket = new WebSocket(`${scheme}://${location.host}/ws`);
+  const was = consoleState.lastRole ? `?was=${consoleState.lastRole}` : "";
+  socket = new WebSocket(`${scheme}://${location.host}/ws${was}`);
   socket.onopen = () => { retryDelay = 500; };
   socket.onmessage = (event) => receive(JSON.parse(event.data));
   socket.onclose = () => {
-    // The server may be restarting: try again by itself, a little slower each time.
+    // The server may be restarting: try again by itself, a little slower each time. A
+    // viewer waits a little longer, so that the teaching tab gets its role back.
+    if (consoleState.role) consoleState.lastRole = consoleState.role;
+    const wasTeacher = consoleState.lastRole === "teacher";
     consoleState.role = null;
     consoleState.pending.clear();
     document.body.dataset.role = "disconnected";
     say("Connection to the server lost; reconnecting… Every acknowledged event is saved.", "error");
-    setTimeout(connect, retryDelay);
+    setTimeout(connect, retryDelay + (wasTeacher ? 0 : 300));
     retryDelay = Math.min(retryDelay * 2, 5000);
   };
 }
@@ -287,7 +291,8 @@ function drawTable(view) {
   const kind = o.type === "Plain" ? "Plain (unicolour)" : "Pattern (striped)";
   group.querySelector("text").textContent = `${o.size} ${o.colour} ${kind}${w.photographed ? "" : " · not yet photographed"}`;
   const where = { lh: "in the left hand", rh: "in the right hand", unknown: "on z2" }[w.location] || `on ${w.location}`;
-  $("table-text").textContent = `The ${o.size} ${o.colour} ${kind} object is ${where}; the left hand is over ${w.left_hand}, the right hand over ${w.right_hand}.`;
+  $("table-text").textContent = `The ${o.size} ${o.colour} ${kind} object is ${where}` +
+    `${w.photographed ? "" : " (not yet photographed)"}; the left hand is over ${w.left_hand}, the right hand over ${w.right_hand}.`;
 }
 
 function handShape(label) {
