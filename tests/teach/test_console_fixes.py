@@ -259,3 +259,16 @@ def test_a_database_damaged_inside_its_pages_is_one_line_everywhere(tmp_path, ca
         lines = capsys.readouterr().err.strip().splitlines()
         assert len(lines) == 1 and ("damaged" in lines[0] or "not a usable" in lines[0]), lines
     assert db.exists()  # never ours to delete
+
+
+def test_a_teaching_tab_that_reconnects_takes_its_role_back(store):
+    client, live = make_client(store)
+    with client, client.websocket_connect("/ws?was=viewer") as first:
+        viewer_first = Tab(first)
+        assert viewer_first.welcome["role"] == "teacher"  # nobody else was there
+        with client.websocket_connect("/ws?was=teacher") as second:
+            back = Tab(second)
+            assert back.welcome["role"] == "teacher"
+            demoted = viewer_first.receive()
+            assert demoted["type"] == "welcome" and demoted["role"] == "viewer"
+            assert back.send({"type": "place", "object": 1})["type"] == "ack"

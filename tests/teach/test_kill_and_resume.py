@@ -142,3 +142,65 @@ def test_a_corrupt_or_foreign_database_gets_one_line(tmp_path, content, capsys):
         assert len(lines) == 1 and (
             "not a usable SQLite" in lines[0] or "something else" in lines[0]
         ), lines
+
+
+def test_a_kill_between_an_undo_and_the_next_step_resumes_exactly(tmp_path):
+    db = tmp_path / "teaching.db"
+    server = Server("--db", str(db), "--pace", "teacher", "--seed", "8", "--resume", "no")
+    try:
+        with server.tab() as ws:
+            opening(ws)
+            assert exchange(ws, {"type": "place", "object": 4, "id": 1})[0]["type"] == "ack"
+            assert exchange(ws, {"type": "guide", "gesture": 2, "id": 2})[0]["type"] == "ack"
+            before, _ = exchange(ws, {"type": "digest", "id": "d"})
+            assert exchange(ws, {"type": "feedback", "value": 1, "id": 3})[0]["type"] == "ack"
+            reply, view = exchange(ws, {"type": "undo", "id": 4})
+            assert reply["type"] == "ack" and view["phase"] == "feedback"
+            undone, _ = exchange(ws, {"type": "digest", "id": "d"})
+            assert undone["digest"] == before["digest"]
+    finally:
+        server.stop(signal.SIGKILL)
+    server = Server("--db", str(db), "--pace", "teacher")
+    try:
+        with server.tab() as ws:
+            view = opening(ws)
+            after, _ = exchange(ws, {"type": "digest", "id": "d"})
+            assert after["digest"] == before["digest"] and view["phase"] == "feedback"
+            assert after["steps"] == 0
+    finally:
+        server.stop()
+    listing = svfb("sessions", "--db", str(db))
+    assert re.search(r"^\s+1\s.*\s1\s+0$", listing.stdout, re.M), listing.stdout
+
+
+def test_with_a_token_even_loopback_clients_need_it(tmp_path):
+    import urllib.error
+    import urllib.request
+
+    token = "k" * 24
+    server = Server("--db", str(tmp_path / "t.db"), "--token", token)
+    try:
+        assert any(f"?token={token}" in line for line in server.lines), server.lines
+        base = f"http://127.0.0.1:{server.port}"
+        with pytest.raises(urllib.error.HTTPError) as refused:
+            urllib.request.urlopen(f"{base}/api/view", timeout=10)
+        assert refused.value.code == 401
+        with urllib.request.urlopen(f"{base}/api/view?token={token}", timeout=10) as response:
+            assert json.loads(response.read())["type"] == "view"
+        with pytest.raises(Exception):
+            with server.tab() as ws:
+                ws.recv(timeout=10)
+        from websockets.sync.client import connect
+
+        with connect(f"ws://127.0.0.1:{server.port}/ws?token={token}", open_timeout=10) as ws:
+            assert opening(ws)["type"] == "view"
+        # A page of another site cannot connect even with the token.
+        with pytest.raises(Exception):
+            with connect(
+                f"ws://127.0.0.1:{server.port}/ws?token={token}",
+                open_timeout=10,
+                origin="http://attacker.example",
+            ) as ws:
+                ws.recv(timeout=10)
+    finally:
+        server.stop()
