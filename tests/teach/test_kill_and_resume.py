@@ -187,15 +187,17 @@ def test_with_a_token_even_loopback_clients_need_it(tmp_path):
         assert refused.value.code == 401
         with urllib.request.urlopen(f"{base}/api/view?token={token}", timeout=10) as response:
             assert json.loads(response.read())["type"] == "view"
-        with pytest.raises(Exception):
+        from websockets.exceptions import InvalidStatus
+        from websockets.sync.client import connect
+
+        with pytest.raises(InvalidStatus, match="403"):
             with server.tab() as ws:
                 ws.recv(timeout=10)
-        from websockets.sync.client import connect
 
         with connect(f"ws://127.0.0.1:{server.port}/ws?token={token}", open_timeout=10) as ws:
             assert opening(ws)["type"] == "view"
         # A page of another site cannot connect even with the token.
-        with pytest.raises(Exception):
+        with pytest.raises(InvalidStatus, match="403"):
             with connect(
                 f"ws://127.0.0.1:{server.port}/ws?token={token}",
                 open_timeout=10,
