@@ -162,7 +162,8 @@ class LiveSession:
     def give_feedback(self, value: Any, window_closed: bool = False) -> Event:
         """Feedback on the robot's last action: +1 (nod), -1 (shake) or None (no signal)."""
         self._check_open()
-        if value is not None and (isinstance(value, bool) or value not in (1, -1)):
+        # The JSON type here (true is not 1); the value itself is the run's to check.
+        if value is not None and (isinstance(value, bool) or not isinstance(value, int | float)):
             raise CommandError(f"feedback is +1 (nod), -1 (shake) or none, got {value!r}")
         if self.run.phase is not Phase.FEEDBACK or self._pending is None:
             last = self._events[-1] if self._events else None
@@ -171,8 +172,11 @@ class LiveSession:
                     "the feedback window closed: that action counted as no feedback (undo takes it back)"
                 )
             raise CommandError("the robot has not acted yet: there is nothing to give feedback on")
+        try:
+            self.run.give_feedback(value)
+        except SessionError as error:
+            raise CommandError(str(error)) from None
         stored = 0 if value is None else int(value)
-        self.run.give_feedback(None if value is None else stored)
         payload: dict[str, Any] = {"value": stored}
         if window_closed:
             payload["window_closed"] = True

@@ -365,7 +365,7 @@ function drawCounters(view) {
   $("c-negative").textContent = c.negative_feedback;
   $("c-guidance").textContent = c.guidance;
   $("phase").dataset.phase = view.phase;
-  $("phase").textContent = { object: "place an object", guidance: "guidance", feedback: "feedback" }[view.phase];
+  $("phase").textContent = { object: "place an object", guidance: "guidance", feedback: "feedback", ended: "ended" }[view.phase];
 }
 
 let countdownTimer = null;
