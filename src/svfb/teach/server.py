@@ -26,7 +26,6 @@ from svfb.errors import ConfigError
 from svfb.session import Phase
 from svfb.teach.access import TOKEN_COOKIE, AccessPolicy, GuardedApp
 from svfb.teach.live import CommandError, LiveSession
-from svfb.teach.replay import MAX_GESTURES, teachable_learners
 from svfb.teach.store import StoreError
 
 MAX_MESSAGE_CHARS = 4096
@@ -313,10 +312,6 @@ def create_app(live: LiveSession, policy: AccessPolicy | None = None) -> FastAPI
             )
         response.headers["Cache-Control"] = "no-store"
         return response
-
-    @app.get("/api/limits")
-    async def limits() -> JSONResponse:
-        return JSONResponse({"max_gestures": MAX_GESTURES, "learners": list(teachable_learners())})
 
     @app.get("/api/view")
     async def view() -> JSONResponse:

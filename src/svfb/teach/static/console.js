@@ -71,7 +71,9 @@ function receive(message) {
     else say(reconnected ? "Reconnected." : "");
     if (consoleState.view) draw(consoleState.view);
   } else if (message.type === "view") {
+    const first = consoleState.view === null;
     consoleState.view = message;
+    if (first && !message.ended) firstRun();
     draw(message);
     if (consoleState.awaitingView && consoleState.pending.size === 0) consoleState.awaitingView = false;
     if (consoleState.pending.size === 0 && !consoleState.awaitingView) document.body.dataset.busy = "false";
@@ -152,7 +154,11 @@ $("close-guide").onclick = () => { $("guide").close(); };
 $("guide").addEventListener("close", () => { try { localStorage.setItem(GUIDE_SEEN, "1"); } catch (e) { /* private mode */ } });
 $("open-keys").onclick = () => $("keys").showModal();
 $("close-keys").onclick = () => $("keys").close();
-$("end-session").onclick = () => $("end-dialog").showModal();
+$("end-session").onclick = () => {
+  if (consoleState.view && consoleState.view.ended) $("summary").showModal();
+  else $("end-dialog").showModal();
+};
+$("close-summary").onclick = () => $("summary").close();
 $("cancel-end").onclick = () => $("end-dialog").close();
 $("confirm-end").onclick = () => { $("end-dialog").close(); send({ type: "end" }); };
 $("new-session-form").onsubmit = (event) => {
@@ -259,8 +265,11 @@ function drawEnd(view) {
   $("new-learner").value = view.learner === "fb" ? "fb" : "svfb";
   $("new-condition").value = view.condition;
   $("new-session").disabled = consoleState.role !== "teacher";
-  if (!dialog.open) dialog.showModal();
+  if (!dialog.open && summaryShownFor !== view.session) dialog.showModal();
+  summaryShownFor = view.session;
 }
+
+let summaryShownFor = null;  // the summary opens by itself once; the button reopens it
 
 function handX(label, zone) { return ZONE_X[zone] + (label === "L" ? -22 : 22); }
 
@@ -385,7 +394,8 @@ function drawControls(view) {
   ["nod", "shake", "no-feedback"].forEach((id) => { $(id).disabled = !teacher || view.phase !== "feedback"; });
   $("undo").disabled = !teacher || !view.undoable;
   $("undo").title = view.undoable === "act" ? "take back the gesture and the act it caused" : view.undoable ? "take back the last feedback" : "nothing to undo";
-  $("end-session").disabled = !teacher || view.ended;
+  $("end-session").disabled = !teacher && !view.ended;
+  $("end-session").textContent = view.ended ? "show the summary" : "end the session…";
   $("pace-form").querySelectorAll("input, button").forEach((e) => { e.disabled = !teacher || view.ended; });
   const pace = view.pace;
   if (!paceDirty) {
@@ -466,4 +476,3 @@ function drawChart(view) {
 }
 
 connect();
-firstRun();
