@@ -109,6 +109,13 @@ def main(argv: list[str]) -> int:
         except (StoreError, ReplayError) as error:
             raise CommandError(str(error)) from None
         host, port = listener.getsockname()[:2]
+        if host in ("0.0.0.0", "::"):
+            # Every interface: this machine reaches it on loopback, others by its name.
+            print(
+                f"svfb teach: from other machines: http://{socket.gethostname()}:{port}/?token={token}",
+                flush=True,
+            )
+            host = "127.0.0.1" if host == "0.0.0.0" else "::1"
         shown = f"[{host}]" if ":" in host else host
         address = f"http://{shown}:{port}/" + (f"?token={token}" if token else "")
         if not is_loopback(flags.host):
