@@ -1,6 +1,7 @@
 """Metrics computed from a step record: convergence, teaching signals, Table I, summaries.
 
-Pure numpy. A run that has not converged is never given a number: its
+The per-run metrics are one compiled pass over the record (two over each run's steps);
+summaries are numpy. A run that has not converged is never given a number: its
 ``steps_to_convergence`` is NaN here and ``null`` in JSON.
 """
 
@@ -9,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from svfb.engine import StepRecord
 
@@ -47,12 +49,7 @@ def trial_correctness(record: StepRecord) -> np.ndarray:
 
     A trial with no recorded step (never reached) counts as incorrect.
     """
-    n_runs, n_trials = record.n_runs, record.n_trials
-    run_of_step = _run_of_step(record)
-    key = run_of_step * n_trials + record.trial
-    wrong = np.bincount(key, weights=record.action != record.intended, minlength=n_runs * n_trials)
-    present = np.bincount(key, minlength=n_runs * n_trials) > 0
-    return ((wrong == 0) & present).reshape(n_runs, n_trials)
+    return _record_metrics(record, None).correct
 
 
 def steps_to_convergence(record: StepRecord) -> np.ndarray:
@@ -61,21 +58,7 @@ def steps_to_convergence(record: StepRecord) -> np.ndarray:
     Returns:
         float array ``[R]``; 0 for a run whose every trial is correct.
     """
-    correct = trial_correctness(record)
-    n_runs, n_trials = correct.shape
-    incorrect = ~correct
-    last_bad = np.where(
-        incorrect.any(axis=1), n_trials - 1 - np.argmax(incorrect[:, ::-1], axis=1), -1
-    )
-    run_of_step = _run_of_step(record)
-    position = np.arange(record.n_steps) - record.run_offsets[run_of_step]
-    trial_end = np.full(n_runs * n_trials, -1, np.int64)
-    np.maximum.at(trial_end, run_of_step * n_trials + record.trial, position)
-    result = np.zeros(n_runs)
-    has_bad = last_bad >= 0
-    result[has_bad] = trial_end[np.flatnonzero(has_bad) * n_trials + last_bad[has_bad]] + 1
-    result[last_bad == n_trials - 1] = np.nan
-    return result
+    return _record_metrics(record, None).steps_to_convergence
 
 
 def run_metrics(record: StepRecord, undesired: np.ndarray | None = None) -> RunMetrics:
@@ -85,59 +68,174 @@ def run_metrics(record: StepRecord, undesired: np.ndarray | None = None) -> RunM
         record: the simulation's (or a session's) step record.
         undesired: ``bool [S]`` the task's undesired-state flags (none if omitted).
     """
-    n_runs = record.n_runs
-    run_of_step = _run_of_step(record)
-    position = np.arange(record.n_steps) - record.run_offsets[run_of_step]
-    stc = steps_to_convergence(record)
+    per_run = _record_metrics(record, undesired)
+    counts = per_run.counts
+    stc = per_run.steps_to_convergence
     converged = ~np.isnan(stc)
-    limit = np.where(converged, stc, np.inf)
-    before = position < limit[run_of_step]
 
-    def count(flags: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
-        weights = flags if mask is None else flags & mask
-        return np.bincount(run_of_step, weights=weights, minlength=n_runs).astype(np.int64)
-
-    given_feedback = record.feedback != 0
-    negative = record.feedback < 0
-    given_guidance = record.guidance >= 0
-
-    def up_to(flags: np.ndarray) -> np.ndarray:
-        values = count(flags, before).astype(float)
+    def up_to(column: int) -> np.ndarray:
+        values = counts[:, column].astype(float)
         values[~converged] = np.nan
         return values
 
-    n_states = int(record.state.max()) + 1 if record.n_steps else 1
-    pairs = np.unique(run_of_step * n_states + record.state.astype(np.int64))
-    states = np.bincount(pairs // n_states, minlength=n_runs)
-    if undesired is None:
-        undesired_states = np.zeros(n_runs, np.int64)
-        undesired_steps = np.zeros(n_runs, np.int64)
-    else:
-        flagged = np.asarray(undesired, bool)
-        unique_states = pairs % n_states
-        undesired_states = np.bincount(
-            pairs // n_states, weights=flagged[unique_states], minlength=n_runs
-        )
-        undesired_steps = count(flagged[record.state])
-    feedback_up_to = up_to(given_feedback)
-    guidance_up_to = up_to(given_guidance)
+    feedback_up_to = up_to(_FEEDBACK_BEFORE)
+    guidance_up_to = up_to(_GUIDANCE_BEFORE)
     return RunMetrics(
         converged=converged,
         steps_to_convergence=stc,
         teaching_signals=feedback_up_to + guidance_up_to,
         feedback=feedback_up_to,
-        negative_feedback=up_to(negative),
+        negative_feedback=up_to(_NEGATIVE_BEFORE),
         guidance=guidance_up_to,
         total_steps=np.diff(record.run_offsets),
-        total_feedback=count(given_feedback),
-        total_negative_feedback=count(negative),
-        total_guidance=count(given_guidance),
-        states=states.astype(np.int64),
-        undesired_states=undesired_states.astype(np.int64),
-        steps_in_undesired_states=undesired_steps,
+        total_feedback=counts[:, _FEEDBACK].copy(),
+        total_negative_feedback=counts[:, _NEGATIVE].copy(),
+        total_guidance=counts[:, _GUIDANCE].copy(),
+        states=counts[:, _STATES].copy(),
+        undesired_states=counts[:, _UNDESIRED_STATES].copy(),
+        steps_in_undesired_states=counts[:, _UNDESIRED_STEPS].copy(),
         q_values=record.q_values_learned.astype(np.int64),
-        correct_trials=trial_correctness(record).sum(axis=1),
+        correct_trials=counts[:, _CORRECT_TRIALS].copy(),
     )
+
+
+# Columns of the per-run counts the compiled pass returns.
+(
+    _FEEDBACK,
+    _NEGATIVE,
+    _GUIDANCE,
+    _FEEDBACK_BEFORE,
+    _NEGATIVE_BEFORE,
+    _GUIDANCE_BEFORE,
+    _STATES,
+    _UNDESIRED_STATES,
+    _UNDESIRED_STEPS,
+    _CORRECT_TRIALS,
+) = range(10)
+_N_COUNTS = 10
+
+
+@dataclass(frozen=True)
+class _PerRun:
+    steps_to_convergence: np.ndarray  # float [R]
+    correct: np.ndarray  # bool [R, T]
+    counts: np.ndarray  # int64 [R, _N_COUNTS]
+
+
+def _record_metrics(record: StepRecord, undesired: np.ndarray | None) -> _PerRun:
+    n_runs, n_trials = record.n_runs, record.n_trials
+    n_states = int(record.state.max()) + 1 if record.n_steps else 1
+    if record.n_steps and (record.trial.min() < 0 or record.trial.max() >= n_trials):
+        raise ValueError(f"the step record holds a trial index outside 0..{n_trials - 1}")
+    if undesired is None:
+        flags = np.zeros(n_states, np.bool_)
+    else:
+        flags = np.asarray(undesired, np.bool_)
+        if n_states > len(flags):
+            raise ValueError(
+                f"the record meets state {n_states - 1}; undesired flags only {len(flags)} states"
+            )
+    stc = np.empty(n_runs)
+    correct = np.empty((n_runs, n_trials), np.bool_)
+    counts = np.zeros((n_runs, _N_COUNTS), np.int64)
+    _count_runs(
+        np.asarray(record.run_offsets, np.int64),
+        record.trial,
+        record.state,
+        record.action,
+        record.intended,
+        record.feedback,
+        record.guidance,
+        flags,
+        n_states,
+        stc,
+        correct,
+        counts,
+    )
+    return _PerRun(stc, correct, counts)
+
+
+@njit(cache=True, nogil=True)
+def _count_runs(
+    offsets: np.ndarray,
+    trial: np.ndarray,
+    state: np.ndarray,
+    action: np.ndarray,
+    intended: np.ndarray,
+    feedback: np.ndarray,
+    guidance: np.ndarray,
+    undesired: np.ndarray,
+    n_states: int,
+    out_stc: np.ndarray,
+    out_correct: np.ndarray,
+    out_counts: np.ndarray,
+) -> None:
+    """One pass over each run's steps for its trials, a second for its counts."""
+    n_runs, n_trials = out_correct.shape
+    wrong = np.zeros(n_trials, np.bool_)
+    present = np.zeros(n_trials, np.bool_)
+    trial_end = np.empty(n_trials, np.int64)
+    # The run that last met each state: no table to clear between runs.
+    met_in_run = np.empty(n_states, np.int64)
+    met_in_run[:] = -1
+    for run in range(n_runs):
+        lo, hi = offsets[run], offsets[run + 1]
+        wrong[:] = False
+        present[:] = False
+        trial_end[:] = -1
+        for i in range(lo, hi):
+            t = trial[i]
+            present[t] = True
+            if action[i] != intended[i]:
+                wrong[t] = True
+            if i - lo > trial_end[t]:
+                trial_end[t] = i - lo
+        last_bad = -1
+        n_correct = 0
+        for t in range(n_trials):
+            good = present[t] and not wrong[t]
+            out_correct[run, t] = good
+            if good:
+                n_correct += 1
+            else:
+                last_bad = t
+        if last_bad < 0:
+            stc = 0.0
+        elif last_bad == n_trials - 1:
+            stc = np.nan
+        else:
+            stc = float(trial_end[last_bad] + 1)
+        out_stc[run] = stc
+        # A run that did not converge counts its whole length "before convergence";
+        # its counts up to convergence are discarded as NaN by the caller.
+        limit = np.inf if np.isnan(stc) else stc
+        counts = out_counts[run]
+        counts[_CORRECT_TRIALS] = n_correct
+        for i in range(lo, hi):
+            before = i - lo < limit
+            given_feedback = feedback[i] != 0
+            negative = feedback[i] < 0
+            given_guidance = guidance[i] >= 0
+            s = state[i]
+            if given_feedback:
+                counts[_FEEDBACK] += 1
+                if before:
+                    counts[_FEEDBACK_BEFORE] += 1
+            if negative:
+                counts[_NEGATIVE] += 1
+                if before:
+                    counts[_NEGATIVE_BEFORE] += 1
+            if given_guidance:
+                counts[_GUIDANCE] += 1
+                if before:
+                    counts[_GUIDANCE_BEFORE] += 1
+            if undesired[s]:
+                counts[_UNDESIRED_STEPS] += 1
+            if met_in_run[s] != run:
+                met_in_run[s] = run
+                counts[_STATES] += 1
+                if undesired[s]:
+                    counts[_UNDESIRED_STATES] += 1
 
 
 def cumulative_by_step(
