@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from svfb.engine import StepRecord
-from svfb.metrics import RunMetrics
+from svfb.metrics import RunMetrics, Summary, bootstrap_ci, interquartile_mean
 
 
 def trial_correctness(record: StepRecord) -> np.ndarray:
@@ -112,3 +112,24 @@ def run_metrics(record: StepRecord, undesired: np.ndarray | None = None) -> RunM
 
 def _run_of_step(record: StepRecord) -> np.ndarray:
     return np.repeat(np.arange(record.n_runs), np.diff(record.run_offsets))
+
+
+def summarize(values: np.ndarray, seed: int = 0, n_resamples: int = 2000) -> Summary:
+    """The summary as it was computed before: sorting every resample."""
+    values = np.asarray(values, float)
+    n_converged = int(np.sum(~np.isnan(values)))
+    as_inf = np.where(np.isnan(values), np.inf, values)
+    rng = np.random.default_rng(seed)
+    if values.size == 0:
+        nan = float("nan")
+        return Summary(0, 0, nan, (nan, nan), nan, (nan, nan), nan, nan)
+    return Summary(
+        n=int(values.size),
+        n_converged=n_converged,
+        median=float(np.median(as_inf)),
+        median_ci=bootstrap_ci(as_inf, np.median, rng, n_resamples),
+        iqm=float(interquartile_mean(as_inf)),
+        iqm_ci=bootstrap_ci(as_inf, interquartile_mean, rng, n_resamples),
+        mean=float(np.mean(as_inf)),
+        maximum=float(np.max(as_inf)),
+    )

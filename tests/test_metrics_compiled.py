@@ -10,7 +10,15 @@ import pytest
 
 from svfb.engine import Experiment, StepRecord, simulate
 from svfb.learners import LEARNERS, make_learner
-from svfb.metrics import run_metrics, steps_to_convergence, trial_correctness, trials_between
+from svfb.metrics import (
+    Resamples,
+    run_metrics,
+    steps_to_convergence,
+    summarize,
+    summarize_many,
+    trial_correctness,
+    trials_between,
+)
 from svfb.teacher import GuidanceProtocol, TeacherConfig
 
 TEACHERS = {
@@ -100,3 +108,37 @@ def reference_dtypes() -> dict[str, type]:
         reward=np.float32,
         outcome=np.int8,
     )
+
+
+def samples(n: int, seed: int, unconverged: float, ties: bool) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    values = rng.integers(0, 30, n).astype(float) if ties else rng.gamma(2.0, 50.0, n)
+    values[rng.random(n) < unconverged] = np.nan
+    return values
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 4, 7, 10, 33, 100, 257, 1000])
+@pytest.mark.parametrize("unconverged", [0.0, 0.2, 0.6, 1.0])
+@pytest.mark.parametrize("ties", [False, True])
+def test_summaries_equal_the_sorting_bootstrap(n, unconverged, ties):
+    values = samples(n, n + int(unconverged * 10), unconverged, ties)
+    for seed, n_resamples in ((0, 2000), (5, 300), (9, 1)):
+        # as_dict: NaN (no value) compares equal to NaN there; every number is exact.
+        expected = reference.summarize(values, seed, n_resamples).as_dict()
+        assert summarize(values, seed, n_resamples).as_dict() == expected
+
+
+def test_summaries_of_many_columns_share_indices_and_equal_one_by_one():
+    columns = {
+        "steps": samples(200, 1, 0.1, False),
+        "signals": samples(200, 2, 0.3, True),
+        "short": samples(50, 3, 0.0, False),
+        "none": np.zeros(0),
+    }
+    many = summarize_many(columns, seed=4)
+    for name, values in columns.items():
+        assert many[name].as_dict() == reference.summarize(values, 4).as_dict()
+    shared = Resamples.draw(200, seed=4)
+    assert summarize(columns["steps"], resamples=shared) == many["steps"]
+    with pytest.raises(ValueError, match="resamples are for 200 values"):
+        summarize(columns["short"], resamples=shared)
