@@ -16,7 +16,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from svfb.engine import Experiment, StepRecord, simulate
-from svfb.metrics import RunMetrics, run_metrics, summarize
+from svfb.metrics import RunMetrics, run_metrics, summarize_many
 from svfb.teacher import TeacherConfig
 
 STUDY_MODULES = {
@@ -142,14 +142,19 @@ def run_study(
 
 def convergence_summary(metrics: RunMetrics, seed: int = 0) -> dict:
     """Share converged, and median (95% bootstrap CI) of steps and teaching signals to convergence."""
-    steps = summarize(metrics.steps_to_convergence, seed=seed)
-    signals = summarize(metrics.teaching_signals, seed=seed)
+    # One draw of resample indices serves all four (the same numbers as four draws).
+    summaries = summarize_many(
+        {
+            "steps": metrics.steps_to_convergence,
+            "teaching_signals": metrics.teaching_signals,
+            "guidance": metrics.guidance,
+            "feedback": metrics.feedback,
+        },
+        seed=seed,
+    )
     return {
         "converged_share": float(np.mean(metrics.converged)),
-        "steps": steps.as_dict(),
-        "teaching_signals": signals.as_dict(),
-        "guidance": summarize(metrics.guidance, seed=seed).as_dict(),
-        "feedback": summarize(metrics.feedback, seed=seed).as_dict(),
+        **{name: summary.as_dict() for name, summary in summaries.items()},
     }
 
 
