@@ -27,3 +27,7 @@ class SessionError(UserError, ValueError):
 
 class StoreError(UserError):
     """A database cannot be used as a teaching store (corrupt, foreign, locked, full)."""
+
+
+class RecordFileError(UserError, ValueError):
+    """A file (Parquet) or table cannot be read as a step record: missing, foreign or corrupt."""
