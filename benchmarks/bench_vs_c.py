@@ -1,0 +1,142 @@
+"""The engine against a plain one-core C loop over the same tables and runs.
+
+For SVFB taught by the paper's perfect teacher on the large condition (default 10,000
+runs x 200 trials) it prints, best of several repeats and compilation excluded, ns per
+agent-step and millions of agent-steps per second of: ``deal_runs`` (the runs' setup);
+``simulate()`` end to end on one worker and on every core; ``run_metrics`` on its
+record; and the C loop of ``benchmarks/c_loop/svfb_loop.c`` without a record, with an
+in-loop summary and with the full record. Then the ratios of ours to the C loop's
+matching path. It checks first that the C loop's runs are the engine's: the same steps
+to convergence and teaching signals per run, the same record.
+
+The C loop is compiled with the system compiler (``cc -O2``) into a temporary folder;
+without a compiler only our own figures are printed.
+
+    python benchmarks/bench_vs_c.py [--runs 10000] [--trials 200] [--repeats 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).parent / "c_loop"))
+
+from c_loop import CLoop, build, compiler  # noqa: E402
+
+from svfb.engine import STEP_FIELDS, Experiment, deal_runs, simulate  # noqa: E402
+from svfb.learners import make_learner  # noqa: E402
+from svfb.metrics import run_metrics  # noqa: E402
+from svfb.tasks.sorting import make_sorting_task  # noqa: E402
+
+
+def best_of(repeats: int, action: Callable[[], object]) -> float:
+    best = float("inf")
+    for _ in range(repeats):
+        started = time.perf_counter()
+        action()
+        best = min(best, time.perf_counter() - started)
+    return best
+
+
+def row(label: str, seconds: float, steps: int) -> None:
+    print(f"{label:<44}{seconds * 1e9 / steps:>10.1f}{steps / seconds / 1e6:>12.1f}")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--runs", type=int, default=10_000, help="runs per measurement")
+    parser.add_argument("--trials", type=int, default=200, help="trials per run")
+    parser.add_argument("--repeats", type=int, default=3, help="repeats; the best is kept")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the runs")
+    args = parser.parse_args()
+
+    task = make_sorting_task(condition="large")
+    experiment = Experiment(task, make_learner("svfb"), n_trials=args.trials)
+    runs, seed, repeats = args.runs, args.seed, args.repeats
+    simulate(experiment, 2, seed=0)  # compile (or load from the cache) outside the timing
+    record = simulate(experiment, runs, seed=seed)
+    metrics = run_metrics(record, task.undesired)
+    steps = record.n_steps
+    cores = os.cpu_count() or 1
+    print(
+        f"SVFB, perfect teacher, {task.name}: {runs:,} runs x {args.trials} trials,"
+        f" {steps:,} agent-steps; best of {repeats}; {cores} cores\n"
+    )
+    print(f"{'':<44}{'ns/step':>10}{'M steps/s':>12}")
+    times = {
+        "deal_runs": best_of(
+            repeats, lambda: deal_runs(task, experiment.teacher, runs, args.trials, seed)
+        ),
+        "simulate, 1 worker": best_of(
+            repeats, lambda: simulate(experiment, runs, seed=seed, workers=1)
+        ),
+        f"simulate, {cores} workers": best_of(repeats, lambda: simulate(experiment, runs, seed)),
+        "run_metrics (1 core)": best_of(repeats, lambda: run_metrics(record, task.undesired)),
+    }
+    for label, seconds in times.items():
+        row(label, seconds, steps)
+    ours_1 = times["simulate, 1 worker"] + times["run_metrics (1 core)"]
+    ours_all = times[f"simulate, {cores} workers"] + times["run_metrics (1 core)"]
+    row("simulate + run_metrics, 1 worker", ours_1, steps)
+    row(f"simulate + run_metrics, {cores} workers", ours_all, steps)
+
+    if compiler() is None:
+        print("\nno C compiler (cc) on this machine: the C loop is skipped")
+        return
+    with tempfile.TemporaryDirectory() as folder:
+        loop = build(Path(folder))
+        prepared = CLoop.prepare(experiment, runs, seed)
+        check_same_runs(loop, prepared, record, metrics)
+        c_times = {
+            "C loop, no record": best_of(repeats, lambda: loop.bare(prepared)),
+            "C loop, in-loop summary": best_of(repeats, lambda: loop.summary(prepared)),
+            "C loop, full record": best_of(repeats, lambda: loop.record(prepared, steps)),
+        }
+    print()
+    for label, seconds in c_times.items():
+        row(label + " (1 core)", seconds, steps)
+    summary, full = c_times["C loop, in-loop summary"], c_times["C loop, full record"]
+    print("\nours / C loop (above 1: ours is slower)")
+    ratios = {
+        "simulate, 1 worker / C full record": times["simulate, 1 worker"] / full,
+        f"simulate, {cores} workers / C full record": times[f"simulate, {cores} workers"] / full,
+        "simulate + run_metrics, 1 worker / C summary": ours_1 / summary,
+        f"simulate + run_metrics, {cores} workers / C summary": ours_all / summary,
+        "run_metrics / C full record": times["run_metrics (1 core)"] / full,
+    }
+    for label, ratio in ratios.items():
+        print(f"{label:<56}{ratio:>8.2f}x")
+    print("(the C loop's times leave out deal_runs, which prepares its runs)")
+
+
+def check_same_runs(loop: CLoop, prepared, record, metrics) -> None:
+    """The C loop's runs are the engine's, or the comparison means nothing."""
+    _, stc, signals = loop.summary(prepared)
+    same_convergence = np.array_equal(stc, metrics.steps_to_convergence, equal_nan=True)
+    same_signals = np.array_equal(signals, metrics.teaching_signals, equal_nan=True)
+    c_record = loop.record(prepared, record.n_steps)
+    same_record = np.array_equal(c_record.run_offsets, record.run_offsets) and all(
+        np.array_equal(getattr(c_record, f), getattr(record, f)) for f in STEP_FIELDS
+    )
+    print(
+        "C loop vs engine, same seed: steps to convergence per run"
+        f" {'equal' if same_convergence else 'DIFFER'}, teaching signals"
+        f" {'equal' if same_signals else 'DIFFER'}, step record"
+        f" {'equal' if same_record else 'DIFFERS'}\n"
+    )
+    if not (same_convergence and same_signals and same_record):
+        raise SystemExit("the C loop does not reproduce the engine's runs")
+
+
+if __name__ == "__main__":
+    main()
