@@ -12,7 +12,7 @@ import numpy as np
 
 from svfb.engine import Experiment
 from svfb.learners import make_learner
-from svfb.metrics import run_metrics, summarize, trials_between
+from svfb.metrics import run_metrics, summarize_many, trials_between
 from svfb.studies.beyond import FEEDBACK_LEARNERS, Cell, StudySettings, median_with_ci, number
 from svfb.tasks.sorting import make_sorting_task
 from svfb.teacher import TeacherConfig, plan_intended_actions
@@ -55,13 +55,19 @@ def analyse(settings: StudySettings, measured: dict) -> dict:
             weights=changed[pairs % task.n_states],
             minlength=after_record.n_runs,
         )
+        summaries = summarize_many(
+            {
+                "steps": after.steps_to_convergence,
+                "teaching_signals": after.teaching_signals,
+                "guidance": after.guidance,
+                "feedback": after.feedback,
+            },
+            settings.seed,
+        )
         out["learners"][learner] = {
             "converged_before_share": float(before.converged.mean()),
             "converged_after_share": float(after.converged.mean()),
-            "steps": summarize(after.steps_to_convergence, settings.seed).as_dict(),
-            "teaching_signals": summarize(after.teaching_signals, settings.seed).as_dict(),
-            "guidance": summarize(after.guidance, settings.seed).as_dict(),
-            "feedback": summarize(after.feedback, settings.seed).as_dict(),
+            **{name: summary.as_dict() for name, summary in summaries.items()},
             "states_met_after_median": float(np.median(states_met)),
             "changed_states_met_after_median": float(np.median(changed_met)),
         }
