@@ -428,8 +428,8 @@ def summarize_many(
     return summaries
 
 
-_RESAMPLE_BLOCK = 256
-"""Resamples sorted per block: bounds the sorted middles held at once."""
+_RESAMPLE_BLOCK_VALUES = 1 << 20
+"""Resamples are sorted a block at a time, holding at most this many middle values."""
 
 
 def _resampled_slice_means(values: np.ndarray, indices: np.ndarray, lo: int, hi: int) -> np.ndarray:
@@ -445,9 +445,10 @@ def _resampled_slice_means(values: np.ndarray, indices: np.ndarray, lo: int, hi:
     rank[order] = np.arange(values.size)
     ordered = values[order]
     stats = np.empty(len(indices))
-    middle = np.empty((min(_RESAMPLE_BLOCK, len(indices)), hi - lo))
-    for first in range(0, len(indices), _RESAMPLE_BLOCK):
-        block = indices[first : first + _RESAMPLE_BLOCK]
+    rows_per_block = max(1, min(len(indices), _RESAMPLE_BLOCK_VALUES // (hi - lo)))
+    middle = np.empty((rows_per_block, hi - lo))
+    for first in range(0, len(indices), rows_per_block):
+        block = indices[first : first + rows_per_block]
         rows = middle[: len(block)]
         _sorted_slices(block, rank, ordered, lo, rows)
         stats[first : first + len(block)] = rows.mean(axis=1)
