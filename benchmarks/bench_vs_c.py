@@ -12,7 +12,7 @@ to convergence and teaching signals per run, the same record.
 The C loop is compiled with the system compiler (``cc -O2``) into a temporary folder;
 without a compiler only our own figures are printed.
 
-    python benchmarks/bench_vs_c.py [--runs 10000] [--trials 200] [--repeats 3]
+    python benchmarks/bench_vs_c.py [--runs 10000] [--trials 200] [--repeats 5]
 """
 
 from __future__ import annotations
@@ -37,12 +37,15 @@ from svfb.metrics import run_metrics  # noqa: E402
 from svfb.tasks.sorting import make_sorting_task  # noqa: E402
 
 
-def best_of(repeats: int, action: Callable[[], object]) -> float:
-    best = float("inf")
+def best_of(repeats: int, actions: dict[str, Callable[[], object]]) -> dict[str, float]:
+    """The best wall time of each action; the repeats go round all of them in turn, so
+    that a busy spell on a shared machine falls on every path rather than on one."""
+    best = dict.fromkeys(actions, float("inf"))
     for _ in range(repeats):
-        started = time.perf_counter()
-        action()
-        best = min(best, time.perf_counter() - started)
+        for label, action in actions.items():
+            started = time.perf_counter()
+            action()
+            best[label] = min(best[label], time.perf_counter() - started)
     return best
 
 
@@ -56,7 +59,7 @@ def main() -> None:
     )
     parser.add_argument("--runs", type=int, default=10_000, help="runs per measurement")
     parser.add_argument("--trials", type=int, default=200, help="trials per run")
-    parser.add_argument("--repeats", type=int, default=3, help="repeats; the best is kept")
+    parser.add_argument("--repeats", type=int, default=5, help="repeats; the best is kept")
     parser.add_argument("--seed", type=int, default=0, help="seed of the runs")
     args = parser.parse_args()
 
@@ -72,17 +75,27 @@ def main() -> None:
         f"SVFB, perfect teacher, {task.name}: {runs:,} runs x {args.trials} trials,"
         f" {steps:,} agent-steps; best of {repeats}; {cores} cores\n"
     )
-    print(f"{'':<44}{'ns/step':>10}{'M steps/s':>12}")
-    times = {
-        "deal_runs": best_of(
-            repeats, lambda: deal_runs(task, experiment.teacher, runs, args.trials, seed)
-        ),
-        "simulate, 1 worker": best_of(
-            repeats, lambda: simulate(experiment, runs, seed=seed, workers=1)
-        ),
-        f"simulate, {cores} workers": best_of(repeats, lambda: simulate(experiment, runs, seed)),
-        "run_metrics (1 core)": best_of(repeats, lambda: run_metrics(record, task.undesired)),
+    ours: dict[str, Callable[[], object]] = {
+        "deal_runs": lambda: deal_runs(task, experiment.teacher, runs, args.trials, seed),
+        "simulate, 1 worker": lambda: simulate(experiment, runs, seed=seed, workers=1),
+        f"simulate, {cores} workers": lambda: simulate(experiment, runs, seed),
+        "run_metrics (1 core)": lambda: run_metrics(record, task.undesired),
     }
+    c_paths: dict[str, Callable[[], object]] = {}
+    folder = tempfile.TemporaryDirectory()
+    if compiler() is not None:
+        loop = build(Path(folder.name))
+        prepared = CLoop.prepare(experiment, runs, seed)
+        check_same_runs(loop, prepared, record, metrics)
+        c_paths = {
+            "C loop, no record": lambda: loop.bare(prepared),
+            "C loop, in-loop summary": lambda: loop.summary(prepared),
+            "C loop, full record": lambda: loop.record(prepared, steps),
+        }
+    measured = best_of(repeats, {**ours, **c_paths})
+    folder.cleanup()
+    times = {label: measured[label] for label in ours}
+    print(f"{'':<44}{'ns/step':>10}{'M steps/s':>12}")
     for label, seconds in times.items():
         row(label, seconds, steps)
     ours_1 = times["simulate, 1 worker"] + times["run_metrics (1 core)"]
@@ -90,18 +103,10 @@ def main() -> None:
     row("simulate + run_metrics, 1 worker", ours_1, steps)
     row(f"simulate + run_metrics, {cores} workers", ours_all, steps)
 
-    if compiler() is None:
+    if not c_paths:
         print("\nno C compiler (cc) on this machine: the C loop is skipped")
         return
-    with tempfile.TemporaryDirectory() as folder:
-        loop = build(Path(folder))
-        prepared = CLoop.prepare(experiment, runs, seed)
-        check_same_runs(loop, prepared, record, metrics)
-        c_times = {
-            "C loop, no record": best_of(repeats, lambda: loop.bare(prepared)),
-            "C loop, in-loop summary": best_of(repeats, lambda: loop.summary(prepared)),
-            "C loop, full record": best_of(repeats, lambda: loop.record(prepared, steps)),
-        }
+    c_times = {label: measured[label] for label in c_paths}
     print()
     for label, seconds in c_times.items():
         row(label + " (1 core)", seconds, steps)
