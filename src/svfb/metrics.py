@@ -1,14 +1,17 @@
 """Metrics computed from a step record: convergence, teaching signals, Table I, summaries.
 
-Pure numpy. A run that has not converged is never given a number: its
+The per-run metrics are one compiled pass over the record (two over each run's steps);
+summaries are numpy. A run that has not converged is never given a number: its
 ``steps_to_convergence`` is NaN here and ``null`` in JSON.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from svfb.engine import StepRecord
 
@@ -47,12 +50,7 @@ def trial_correctness(record: StepRecord) -> np.ndarray:
 
     A trial with no recorded step (never reached) counts as incorrect.
     """
-    n_runs, n_trials = record.n_runs, record.n_trials
-    run_of_step = _run_of_step(record)
-    key = run_of_step * n_trials + record.trial
-    wrong = np.bincount(key, weights=record.action != record.intended, minlength=n_runs * n_trials)
-    present = np.bincount(key, minlength=n_runs * n_trials) > 0
-    return ((wrong == 0) & present).reshape(n_runs, n_trials)
+    return _record_metrics(record, None).correct
 
 
 def steps_to_convergence(record: StepRecord) -> np.ndarray:
@@ -61,21 +59,7 @@ def steps_to_convergence(record: StepRecord) -> np.ndarray:
     Returns:
         float array ``[R]``; 0 for a run whose every trial is correct.
     """
-    correct = trial_correctness(record)
-    n_runs, n_trials = correct.shape
-    incorrect = ~correct
-    last_bad = np.where(
-        incorrect.any(axis=1), n_trials - 1 - np.argmax(incorrect[:, ::-1], axis=1), -1
-    )
-    run_of_step = _run_of_step(record)
-    position = np.arange(record.n_steps) - record.run_offsets[run_of_step]
-    trial_end = np.full(n_runs * n_trials, -1, np.int64)
-    np.maximum.at(trial_end, run_of_step * n_trials + record.trial, position)
-    result = np.zeros(n_runs)
-    has_bad = last_bad >= 0
-    result[has_bad] = trial_end[np.flatnonzero(has_bad) * n_trials + last_bad[has_bad]] + 1
-    result[last_bad == n_trials - 1] = np.nan
-    return result
+    return _record_metrics(record, None).steps_to_convergence
 
 
 def run_metrics(record: StepRecord, undesired: np.ndarray | None = None) -> RunMetrics:
@@ -85,59 +69,174 @@ def run_metrics(record: StepRecord, undesired: np.ndarray | None = None) -> RunM
         record: the simulation's (or a session's) step record.
         undesired: ``bool [S]`` the task's undesired-state flags (none if omitted).
     """
-    n_runs = record.n_runs
-    run_of_step = _run_of_step(record)
-    position = np.arange(record.n_steps) - record.run_offsets[run_of_step]
-    stc = steps_to_convergence(record)
+    per_run = _record_metrics(record, undesired)
+    counts = per_run.counts
+    stc = per_run.steps_to_convergence
     converged = ~np.isnan(stc)
-    limit = np.where(converged, stc, np.inf)
-    before = position < limit[run_of_step]
 
-    def count(flags: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
-        weights = flags if mask is None else flags & mask
-        return np.bincount(run_of_step, weights=weights, minlength=n_runs).astype(np.int64)
-
-    given_feedback = record.feedback != 0
-    negative = record.feedback < 0
-    given_guidance = record.guidance >= 0
-
-    def up_to(flags: np.ndarray) -> np.ndarray:
-        values = count(flags, before).astype(float)
+    def up_to(column: int) -> np.ndarray:
+        values = counts[:, column].astype(float)
         values[~converged] = np.nan
         return values
 
-    n_states = int(record.state.max()) + 1 if record.n_steps else 1
-    pairs = np.unique(run_of_step * n_states + record.state.astype(np.int64))
-    states = np.bincount(pairs // n_states, minlength=n_runs)
-    if undesired is None:
-        undesired_states = np.zeros(n_runs, np.int64)
-        undesired_steps = np.zeros(n_runs, np.int64)
-    else:
-        flagged = np.asarray(undesired, bool)
-        unique_states = pairs % n_states
-        undesired_states = np.bincount(
-            pairs // n_states, weights=flagged[unique_states], minlength=n_runs
-        )
-        undesired_steps = count(flagged[record.state])
-    feedback_up_to = up_to(given_feedback)
-    guidance_up_to = up_to(given_guidance)
+    feedback_up_to = up_to(_FEEDBACK_BEFORE)
+    guidance_up_to = up_to(_GUIDANCE_BEFORE)
     return RunMetrics(
         converged=converged,
         steps_to_convergence=stc,
         teaching_signals=feedback_up_to + guidance_up_to,
         feedback=feedback_up_to,
-        negative_feedback=up_to(negative),
+        negative_feedback=up_to(_NEGATIVE_BEFORE),
         guidance=guidance_up_to,
         total_steps=np.diff(record.run_offsets),
-        total_feedback=count(given_feedback),
-        total_negative_feedback=count(negative),
-        total_guidance=count(given_guidance),
-        states=states.astype(np.int64),
-        undesired_states=undesired_states.astype(np.int64),
-        steps_in_undesired_states=undesired_steps,
+        total_feedback=counts[:, _FEEDBACK].copy(),
+        total_negative_feedback=counts[:, _NEGATIVE].copy(),
+        total_guidance=counts[:, _GUIDANCE].copy(),
+        states=counts[:, _STATES].copy(),
+        undesired_states=counts[:, _UNDESIRED_STATES].copy(),
+        steps_in_undesired_states=counts[:, _UNDESIRED_STEPS].copy(),
         q_values=record.q_values_learned.astype(np.int64),
-        correct_trials=trial_correctness(record).sum(axis=1),
+        correct_trials=counts[:, _CORRECT_TRIALS].copy(),
     )
+
+
+# Columns of the per-run counts the compiled pass returns.
+(
+    _FEEDBACK,
+    _NEGATIVE,
+    _GUIDANCE,
+    _FEEDBACK_BEFORE,
+    _NEGATIVE_BEFORE,
+    _GUIDANCE_BEFORE,
+    _STATES,
+    _UNDESIRED_STATES,
+    _UNDESIRED_STEPS,
+    _CORRECT_TRIALS,
+) = range(10)
+_N_COUNTS = 10
+
+
+@dataclass(frozen=True)
+class _PerRun:
+    steps_to_convergence: np.ndarray  # float [R]
+    correct: np.ndarray  # bool [R, T]
+    counts: np.ndarray  # int64 [R, _N_COUNTS]
+
+
+def _record_metrics(record: StepRecord, undesired: np.ndarray | None) -> _PerRun:
+    n_runs, n_trials = record.n_runs, record.n_trials
+    n_states = int(record.state.max()) + 1 if record.n_steps else 1
+    if record.n_steps and (record.trial.min() < 0 or record.trial.max() >= n_trials):
+        raise ValueError(f"the step record holds a trial index outside 0..{n_trials - 1}")
+    if undesired is None:
+        flags = np.zeros(n_states, np.bool_)
+    else:
+        flags = np.asarray(undesired, np.bool_)
+        if n_states > len(flags):
+            raise ValueError(
+                f"the record meets state {n_states - 1}; undesired flags only {len(flags)} states"
+            )
+    stc = np.empty(n_runs)
+    correct = np.empty((n_runs, n_trials), np.bool_)
+    counts = np.zeros((n_runs, _N_COUNTS), np.int64)
+    _count_runs(
+        np.asarray(record.run_offsets, np.int64),
+        record.trial,
+        record.state,
+        record.action,
+        record.intended,
+        record.feedback,
+        record.guidance,
+        flags,
+        n_states,
+        stc,
+        correct,
+        counts,
+    )
+    return _PerRun(stc, correct, counts)
+
+
+@njit(cache=True, nogil=True)
+def _count_runs(
+    offsets: np.ndarray,
+    trial: np.ndarray,
+    state: np.ndarray,
+    action: np.ndarray,
+    intended: np.ndarray,
+    feedback: np.ndarray,
+    guidance: np.ndarray,
+    undesired: np.ndarray,
+    n_states: int,
+    out_stc: np.ndarray,
+    out_correct: np.ndarray,
+    out_counts: np.ndarray,
+) -> None:
+    """One pass over each run's steps for its trials, a second for its counts."""
+    n_runs, n_trials = out_correct.shape
+    wrong = np.zeros(n_trials, np.bool_)
+    present = np.zeros(n_trials, np.bool_)
+    trial_end = np.empty(n_trials, np.int64)
+    # The run that last met each state: no table to clear between runs.
+    met_in_run = np.empty(n_states, np.int64)
+    met_in_run[:] = -1
+    for run in range(n_runs):
+        lo, hi = offsets[run], offsets[run + 1]
+        wrong[:] = False
+        present[:] = False
+        trial_end[:] = -1
+        for i in range(lo, hi):
+            t = trial[i]
+            present[t] = True
+            if action[i] != intended[i]:
+                wrong[t] = True
+            if i - lo > trial_end[t]:
+                trial_end[t] = i - lo
+        last_bad = -1
+        n_correct = 0
+        for t in range(n_trials):
+            good = present[t] and not wrong[t]
+            out_correct[run, t] = good
+            if good:
+                n_correct += 1
+            else:
+                last_bad = t
+        if last_bad < 0:
+            stc = 0.0
+        elif last_bad == n_trials - 1:
+            stc = np.nan
+        else:
+            stc = float(trial_end[last_bad] + 1)
+        out_stc[run] = stc
+        # A run that did not converge counts its whole length "before convergence";
+        # its counts up to convergence are discarded as NaN by the caller.
+        limit = np.inf if np.isnan(stc) else stc
+        counts = out_counts[run]
+        counts[_CORRECT_TRIALS] = n_correct
+        for i in range(lo, hi):
+            before = i - lo < limit
+            given_feedback = feedback[i] != 0
+            negative = feedback[i] < 0
+            given_guidance = guidance[i] >= 0
+            s = state[i]
+            if given_feedback:
+                counts[_FEEDBACK] += 1
+                if before:
+                    counts[_FEEDBACK_BEFORE] += 1
+            if negative:
+                counts[_NEGATIVE] += 1
+                if before:
+                    counts[_NEGATIVE_BEFORE] += 1
+            if given_guidance:
+                counts[_GUIDANCE] += 1
+                if before:
+                    counts[_GUIDANCE_BEFORE] += 1
+            if undesired[s]:
+                counts[_UNDESIRED_STEPS] += 1
+            if met_in_run[s] != run:
+                met_in_run[s] = run
+                counts[_STATES] += 1
+                if undesired[s]:
+                    counts[_UNDESIRED_STATES] += 1
 
 
 def cumulative_by_step(
@@ -234,13 +333,44 @@ def bootstrap_ci(
     if values.size == 0:
         return (np.nan, np.nan)
     resamples = values[rng.integers(0, values.size, size=(n_resamples, values.size))]
-    stats = statistic(resamples, axis=1)
+    return _percentile_interval(statistic(resamples, axis=1), confidence)
+
+
+def _percentile_interval(stats: np.ndarray, confidence: float) -> tuple[float, float]:
     tail = (1.0 - confidence) / 2.0
     low, high = np.quantile(stats, [tail, 1.0 - tail], method="inverted_cdf")
     return float(low), float(high)
 
 
-def summarize(values: np.ndarray, seed: int = 0, n_resamples: int = 2000) -> Summary:
+@dataclass(frozen=True)
+class Resamples:
+    """The bootstrap resample indices a seed gives for ``n`` samples, drawn once.
+
+    Every statistic of the same size and seed (the columns of one cell, or cells of a
+    study) reuses them: they are exactly the indices :func:`summarize` has always drawn,
+    the median's first and the IQM's second, so sharing them changes no number.
+    """
+
+    median: np.ndarray  # int64 [B, n]
+    iqm: np.ndarray  # int64 [B, n]
+
+    @classmethod
+    def draw(cls, n: int, seed: int = 0, n_resamples: int = 2000) -> Resamples:
+        rng = np.random.default_rng(seed)
+        median = rng.integers(0, n, size=(n_resamples, n))
+        return cls(median, rng.integers(0, n, size=(n_resamples, n)))
+
+    @property
+    def n(self) -> int:
+        return int(self.median.shape[1])
+
+
+def summarize(
+    values: np.ndarray,
+    seed: int = 0,
+    n_resamples: int = 2000,
+    resamples: Resamples | None = None,
+) -> Summary:
     """Median, IQM (each with a 95% bootstrap CI), mean and maximum of per-run values.
 
     Args:
@@ -248,24 +378,110 @@ def summarize(values: np.ndarray, seed: int = 0, n_resamples: int = 2000) -> Sum
             counted as +inf, so a median is finite only if most runs converged.
         seed: seed of the bootstrap resampling.
         n_resamples: bootstrap resamples.
+        resamples: the indices ``Resamples.draw(len(values), seed, n_resamples)`` gives,
+            if already drawn (then ``seed`` and ``n_resamples`` are not used).
     """
     values = np.asarray(values, float)
     n_converged = int(np.sum(~np.isnan(values)))
     as_inf = np.where(np.isnan(values), np.inf, values)
-    rng = np.random.default_rng(seed)
     if values.size == 0:
         nan = float("nan")
         return Summary(0, 0, nan, (nan, nan), nan, (nan, nan), nan, nan)
+    if resamples is None:
+        resamples = Resamples.draw(values.size, seed, n_resamples)
+    elif resamples.n != values.size:
+        raise ValueError(f"resamples are for {resamples.n} values, got {values.size}")
+    n = values.size
+    iqm_lo, iqm_hi = int(np.floor(n * 0.25)), int(np.ceil(n * 0.75))
+    median_ci = _percentile_interval(
+        _resampled_slice_means(as_inf, resamples.median, (n - 1) // 2, n // 2 + 1), 0.95
+    )
+    iqm_ci = _percentile_interval(
+        _resampled_slice_means(as_inf, resamples.iqm, iqm_lo, max(iqm_hi, iqm_lo + 1)), 0.95
+    )
     return Summary(
-        n=int(values.size),
+        n=int(n),
         n_converged=n_converged,
         median=float(np.median(as_inf)),
-        median_ci=bootstrap_ci(as_inf, np.median, rng, n_resamples),
+        median_ci=median_ci,
         iqm=float(interquartile_mean(as_inf)),
-        iqm_ci=bootstrap_ci(as_inf, interquartile_mean, rng, n_resamples),
+        iqm_ci=iqm_ci,
         mean=float(np.mean(as_inf)),
         maximum=float(np.max(as_inf)),
     )
+
+
+def summarize_many(
+    columns: Mapping[str, np.ndarray], seed: int = 0, n_resamples: int = 2000
+) -> dict[str, Summary]:
+    """:func:`summarize` of each column, drawing the resample indices once per column length.
+
+    Equal to calling :func:`summarize` on each column with the same seed.
+    """
+    drawn: dict[int, Resamples] = {}
+    summaries = {}
+    for name, values in columns.items():
+        n = int(np.size(values))
+        if n and n not in drawn:
+            drawn[n] = Resamples.draw(n, seed, n_resamples)
+        summaries[name] = summarize(values, resamples=drawn.get(n))
+    return summaries
+
+
+_RESAMPLE_BLOCK_VALUES = 1 << 20
+"""Resamples are sorted a block at a time, holding at most this many middle values."""
+
+
+def _resampled_slice_means(values: np.ndarray, indices: np.ndarray, lo: int, hi: int) -> np.ndarray:
+    """``np.sort(values[indices], axis=1)[:, lo:hi].mean(axis=1)``, without the sort.
+
+    A resample is a multiset of the values, so counting how often it draws each rank of
+    the sorted values gives its sorted order in one linear pass. The mean is numpy's own
+    over the same contiguous rows, so the result is bit for bit the sort's: the median
+    (the middle one or two) and the IQM (the middle half) of each resample.
+    """
+    order = np.argsort(values, kind="stable")
+    rank = np.empty(values.size, np.int64)
+    rank[order] = np.arange(values.size)
+    ordered = values[order]
+    stats = np.empty(len(indices))
+    rows_per_block = max(1, min(len(indices), _RESAMPLE_BLOCK_VALUES // (hi - lo)))
+    middle = np.empty((rows_per_block, hi - lo))
+    for first in range(0, len(indices), rows_per_block):
+        block = indices[first : first + rows_per_block]
+        rows = middle[: len(block)]
+        _sorted_slices(block, rank, ordered, lo, rows)
+        stats[first : first + len(block)] = rows.mean(axis=1)
+    return stats
+
+
+@njit(cache=True, nogil=True)
+def _sorted_slices(
+    indices: np.ndarray, rank: np.ndarray, ordered: np.ndarray, lo: int, out: np.ndarray
+) -> None:
+    """Row ``b`` of ``out``: positions ``lo..`` of the sorted resample ``indices[b]``."""
+    n = rank.shape[0]
+    width = out.shape[1]
+    drawn = np.zeros(n, np.int64)
+    for b in range(indices.shape[0]):
+        drawn[:] = 0
+        for j in range(indices.shape[1]):
+            drawn[rank[indices[b, j]]] += 1
+        position = 0
+        written = 0
+        for k in range(n):
+            c = drawn[k]
+            if c == 0:
+                continue
+            # Copies of ordered[k] fill sorted positions position..position+c-1.
+            start = max(position, lo)
+            stop = min(position + c, lo + width)
+            for _ in range(start, stop):
+                out[b, written] = ordered[k]
+                written += 1
+            position += c
+            if position >= lo + width:
+                break
 
 
 def trials_between(record: StepRecord, first: int, last: int | None = None) -> StepRecord:

@@ -20,7 +20,7 @@ import numpy as np
 
 from svfb.engine import Experiment, StepRecord, simulate
 from svfb.errors import ConfigError
-from svfb.metrics import RunMetrics, Summary, run_metrics, summarize
+from svfb.metrics import RunMetrics, Summary, run_metrics, summarize_many
 from svfb.teacher import TeacherConfig
 
 Progress = Callable[[int], None]
@@ -206,13 +206,17 @@ class ConvergenceSummary:
     @classmethod
     def of(cls, metrics: RunMetrics, seed: int = 0) -> ConvergenceSummary:
         """Share converged, and median (95% bootstrap CI) of steps and signals to convergence."""
-        return cls(
-            converged_share=float(np.mean(metrics.converged)),
-            steps=summarize(metrics.steps_to_convergence, seed=seed),
-            teaching_signals=summarize(metrics.teaching_signals, seed=seed),
-            guidance=summarize(metrics.guidance, seed=seed),
-            feedback=summarize(metrics.feedback, seed=seed),
+        # One draw of resample indices serves all four (the same numbers as four draws).
+        summaries = summarize_many(
+            {
+                "steps": metrics.steps_to_convergence,
+                "teaching_signals": metrics.teaching_signals,
+                "guidance": metrics.guidance,
+                "feedback": metrics.feedback,
+            },
+            seed=seed,
         )
+        return cls(converged_share=float(np.mean(metrics.converged)), **summaries)
 
     def to_json(self) -> dict[str, object]:
         return {

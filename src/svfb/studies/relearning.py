@@ -15,7 +15,7 @@ import numpy as np
 
 from svfb.engine import Experiment
 from svfb.learners import make_learner
-from svfb.metrics import Summary, run_metrics, summarize, trials_between
+from svfb.metrics import Summary, run_metrics, summarize_many, trials_between
 from svfb.studies.base import FEEDBACK_LEARNERS, Cell, CellStudy, Measured, StudySettings
 from svfb.tasks.sorting import make_sorting_task
 from svfb.teacher import TeacherConfig, plan_intended_actions
@@ -108,13 +108,19 @@ class RelearningStudy(CellStudy[RelearningResult]):
                 weights=changed[pairs % task.n_states],
                 minlength=after_record.n_runs,
             )
+            summaries = summarize_many(
+                {
+                    "steps": after.steps_to_convergence,
+                    "teaching_signals": after.teaching_signals,
+                    "guidance": after.guidance,
+                    "feedback": after.feedback,
+                },
+                seed,
+            )
             learners[str(learner)] = Relearned(
                 converged_before_share=float(before.converged.mean()),
                 converged_after_share=float(after.converged.mean()),
-                steps=summarize(after.steps_to_convergence, seed),
-                teaching_signals=summarize(after.teaching_signals, seed),
-                guidance=summarize(after.guidance, seed),
-                feedback=summarize(after.feedback, seed),
+                **summaries,
                 states_met_after_median=float(np.median(states_met)),
                 changed_states_met_after_median=float(np.median(changed_met)),
             )
