@@ -283,12 +283,15 @@ class StudyDatabase:
                 arm = lowest_least_filled(counts)
             else:
                 arm = least_filled(counts, self.protocol.seed, draw)
-            order_counts = [0] * len(self.protocol.orders)
-            for (order,) in self._db.execute(
-                "SELECT presentation_order FROM lab_participants WHERE arm = ?", (arm,)
+            # Presentation orders are balanced within each arm first, then across the study.
+            in_arm = [0] * len(self.protocol.orders)
+            overall = [0] * len(self.protocol.orders)
+            for other_arm, other_order in self._db.execute(
+                "SELECT arm, presentation_order FROM lab_participants"
             ):
-                order_counts[order] += 1
-            order = lowest_least_filled(order_counts)
+                overall[other_order] += 1
+                in_arm[other_order] += other_arm == arm
+            order = min(range(len(overall)), key=lambda i: (in_arm[i], overall[i], i))
             assigned = [conditions[i] for i in arms[arm]]
             self._db.execute(
                 "INSERT INTO lab_participants (id, serial, token_hash, created, arm, conditions, presentation_order, state)"

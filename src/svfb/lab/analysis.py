@@ -1,0 +1,554 @@
+"""Across-participant analysis of a study: Table I per condition, paired tests, questionnaires, Fig. 6.
+
+Each participant's condition session gives one value per metric (its Table I column).
+Conditions are summarised by mean and median across participants, with a percentile
+bootstrap CI of the mean. Conditions that differ only in their learner are compared:
+within subjects with the Wilcoxon signed-rank test and the matched-pairs rank-biserial
+correlation, between subjects with the Mann-Whitney U test and its rank-biserial
+correlation; each with a bootstrap CI of the mean difference.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from svfb.lab.database import AT_END, StudyDatabase
+from svfb.lab.export import METRIC_COLUMNS
+from svfb.lab.outcomes import TaughtCondition, taught_conditions
+from svfb.lab.protocol import Condition
+from svfb.metrics import bootstrap_ci
+from svfb.studies.paper import PAPER_TABLE_ONE, TABLE_ONE_LABELS
+
+LABELS = {**TABLE_ONE_LABELS, "teaching_signals": "#teaching signals (feedback + guidance)"}
+N_RESAMPLES = 5000
+
+
+@dataclass(frozen=True)
+class Described:
+    """A metric's values across participants."""
+
+    n: int
+    mean: float
+    median: float
+    mean_ci: tuple[float, float]
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "n": self.n,
+            "mean": _clean(self.mean),
+            "median": _clean(self.median),
+            "mean_ci95": [_clean(self.mean_ci[0]), _clean(self.mean_ci[1])],
+        }
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """One metric compared between two conditions."""
+
+    metric: str
+    first: str
+    second: str
+    paired: bool
+    n: int  # pairs (paired) or participants in both groups together
+    statistic: float  # W (signed-rank) or U (Mann-Whitney)
+    p_value: float
+    rank_biserial: float  # > 0: the first condition's values are larger
+    difference: float  # mean of first - second
+    difference_ci: tuple[float, float]
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "metric": self.metric,
+            "first": self.first,
+            "second": self.second,
+            "test": "wilcoxon signed-rank" if self.paired else "mann-whitney u",
+            "n": self.n,
+            "statistic": _clean(self.statistic),
+            "p_value": _clean(self.p_value),
+            "rank_biserial": _clean(self.rank_biserial),
+            "mean_difference": _clean(self.difference),
+            "mean_difference_ci95": [_clean(self.difference_ci[0]), _clean(self.difference_ci[1])],
+        }
+
+
+@dataclass
+class Analysis:
+    conditions: list[Condition]
+    participants: int
+    completed: int
+    table: dict[str, dict[str, Described]] = field(default_factory=dict)  # condition -> metric
+    comparisons: list[Comparison] = field(default_factory=list)
+    questionnaires: dict[str, dict[str, Described]] = field(default_factory=dict)
+    questionnaire_comparisons: list[Comparison] = field(default_factory=list)
+    sessions_left_out: int = 0  # conditions started but not finished
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "participants": self.participants,
+            "completed": self.completed,
+            "sessions_left_out": self.sessions_left_out,
+            "table_one": {
+                c: {m: d.as_dict() for m, d in rows.items()} for c, rows in self.table.items()
+            },
+            "comparisons": [c.as_dict() for c in self.comparisons],
+            "questionnaires": {
+                q: {c: d.as_dict() for c, d in rows.items()}
+                for q, rows in self.questionnaires.items()
+            },
+            "questionnaire_comparisons": [c.as_dict() for c in self.questionnaire_comparisons],
+        }
+
+
+def describe(values: np.ndarray, rng: np.random.Generator) -> Described:
+    values = np.asarray(values, float)
+    if values.size == 0:
+        nan = float("nan")
+        return Described(0, nan, nan, (nan, nan))
+    return Described(
+        int(values.size),
+        float(values.mean()),
+        float(np.median(values)),
+        bootstrap_ci(values, np.mean, rng, N_RESAMPLES),
+    )
+
+
+def matched_pairs_rank_biserial(first: np.ndarray, second: np.ndarray) -> float:
+    """``(R+ - R-) / (R+ + R-)`` over the ranks of the non-zero ``|first - second|``.
+
+    Zero differences are dropped, as the Wilcoxon test drops them; 0 when all are zero.
+    """
+    from scipy.stats import rankdata
+
+    d = np.asarray(first, float) - np.asarray(second, float)
+    d = d[d != 0]
+    if d.size == 0:
+        return 0.0
+    ranks = rankdata(np.abs(d))
+    return float((ranks[d > 0].sum() - ranks[d < 0].sum()) / ranks.sum())
+
+
+def paired_comparison(
+    metric: str, names: tuple[str, str], first: np.ndarray, second: np.ndarray, seed: int
+) -> Comparison:
+    from scipy.stats import wilcoxon
+
+    differences = np.asarray(first, float) - np.asarray(second, float)
+    if differences.size and np.any(differences != 0):
+        result = wilcoxon(first, second)
+        statistic, p_value = float(result.statistic), float(result.pvalue)
+    else:
+        statistic, p_value = float("nan"), float("nan")
+    rng = np.random.default_rng(seed)
+    return Comparison(
+        metric,
+        names[0],
+        names[1],
+        True,
+        int(differences.size),
+        statistic,
+        p_value,
+        matched_pairs_rank_biserial(first, second),
+        float(differences.mean()) if differences.size else float("nan"),
+        bootstrap_ci(differences, np.mean, rng, N_RESAMPLES),
+    )
+
+
+def independent_comparison(
+    metric: str, names: tuple[str, str], first: np.ndarray, second: np.ndarray, seed: int
+) -> Comparison:
+    from scipy.stats import mannwhitneyu
+
+    first, second = np.asarray(first, float), np.asarray(second, float)
+    nan = float("nan")
+    if first.size == 0 or second.size == 0:
+        return Comparison(
+            metric, *names, False, first.size + second.size, nan, nan, nan, nan, (nan, nan)
+        )
+    result = mannwhitneyu(first, second, alternative="two-sided")
+    u = float(result.statistic)
+    rng = np.random.default_rng(seed)
+    a = first[rng.integers(0, first.size, (N_RESAMPLES, first.size))].mean(axis=1)
+    b = second[rng.integers(0, second.size, (N_RESAMPLES, second.size))].mean(axis=1)
+    low, high = np.quantile(a - b, [0.025, 0.975])
+    return Comparison(
+        metric,
+        names[0],
+        names[1],
+        False,
+        int(first.size + second.size),
+        u,
+        float(result.pvalue),
+        2.0 * u / (first.size * second.size) - 1.0,
+        float(first.mean() - second.mean()),
+        (float(low), float(high)),
+    )
+
+
+def comparable_pairs(conditions: list[Condition]) -> list[tuple[Condition, Condition]]:
+    """Pairs of conditions that differ in their learner and in nothing else."""
+    pairs = []
+    for i, a in enumerate(conditions):
+        for b in conditions[i + 1 :]:
+            same = (a.state_space, a.take_picture, a.signal, a.pace) == (
+                b.state_space,
+                b.take_picture,
+                b.signal,
+                b.pace,
+            )
+            if same and a.learner != b.learner:
+                pairs.append((a, b))
+    return pairs
+
+
+def analyze(database: StudyDatabase, taught: list[TaughtCondition] | None = None) -> Analysis:
+    protocol = database.protocol
+    taught = taught_conditions(database) if taught is None else taught
+    finished = [t for t in taught if t.finished]
+    participants = database.participants()
+    analysis = Analysis(
+        conditions=list(protocol.conditions),
+        participants=len(participants),
+        completed=sum(p.completion_code is not None for p in participants),
+        sessions_left_out=len(taught) - len(finished),
+    )
+    seed = protocol.seed
+    values: dict[str, dict[str, dict[str, float]]] = {}  # condition -> participant -> metric
+    for t in finished:
+        values.setdefault(t.condition.id, {})[t.participant.id] = t.table
+    for k, condition in enumerate(protocol.conditions):
+        rows = values.get(condition.id, {})
+        analysis.table[condition.id] = {
+            metric: describe(
+                np.array([r[metric] for r in rows.values()]),
+                np.random.default_rng([seed, k, j]),
+            )
+            for j, metric in enumerate(METRIC_COLUMNS)
+        }
+    scores: dict[str, dict[str, dict[str, float]]] = {}  # questionnaire -> condition -> participant
+    grouped: dict[tuple[str, str, str], dict[str, int]] = {}
+    for a in database.answers():
+        grouped.setdefault((a.participant, a.questionnaire, a.condition), {})[a.item] = a.value
+    for (pid, q, c), items in grouped.items():
+        key = c if c != AT_END else "end of study"
+        scores.setdefault(q, {}).setdefault(key, {})[pid] = protocol.questionnaires[q].score(items)
+    for q in (*protocol.after_each_condition, *protocol.at_end):
+        columns = [c.id for c in protocol.conditions] if q in protocol.after_each_condition else []
+        if q in protocol.at_end:
+            columns.append("end of study")
+        analysis.questionnaires[q] = {
+            c: describe(
+                np.array(list(scores.get(q, {}).get(c, {}).values())),
+                np.random.default_rng([seed, 99, j]),
+            )
+            for j, c in enumerate(columns)
+        }
+    within = protocol.design == "within"
+    for n, (a, b) in enumerate(comparable_pairs(list(protocol.conditions))):
+        sources: list[tuple[str, dict[str, dict[str, float]], dict[str, dict[str, float]]]] = [
+            (m, values.get(a.id, {}), values.get(b.id, {})) for m in METRIC_COLUMNS
+        ]
+        for j, (metric, first, second) in enumerate(sources):
+            analysis.comparisons.append(
+                _compare(
+                    metric, a.id, b.id, first, second, metric, within, seed * 1000 + n * 50 + j
+                )
+            )
+        for j, q in enumerate(protocol.after_each_condition):
+            first_scores = {p: {q: v} for p, v in scores.get(q, {}).get(a.id, {}).items()}
+            second_scores = {p: {q: v} for p, v in scores.get(q, {}).get(b.id, {}).items()}
+            analysis.questionnaire_comparisons.append(
+                _compare(q, a.id, b.id, first_scores, second_scores, q, within, seed + 7 * j + n)
+            )
+    return analysis
+
+
+def _compare(
+    metric: str,
+    a: str,
+    b: str,
+    first: dict[str, dict[str, float]],
+    second: dict[str, dict[str, float]],
+    key: str,
+    within: bool,
+    seed: int,
+) -> Comparison:
+    if within:
+        both = sorted(set(first) & set(second))
+        return paired_comparison(
+            metric,
+            (a, b),
+            np.array([first[p][key] for p in both]),
+            np.array([second[p][key] for p in both]),
+            seed,
+        )
+    return independent_comparison(
+        metric,
+        (a, b),
+        np.array([v[key] for v in first.values()]),
+        np.array([v[key] for v in second.values()]),
+        seed,
+    )
+
+
+# --- figures and report ---------------------------------------------------------------
+
+
+def fig6_curves(
+    taught: list[TaughtCondition], condition: str, clock: str
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(x, guidance, negative feedback)``: mean cumulative counts across participants.
+
+    ``clock`` is ``"steps"`` or ``"minutes"`` (teaching time from the events' clock).
+    """
+    sessions = [t for t in taught if t.condition.id == condition and t.finished and t.steps]
+    if not sessions:
+        return np.zeros(0), np.zeros(0), np.zeros(0)
+    if clock == "steps":
+        length = max(len(t.steps) for t in sessions)
+        x = np.arange(1, length + 1, dtype=float)
+    else:
+        end = max(float(t.minutes_at_step[-1]) for t in sessions)
+        x = np.linspace(0.0, end, 200)
+    curves = []
+    for flags in ("guidance", "negative"):
+        table = np.zeros((len(sessions), len(x)))
+        for row, t in enumerate(sessions):
+            marks = np.array(
+                [s.guidance >= 0 if flags == "guidance" else s.feedback < 0 for s in t.steps],
+                float,
+            )
+            running = np.cumsum(marks)
+            if clock == "steps":
+                table[row, : len(running)] = running
+                table[row, len(running) :] = running[-1]
+            else:
+                index = np.searchsorted(t.minutes_at_step, x, side="right") - 1
+                table[row] = np.where(index >= 0, running[np.maximum(index, 0)], 0.0)
+        curves.append(table.mean(axis=0))
+    return x, curves[0], curves[1]
+
+
+def plot_fig6(
+    taught: list[TaughtCondition], conditions: list[Condition], clock: str, path: Path
+) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    columns = max(1, len(conditions))
+    figure, axes = plt.subplots(
+        1, columns, figsize=(3.2 * columns, 3.0), sharey=True, squeeze=False
+    )
+    for axis, condition in zip(axes[0], conditions, strict=False):
+        x, guidance, negative = fig6_curves(taught, condition.id, clock)
+        axis.plot(x, guidance, color="tab:blue", label="guidance")
+        axis.plot(x, negative, color="tab:red", label="negative feedback")
+        axis.set_title(condition.id)
+        axis.set_xlabel("step" if clock == "steps" else "teaching time (min)")
+        axis.grid(alpha=0.3)
+    axes[0][0].set_ylabel("cumulative count (mean)")
+    axes[0][0].legend(loc="upper left", fontsize=8)
+    figure.tight_layout()
+    figure.savefig(path, dpi=120)
+    plt.close(figure)
+    return path
+
+
+def plot_questionnaires(database: StudyDatabase, path: Path) -> Path | None:
+    """Box plots of each after-condition questionnaire's scores, per condition."""
+    protocol = database.protocol
+    if not protocol.after_each_condition:
+        return None
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    grouped: dict[tuple[str, str, str], dict[str, int]] = {}
+    for a in database.answers():
+        grouped.setdefault((a.participant, a.questionnaire, a.condition), {})[a.item] = a.value
+    names = protocol.after_each_condition
+    figure, axes = plt.subplots(1, len(names), figsize=(4.0 * len(names), 3.2), squeeze=False)
+    for axis, q in zip(axes[0], names, strict=False):
+        data = [
+            [
+                protocol.questionnaires[q].score(items)
+                for (p, qq, c), items in grouped.items()
+                if qq == q and c == condition.id
+            ]
+            for condition in protocol.conditions
+        ]
+        axis.boxplot(data)
+        axis.set_xticks(range(1, len(data) + 1), [c.id for c in protocol.conditions], rotation=30)
+        axis.set_title(protocol.questionnaires[q].title)
+        axis.grid(alpha=0.3, axis="y")
+    figure.tight_layout()
+    figure.savefig(path, dpi=120)
+    plt.close(figure)
+    return path
+
+
+def write_analysis(database: StudyDatabase, out: Path) -> list[Path]:
+    """Write ``report.md``, ``analysis.json`` and the figures into ``out``."""
+    taught = taught_conditions(database)
+    analysis = analyze(database, taught)
+    out.mkdir(parents=True, exist_ok=True)
+    conditions = list(database.protocol.conditions)
+    figures = [
+        plot_fig6(taught, conditions, "steps", out / "fig6-steps.png"),
+        plot_fig6(taught, conditions, "minutes", out / "fig6-minutes.png"),
+    ]
+    questionnaire_figure = plot_questionnaires(database, out / "questionnaires.png")
+    if questionnaire_figure is not None:
+        figures.append(questionnaire_figure)
+    results = out / "analysis.json"
+    _write_text(results, json.dumps(analysis.to_json(), indent=1))
+    report = out / "report.md"
+    _write_text(report, render_report(database, analysis, questionnaire_figure is not None))
+    return [report, results, *figures]
+
+
+def render_report(database: StudyDatabase, analysis: Analysis, with_figure: bool) -> str:
+    protocol = database.protocol
+    lines = [
+        f"# {protocol.title}",
+        "",
+        f"Study `{protocol.name}`, {protocol.design}-subject design; "
+        f"{analysis.participants} participants enrolled, {analysis.completed} completed. "
+        "Each value below is one per participant x condition (a condition session taught to its "
+        "end); conditions are summarised across participants.",
+        "",
+    ]
+    if analysis.sessions_left_out:
+        lines += [
+            f"{analysis.sessions_left_out} condition session(s) started but not finished are left out.",
+            "",
+        ]
+    lines += [
+        "## Table I per condition",
+        "",
+        "Mean / median across participants, with the mean's 95% bootstrap CI; the paper's "
+        "value (one teacher, mean of four experiments) in brackets where the paper has the cell.",
+        "",
+    ]
+    header = "| | " + " | ".join(c.id for c in analysis.conditions) + " |"
+    lines += [header, "|---|" + "---|" * len(analysis.conditions)]
+    lines.append(
+        "| participants | "
+        + " | ".join(str(analysis.table[c.id]["steps"].n) for c in analysis.conditions)
+        + " |"
+    )
+    for metric in METRIC_COLUMNS:
+        cells = []
+        for c in analysis.conditions:
+            d = analysis.table[c.id][metric]
+            paper = _paper_value(c, metric)
+            decimals = 1 if metric == "training_time_minutes" else 0
+            cell = (
+                f"{d.mean:.{decimals}f} / {d.median:.{decimals}f} "
+                f"[{d.mean_ci[0]:.{decimals}f}, {d.mean_ci[1]:.{decimals}f}]"
+                if d.n
+                else "-"
+            )
+            if paper is not None:
+                cell += f" ({paper})"
+            cells.append(cell)
+        lines.append(f"| {LABELS[metric]} | " + " | ".join(cells) + " |")
+    lines += ["", "## Paired comparisons" if protocol.design == "within" else "## Comparisons", ""]
+    if analysis.comparisons:
+        lines += _comparison_table(analysis.comparisons, protocol.design == "within")
+    else:
+        lines.append("No two conditions differ in their learner alone, so none are compared.")
+    lines += [
+        "",
+        "## Fig. 6 per condition",
+        "",
+        "Cumulative guidance (blue) and negative feedback (red), mean across participants, "
+        "by step and by teaching time (the events' clock, pauses without a server left out).",
+        "",
+        "![Fig. 6 by step](fig6-steps.png)",
+        "",
+        "![Fig. 6 by teaching time](fig6-minutes.png)",
+        "",
+        "## Questionnaires",
+        "",
+    ]
+    for q, rows in analysis.questionnaires.items():
+        title = protocol.questionnaires[q].title
+        lines += [f"**{title}** (`{q}`): mean / median [95% CI of the mean], n", ""]
+        lines += ["| | " + " | ".join(rows) + " |", "|---|" + "---|" * len(rows)]
+        lines.append(
+            "| score | "
+            + " | ".join(
+                f"{d.mean:.1f} / {d.median:.1f} [{d.mean_ci[0]:.1f}, {d.mean_ci[1]:.1f}], {d.n}"
+                if d.n
+                else "-"
+                for d in rows.values()
+            )
+            + " |"
+        )
+        lines.append("")
+    if analysis.questionnaire_comparisons:
+        lines += _comparison_table(analysis.questionnaire_comparisons, protocol.design == "within")
+        lines.append("")
+    if with_figure:
+        lines += ["![questionnaire scores](questionnaires.png)", ""]
+    lines += [
+        "## The paper's Table I",
+        "",
+        "One teacher (an author), four experiments per cell, TakePicture on.",
+        "",
+        "| | small SVFB | small FB | large SVFB | large FB |",
+        "|---|---|---|---|---|",
+    ]
+    for metric, label in TABLE_ONE_LABELS.items():
+        cells = [
+            str(PAPER_TABLE_ONE[space][learner][metric])
+            for space in ("small", "large")
+            for learner in ("svfb", "fb")
+        ]
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    lines.append("")
+    return "\n".join(lines)
+
+
+def _comparison_table(comparisons: list[Comparison], paired: bool) -> list[str]:
+    test = "Wilcoxon signed-rank W" if paired else "Mann-Whitney U"
+    lines = [
+        f"| measure | first - second | n | {test} | p | rank-biserial r | mean difference [95% CI] |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for c in comparisons:
+        label = LABELS.get(c.metric, c.metric)
+        lines.append(
+            f"| {label} | {c.first} - {c.second} | {c.n} | {_number(c.statistic, 1)} | "
+            f"{_number(c.p_value, 4)} | {_number(c.rank_biserial, 2)} | "
+            f"{_number(c.difference, 1)} [{_number(c.difference_ci[0], 1)}, {_number(c.difference_ci[1], 1)}] |"
+        )
+    return lines
+
+
+def _paper_value(condition: Condition, metric: str) -> float | None:
+    if not condition.take_picture or metric not in TABLE_ONE_LABELS:
+        return None
+    return PAPER_TABLE_ONE[condition.state_space][condition.learner][metric]
+
+
+def _number(value: float, decimals: int) -> str:
+    return "-" if not np.isfinite(value) else f"{value:.{decimals}f}"
+
+
+def _clean(value: float) -> float | None:
+    return float(value) if np.isfinite(value) else None
+
+
+def _write_text(path: Path, text: str) -> None:
+    temporary = path.with_name(f".{path.name}.partial")
+    temporary.write_text(text)
+    temporary.replace(path)
