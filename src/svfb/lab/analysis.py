@@ -231,8 +231,10 @@ def analyze(database: StudyDatabase, taught: list[TaughtCondition] | None = None
         }
     scores: dict[str, dict[str, dict[str, float]]] = {}  # questionnaire -> condition -> participant
     grouped: dict[tuple[str, str, str], dict[str, int]] = {}
-    for a in database.answers():
-        grouped.setdefault((a.participant, a.questionnaire, a.condition), {})[a.item] = a.value
+    for answer in database.answers():
+        grouped.setdefault((answer.participant, answer.questionnaire, answer.condition), {})[
+            answer.item
+        ] = answer.value
     for (pid, q, c), items in grouped.items():
         key = c if c != AT_END else "end of study"
         scores.setdefault(q, {}).setdefault(key, {})[pid] = protocol.questionnaires[q].score(items)

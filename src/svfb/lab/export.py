@@ -285,7 +285,7 @@ def write_minari(database: StudyDatabase, taught: list[TaughtCondition], folder:
             if not chosen:
                 continue
             task = chosen[0].task
-            buffers = []
+            buffers: list[EpisodeBuffer] = []
             for t in chosen:
                 for episode in minari_episodes(t):
                     buffers.append(

@@ -64,6 +64,7 @@ def measure(
 ) -> TaughtCondition:
     rebuilt = replay(events)
     task = rebuilt.run.task
+    assert isinstance(task, SortingTask)  # the console teaches only the sorting task
     record = step_record(
         rebuilt.steps, task, plan_intended_actions(task), q_values_learned(rebuilt.run)
     )
