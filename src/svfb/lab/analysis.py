@@ -396,9 +396,11 @@ def plot_questionnaires(database: StudyDatabase, path: Path) -> Path | None:
     return path
 
 
-def write_analysis(database: StudyDatabase, out: Path) -> list[Path]:
+def write_analysis(
+    database: StudyDatabase, out: Path, taught: list[TaughtCondition] | None = None
+) -> list[Path]:
     """Write ``report.md``, ``analysis.json`` and the figures into ``out``."""
-    taught = taught_conditions(database)
+    taught = taught_conditions(database) if taught is None else taught
     analysis = analyze(database, taught)
     out.mkdir(parents=True, exist_ok=True)
     conditions = list(database.protocol.conditions)

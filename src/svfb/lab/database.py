@@ -24,7 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from svfb.errors import SessionError, StoreError
-from svfb.lab.design import least_filled, lowest_least_filled, williams_square
+from svfb.lab.design import assignment_arms, least_filled, lowest_least_filled
 from svfb.lab.protocol import Condition, Protocol, parse_protocol
 from svfb.teach.replay import SessionSettings
 from svfb.teach.store import EventStore
@@ -314,10 +314,7 @@ class StudyDatabase:
 
     def arms(self) -> list[list[int]]:
         """The condition orders participants are assigned to (indices into the conditions)."""
-        n = len(self.protocol.conditions)
-        if self.protocol.design == "within":
-            return williams_square(n)
-        return [[i] for i in range(n)]
+        return assignment_arms(self.protocol.design, len(self.protocol.conditions))
 
     def token_matches(self, participant: str, token: str) -> bool:
         """Whether ``token`` is this participant's (in constant time); False for an unknown id."""

@@ -51,3 +51,10 @@ def least_filled(counts: Sequence[int], seed: int, draw: int) -> int:
 def lowest_least_filled(counts: Sequence[int]) -> int:
     """The first index of a smallest count: rows of a square are filled in their order."""
     return min(range(len(counts)), key=lambda i: (counts[i], i))
+
+
+def assignment_arms(design: str, n_conditions: int) -> list[list[int]]:
+    """What participants are assigned to: Latin-square orders (within) or single conditions (between)."""
+    if design == "within":
+        return williams_square(n_conditions)
+    return [[i] for i in range(n_conditions)]

@@ -191,7 +191,10 @@ def study_tables(
 
 
 def export_study(
-    database: StudyDatabase, out: Path, minari: bool = False
+    database: StudyDatabase,
+    out: Path,
+    minari: bool = False,
+    taught: list[TaughtCondition] | None = None,
 ) -> tuple[list[Path], dict[str, int]]:
     """Write the tidy tables (and optionally the Minari datasets) into ``out``.
 
@@ -201,7 +204,7 @@ def export_study(
     import pyarrow.csv as pacsv
     import pyarrow.parquet as pq
 
-    taught = taught_conditions(database)
+    taught = taught_conditions(database) if taught is None else taught
     tables = study_tables(database, taught)
     out.mkdir(parents=True, exist_ok=True)
     written: list[Path] = []

@@ -6,6 +6,7 @@ action against the learner) and measured with the simulation's own metrics code.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -46,13 +47,21 @@ class TaughtCondition:
         return self.reference.finished is not None
 
 
-def taught_conditions(database: StudyDatabase) -> list[TaughtCondition]:
-    """Every condition session of every participant, in participant then position order."""
+def taught_conditions(
+    database: StudyDatabase, progress: Callable[[int, int], None] | None = None
+) -> list[TaughtCondition]:
+    """Every condition session of every participant, in participant then position order.
+
+    ``progress(done, total)`` is called after each session is replayed.
+    """
     participants = {p.id: p for p in database.participants()}
+    references = database.condition_sessions()
     result = []
-    for reference in database.condition_sessions():
+    for done, reference in enumerate(references, start=1):
         events = database.store.events(reference.session)
         result.append(measure(participants[reference.participant], reference, database, events))
+        if progress is not None:
+            progress(done, len(references))
     return result
 
 
