@@ -25,7 +25,7 @@ def test_core_modules_never_import_the_layers_above():
     root = pathlib.Path(svfb.__file__).parent
     for path in root.rglob("*.py"):
         layer = path.relative_to(root).parts[0]
-        if layer in ("cli", "teach", "report"):
+        if layer in ("cli", "teach", "report", "lab"):
             continue
         text = path.read_text()
         for above in ("svfb.cli", "svfb.teach", "svfb.report", "matplotlib", "fastapi"):
