@@ -125,7 +125,8 @@ class _Reader:
     def fail(self, path: tuple[str | int, ...], message: str) -> ProtocolError:
         line = line_of(self.positions, path)
         name = "".join(f"[{p}]" if isinstance(p, int) else f".{p}" for p in path).lstrip(".")
-        return ProtocolError(f"{self.source}:{line}: {name}: {message}")
+        where = f"{name}: " if name else ""
+        return ProtocolError(f"{self.source}:{line}: {where}{message}")
 
     def table(self, path: tuple[str | int, ...], value: Any, known: set[str]) -> dict[str, Any]:
         if not isinstance(value, dict):
@@ -152,6 +153,8 @@ class _Reader:
 
     def choice(self, table: dict, path: tuple, key: str, choices: tuple[str, ...], default=...):
         value = self.get(table, path, key, str, default)
+        if key not in table:
+            return value
         if value not in choices:
             raise self.fail((*path, key), f"must be one of {', '.join(choices)}, got {value!r}")
         return value
