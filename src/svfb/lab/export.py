@@ -9,6 +9,7 @@ Files are written under temporary names and renamed once all are complete.
 from __future__ import annotations
 
 import os
+import warnings
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -307,21 +308,25 @@ def write_minari(database: StudyDatabase, taught: list[TaughtCondition], folder:
             existing = folder / "svfb" / f"{database.protocol.name}-{condition.id}-v0"
             if existing.exists():
                 minari.delete_dataset(dataset_id)
-            minari.create_dataset_from_buffers(
-                dataset_id=dataset_id,
-                buffer=buffers,
-                observation_space=gym.spaces.Discrete(task.n_states),
-                action_space=gym.spaces.Discrete(task.n_actions),
-                algorithm_name=f"human teaching ({condition.learner})",
-                author="svfb lab",
-                description=(
-                    f"{database.protocol.title}: condition {condition.id} ({condition.learner}, "
-                    f"{condition.state_space} state space). One episode per trial; rewards are the "
-                    "teacher's feedback (+1 nod, -1 shake, 0 none); infos['guidance'] the gesture "
-                    "shown before each action (-1 none)."
-                ),
-                data_format="arrow",
-            )
+            with warnings.catch_warnings():
+                # Minari recommends a code link, a contact and an environment; a study of
+                # people has no environment to recover, and its contact is in its protocol.
+                warnings.filterwarnings("ignore", category=UserWarning, module="minari")
+                minari.create_dataset_from_buffers(
+                    dataset_id=dataset_id,
+                    buffer=buffers,
+                    observation_space=gym.spaces.Discrete(task.n_states),
+                    action_space=gym.spaces.Discrete(task.n_actions),
+                    algorithm_name=f"human teaching ({condition.learner})",
+                    author="svfb lab",
+                    description=(
+                        f"{database.protocol.title}: condition {condition.id} ({condition.learner}, "
+                        f"{condition.state_space} state space). One episode per trial; rewards are the "
+                        "teacher's feedback (+1 nod, -1 shake, 0 none); infos['guidance'] the gesture "
+                        "shown before each action (-1 none)."
+                    ),
+                    data_format="arrow",
+                )
     finally:
         if previous is None:
             os.environ.pop("MINARI_DATASETS_PATH", None)
