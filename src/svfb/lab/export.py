@@ -282,7 +282,7 @@ def write_minari(database: StudyDatabase, taught: list[TaughtCondition], folder:
         raise MissingExtraError("--minari needs the 'lab' extra: pip install 'svfb[lab]'") from None
     folder.mkdir(parents=True, exist_ok=True)
     previous = os.environ.get("MINARI_DATASETS_PATH")
-    os.environ["MINARI_DATASETS_PATH"] = str(folder)
+    os.environ["MINARI_DATASETS_PATH"] = str(folder.resolve())  # minari needs it absolute
     try:
         for condition in database.protocol.conditions:
             chosen = [t for t in taught if t.condition.id == condition.id and t.steps]
