@@ -357,7 +357,7 @@ def plot_fig6(
     axes[0][0].set_ylabel("cumulative count (mean)")
     axes[0][0].legend(loc="upper left", fontsize=8)
     figure.tight_layout()
-    figure.savefig(path, dpi=120)
+    _save_figure(figure, path)
     plt.close(figure)
     return path
 
@@ -391,7 +391,7 @@ def plot_questionnaires(database: StudyDatabase, path: Path) -> Path | None:
         axis.set_title(protocol.questionnaires[q].title)
         axis.grid(alpha=0.3, axis="y")
     figure.tight_layout()
-    figure.savefig(path, dpi=120)
+    _save_figure(figure, path)
     plt.close(figure)
     return path
 
@@ -550,6 +550,12 @@ def _number(value: float, decimals: int) -> str:
 
 def _clean(value: float) -> float | None:
     return float(value) if np.isfinite(value) else None
+
+
+def _save_figure(figure: Any, path: Path) -> None:
+    temporary = path.with_name(f".{path.name}.partial")
+    figure.savefig(temporary, dpi=120, format="png")
+    temporary.replace(path)
 
 
 def _write_text(path: Path, text: str) -> None:
