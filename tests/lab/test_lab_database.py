@@ -122,6 +122,7 @@ def test_the_database_refuses_another_protocol_and_foreign_files(tmp_path, small
     garbage.write_bytes(b"not a database" * 100)
     with pytest.raises(StoreError):
         StudyDatabase(garbage)
+    assert garbage.read_bytes() == b"not a database" * 100
 
 
 def _counts(path) -> dict[str, int]:
@@ -155,6 +156,7 @@ def test_withdrawal_deletes_everything_of_one_participant_and_nothing_else(
     withdrawal = database.withdraw(leaving)
     after = _counts(path)
     assert withdrawal.rows["participant rows"] == 1
+    assert withdrawal.log_cleared
     assert withdrawal.rows["consent records"] == 1
     assert withdrawal.rows["condition references"] == 2
     assert withdrawal.rows["questionnaire answers"] == 2 * (6 + 2) + 10

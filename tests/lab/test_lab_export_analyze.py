@@ -9,15 +9,21 @@ import sys
 
 import numpy as np
 import pytest
+from lab_protocols import SMALL_STUDY
 
 from svfb.lab.analysis import (
     analyze,
     comparable_pairs,
+    independent_comparison,
     matched_pairs_rank_biserial,
     write_analysis,
 )
+from svfb.lab.database import StudyDatabase
+from svfb.lab.errors import MissingExtraError
 from svfb.lab.export import export_study, minari_episodes, study_tables
 from svfb.lab.outcomes import taught_conditions
+from svfb.lab.protocol import parse_protocol
+from svfb.lab.simulated import fill_study
 
 
 def test_tables_have_one_row_per_step_signal_item_and_condition(filled_study):
@@ -162,3 +168,32 @@ def test_svfb_lab_export_and_analyze(filled_study, tmp_path):
         timeout=120,
     )
     assert bad.returncode == 2 and bad.stderr.count("\n") == 1
+
+
+def test_minari_without_its_extra_is_a_one_line_error(filled_study, tmp_path, monkeypatch):
+    database, _ = filled_study
+    monkeypatch.setitem(sys.modules, "minari", None)
+    with pytest.raises(MissingExtraError, match=r"^--minari needs the 'lab' extra"):
+        export_study(database, tmp_path / "out", minari=True)
+
+
+def test_mann_whitney_and_its_rank_biserial_by_hand():
+    # Every value of the first group is below every value of the second: U = 0, r = -1.
+    comparison = independent_comparison(
+        "steps", ("a", "b"), np.array([1, 2, 3]), np.array([4, 5]), 0
+    )
+    assert comparison.statistic == 0.0 and comparison.rank_biserial == -1.0
+    assert comparison.difference == pytest.approx(2 - 4.5)
+    assert not comparison.paired and comparison.n == 5
+
+
+def test_a_between_subject_study_is_compared_between_groups(tmp_path):
+    text = SMALL_STUDY.replace('kind = "within"', 'kind = "between"')
+    database = StudyDatabase(tmp_path / "between.db", parse_protocol(text))
+    fill_study(database, 4, seed=2)
+    assert sorted(p.conditions for p in database.participants()) == [("fb",)] * 2 + [("svfb",)] * 2
+    analysis = analyze(database)
+    steps = next(c for c in analysis.comparisons if c.metric == "steps")
+    assert not steps.paired and steps.n == 4
+    assert analysis.table["svfb"]["steps"].n == analysis.table["fb"]["steps"].n == 2
+    database.close()

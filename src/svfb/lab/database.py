@@ -139,11 +139,15 @@ class Withdrawal:
     participant: str
     rows: dict[str, int]
     sessions: tuple[int, ...]
+    log_cleared: bool  # False while another connection kept old pages in the write-ahead log
 
     def describe(self) -> str:
         parts = ", ".join(f"{n} {table}" for table, n in self.rows.items())
         ids = ", ".join(str(s) for s in self.sessions) or "none"
-        return f"withdrew {self.participant}: deleted {parts} (console sessions: {ids})"
+        text = f"withdrew {self.participant}: deleted {parts} (console sessions: {ids})"
+        if not self.log_cleared:
+            text += "; old copies stay in the write-ahead log until the server stops"
+        return text
 
 
 def hash_token(token: str) -> str:
@@ -163,6 +167,7 @@ class StudyDatabase:
         self.path = Path(path)
         if protocol is None and not (self.path.is_file() and self.path.stat().st_size > 0):
             raise StoreError(f"{self.path}: no such study database")
+        new_file = not self.path.exists()
         self.store = EventStore(self.path)
         self._lock = threading.Lock()
         try:
@@ -185,11 +190,18 @@ class StudyDatabase:
                 self._create(protocol)
                 self.protocol = protocol
         except sqlite3.DatabaseError as error:
-            self.close()
+            self._abandon(new_file)
             raise StoreError(f"{self.path} is damaged or unusable ({error})") from None
         except StoreError:
-            self.close()
+            self._abandon(new_file)
             raise
+
+    def _abandon(self, new_file: bool) -> None:
+        """Close after a failed open; a file this call created is removed, not left half made."""
+        self.close()
+        if new_file:
+            for suffix in ("", "-wal", "-shm"):
+                Path(f"{self.path}{suffix}").unlink(missing_ok=True)
 
     def _create(self, protocol: Protocol) -> None:
         meta = {
@@ -581,8 +593,8 @@ class StudyDatabase:
                 rows[table] = self._db.execute(statement, tuple(values)).rowcount
         # Old copies of the deleted pages may sit in the write-ahead log until a checkpoint.
         with self._lock:
-            self._db.execute("PRAGMA wal_checkpoint(TRUNCATE)")
-        return Withdrawal(participant, rows, tuple(sessions))
+            busy = self._db.execute("PRAGMA wal_checkpoint(TRUNCATE)").fetchone()[0]
+        return Withdrawal(participant, rows, tuple(sessions), log_cleared=not busy)
 
 
 def _participant(row: tuple) -> Participant:
