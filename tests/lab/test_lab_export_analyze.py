@@ -161,13 +161,26 @@ def test_svfb_lab_export_and_analyze(filled_study, tmp_path):
         assert done.stdout.startswith(f"svfb lab {action}: ")
     assert (tmp_path / "export" / "steps.parquet").exists()
     assert (tmp_path / "analyze" / "report.md").exists()
-    bad = subprocess.run(
-        [sys.executable, "-m", "svfb.cli", "lab", "analyze", "--db", str(tmp_path / "no.db")],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
-    assert bad.returncode == 2 and bad.stderr.count("\n") == 1
+    for action in ("export", "analyze"):
+        out = tmp_path / f"refused-{action}"
+        bad = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "svfb.cli",
+                "lab",
+                action,
+                "--db",
+                str(tmp_path / "no.db"),
+                "--out",
+                str(out),
+            ],
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
+        assert bad.returncode == 2 and bad.stderr.count("\n") == 1
+        assert not out.exists() and not (tmp_path / "no.db").exists()
 
 
 def test_minari_without_its_extra_is_a_one_line_error(filled_study, tmp_path, monkeypatch):

@@ -120,8 +120,10 @@ def export(argv: list[str]) -> int:
     flags = parse(ExportFlags, argv, prog="svfb lab export", description=ACTIONS["export"])
     from svfb.lab.export import export_study
 
-    out = require_output_folder(flags.out)
     with _study(flags.db) as database:
+        out = require_output_folder(
+            flags.out
+        )  # after the database: a refused command makes nothing
         if flags.minari:
             import importlib.util
 
@@ -138,8 +140,8 @@ def analyze(argv: list[str]) -> int:
     flags = parse(AnalyzeFlags, argv, prog="svfb lab analyze", description=ACTIONS["analyze"])
     from svfb.lab.analysis import write_analysis
 
-    out = require_output_folder(flags.out)
     with _study(flags.db) as database:
+        out = require_output_folder(flags.out)
         taught = _replay_with_progress(database)
         written = write_analysis(database, out, taught)
         participants = len(database.participants())
