@@ -14,6 +14,7 @@ from lab_protocols import SMALL_STUDY
 from svfb.lab.analysis import (
     analyze,
     comparable_pairs,
+    holm,
     independent_comparison,
     matched_pairs_rank_biserial,
     write_analysis,
@@ -210,3 +211,11 @@ def test_a_between_subject_study_is_compared_between_groups(tmp_path):
     assert not steps.paired and steps.n == 4
     assert analysis.table["svfb"]["steps"].n == analysis.table["fb"]["steps"].n == 2
     database.close()
+
+
+def test_holm_by_hand():
+    # Sorted 0.01, 0.02, 0.04 times 3, 2, 1: 0.03, 0.04, 0.04 (kept monotone).
+    assert holm([0.04, 0.01, float("nan"), 0.02]) == pytest.approx(
+        [0.04, 0.03, float("nan"), 0.04], nan_ok=True
+    )
+    assert holm([0.5, 0.9]) == [1.0, 1.0]

@@ -5,13 +5,14 @@ Conditions are summarised by mean and median across participants, with a percent
 bootstrap CI of the mean. Conditions that differ only in their learner are compared:
 within subjects with the Wilcoxon signed-rank test and the matched-pairs rank-biserial
 correlation, between subjects with the Mann-Whitney U test and its rank-biserial
-correlation; each with a bootstrap CI of the mean difference.
+correlation; each with a bootstrap CI of the mean difference, and p-values adjusted
+(Holm) over each table's comparisons.
 """
 
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -60,6 +61,7 @@ class Comparison:
     rank_biserial: float  # > 0: the first condition's values are larger
     difference: float  # mean of first - second
     difference_ci: tuple[float, float]
+    p_holm: float = float("nan")  # Holm-adjusted over the comparisons of its table
 
     def as_dict(self) -> dict[str, Any]:
         return {
@@ -70,6 +72,7 @@ class Comparison:
             "n": self.n,
             "statistic": _clean(self.statistic),
             "p_value": _clean(self.p_value),
+            "p_holm": _clean(self.p_holm),
             "rank_biserial": _clean(self.rank_biserial),
             "mean_difference": _clean(self.difference),
             "mean_difference_ci95": [_clean(self.difference_ci[0]), _clean(self.difference_ci[1])],
@@ -189,6 +192,23 @@ def independent_comparison(
     )
 
 
+def holm(p_values: list[float]) -> list[float]:
+    """Holm's step-down adjustment of a family of p-values (NaN entries are left out and stay NaN)."""
+    finite = [i for i, p in enumerate(p_values) if np.isfinite(p)]
+    order = sorted(finite, key=lambda i: p_values[i])
+    adjusted = [float("nan")] * len(p_values)
+    running = 0.0
+    for rank, i in enumerate(order):
+        running = max(running, min(1.0, (len(order) - rank) * p_values[i]))
+        adjusted[i] = running
+    return adjusted
+
+
+def _with_holm(comparisons: list[Comparison]) -> list[Comparison]:
+    adjusted = holm([c.p_value for c in comparisons])
+    return [replace(c, p_holm=p) for c, p in zip(comparisons, adjusted, strict=True)]
+
+
 def comparable_pairs(conditions: list[Condition]) -> list[tuple[Condition, Condition]]:
     """Pairs of conditions that differ in their learner and in nothing else."""
     pairs = []
@@ -266,6 +286,8 @@ def analyze(database: StudyDatabase, taught: list[TaughtCondition] | None = None
             analysis.questionnaire_comparisons.append(
                 _compare(q, a.id, b.id, first_scores, second_scores, q, within, seed + 7 * j + n)
             )
+    analysis.comparisons = _with_holm(analysis.comparisons)
+    analysis.questionnaire_comparisons = _with_holm(analysis.questionnaire_comparisons)
     return analysis
 
 
@@ -525,14 +547,14 @@ def render_report(database: StudyDatabase, analysis: Analysis, with_figure: bool
 def _comparison_table(comparisons: list[Comparison], paired: bool) -> list[str]:
     test = "Wilcoxon signed-rank W" if paired else "Mann-Whitney U"
     lines = [
-        f"| measure | first - second | n | {test} | p | rank-biserial r | mean difference [95% CI] |",
-        "|---|---|---|---|---|---|---|",
+        f"| measure | first - second | n | {test} | p | p (Holm) | rank-biserial r | mean difference [95% CI] |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for c in comparisons:
         label = LABELS.get(c.metric, c.metric)
         lines.append(
             f"| {label} | {c.first} - {c.second} | {c.n} | {_number(c.statistic, 1)} | "
-            f"{_number(c.p_value, 4)} | {_number(c.rank_biserial, 2)} | "
+            f"{_number(c.p_value, 4)} | {_number(c.p_holm, 4)} | {_number(c.rank_biserial, 2)} | "
             f"{_number(c.difference, 1)} [{_number(c.difference_ci[0], 1)}, {_number(c.difference_ci[1], 1)}] |"
         )
     return lines
