@@ -45,10 +45,6 @@ class Condition:
     pace: str = "teacher"
     task: str | None = None
 
-    @property
-    def label(self) -> str:
-        return self.id
-
 
 @dataclass(frozen=True)
 class Protocol:
@@ -145,9 +141,8 @@ class _Reader:
             return default
         value = table[key]
         kinds = kind if isinstance(kind, tuple) else (kind,)
-        if isinstance(value, bool) and bool not in kinds:
-            raise self.fail((*path, key), f"must be {_names(kinds)}, got {_kind(value)}")
-        if not isinstance(value, kinds):
+        # A TOML boolean is a Python int; it is not an integer setting.
+        if (isinstance(value, bool) and bool not in kinds) or not isinstance(value, kinds):
             raise self.fail((*path, key), f"must be {_names(kinds)}, got {_kind(value)}")
         return value
 
@@ -395,16 +390,19 @@ class _Reader:
         return result[0], result[1]
 
 
+_KIND_NAMES = {
+    bool: "a boolean",
+    int: "an integer",
+    float: "a number",
+    str: "a string",
+    list: "an array",
+    dict: "a table",
+}
+
+
 def _kind(value: Any) -> str:
-    return {
-        bool: "a boolean",
-        int: "an integer",
-        float: "a number",
-        str: "a string",
-        list: "an array",
-        dict: "a table",
-    }.get(type(value), type(value).__name__)
+    return _KIND_NAMES.get(type(value), type(value).__name__)
 
 
 def _names(kinds: tuple) -> str:
-    return " or ".join(_kind(k()) if k is not type(None) else "nothing" for k in kinds)
+    return " or ".join(_KIND_NAMES.get(k, k.__name__) for k in kinds)
