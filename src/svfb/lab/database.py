@@ -169,7 +169,8 @@ class StudyDatabase:
             raise StoreError(f"{self.path}: no such study database")
         new_file = not self.path.exists()
         self.store = EventStore(self.path)
-        self._lock = threading.Lock()
+        # Re-entrant: a write re-reads the participant inside its own transaction.
+        self._lock = threading.RLock()
         try:
             self._db = sqlite3.connect(
                 self.path, check_same_thread=False, isolation_level=None, timeout=10.0
@@ -358,11 +359,13 @@ class StudyDatabase:
 
     def record_consent(self, participant: str, agreed: bool) -> None:
         """Store the participant's answer to the consent text, with the text's fingerprint."""
-        current = self.participant(participant)
-        if current.state != ENROLLED:
-            raise ParticipantError(f"participant {participant} has already answered the consent")
         digest = hashlib.sha256(self.protocol.consent.encode()).hexdigest()
         with self._writing():
+            # Checked inside the transaction, so two tabs cannot both consent.
+            if self.participant(participant).state != ENROLLED:
+                raise ParticipantError(
+                    f"participant {participant} has already answered the consent"
+                )
             self._db.execute(
                 "INSERT INTO lab_consents VALUES (?, ?, ?, ?)",
                 (participant, time.time(), int(agreed), digest),
@@ -431,6 +434,9 @@ class StudyDatabase:
             )
         started = time.time()
         with self._writing():
+            raced = self.condition_session(participant, position)
+            if raced is not None:  # another request started it meanwhile
+                return raced
             self._db.execute(
                 "INSERT INTO lab_condition_sessions VALUES (?, ?, ?, ?, ?, NULL)",
                 (participant, position, condition_id, session, started),
@@ -442,14 +448,14 @@ class StudyDatabase:
 
     def finish_condition(self, participant: str, position: int) -> None:
         """Mark the condition taught; the participant moves on to the next one."""
-        existing = self.condition_session(participant, position)
-        if existing is None:
-            raise ParticipantError(
-                f"participant {participant} has not started condition {position + 1}"
-            )
-        if existing.finished is not None:
-            return
         with self._writing():
+            existing = self.condition_session(participant, position)
+            if existing is None:
+                raise ParticipantError(
+                    f"participant {participant} has not started condition {position + 1}"
+                )
+            if existing.finished is not None:
+                return
             self._db.execute(
                 "UPDATE lab_condition_sessions SET finished = ? WHERE participant = ? AND position = ?",
                 (time.time(), participant, position),
@@ -532,15 +538,15 @@ class StudyDatabase:
 
     def complete(self, participant: str) -> str:
         """Finish the participant's study; returns their completion code (the same code if asked again)."""
-        current = self.participant(participant)
-        if current.completion_code is not None:
-            return current.completion_code
-        if current.position < len(current.conditions):
-            raise ParticipantError(
-                f"participant {participant} has taught {current.position} of {len(current.conditions)} conditions"
-            )
         code = secrets.token_hex(4).upper()
         with self._writing():
+            current = self.participant(participant)
+            if current.completion_code is not None:
+                return current.completion_code
+            if current.position < len(current.conditions):
+                raise ParticipantError(
+                    f"participant {participant} has taught {current.position} of {len(current.conditions)} conditions"
+                )
             self._db.execute(
                 "UPDATE lab_participants SET state = ?, completion_code = ? WHERE id = ?",
                 (COMPLETED, code, participant),
