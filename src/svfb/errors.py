@@ -27,3 +27,7 @@ class SessionError(UserError, ValueError):
 
 class StoreError(UserError):
     """A database cannot be used as a teaching store (corrupt, foreign, locked, full)."""
+
+
+class SignalError(UserError, ValueError):
+    """A raw guidance signal (a stroke, a press) is malformed or cannot be grounded."""

@@ -1,0 +1,251 @@
+"""Grounding: turning raw signals into the gesture identities SVFB's models are indexed by.
+
+Neither grounding is told labels or the number of gestures. :class:`OnlineClustering`
+reads a new signal as the gesture of its nearest past signal, or as a new gesture when
+none is near: the baseline. :class:`FeedbackGrounding` reads more boldly and lets the
+feedback decide: a signal whose state's feedback contradicts its gesture's meaning leaves
+that gesture (one gesture was two), and a gesture whose confirmed meaning and drawings
+match an older one joins it (two gestures were one).
+
+Gesture ids are never reused, so the learner's tables stay valid. When a past signal is
+re-grounded, :meth:`gesture_of` says its new gesture; the run passes it on as that
+state's signal the next time the state is met.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from svfb.errors import SignalError
+from svfb.signals.kinds import SignalKind
+
+
+@dataclass(frozen=True)
+class Reading:
+    """How one raw signal was read."""
+
+    gesture: int
+    signal_index: int  # its index among the signals read so far
+    new_gesture: bool
+    distance: float  # to the nearest past signal (inf for the first)
+
+
+class OnlineClustering:
+    """A new signal joins the gesture of its nearest past signal within ``threshold``.
+
+    Args:
+        kind: the signal kind (features and distance).
+        threshold: the largest distance at which a signal joins a known gesture.
+        max_gestures: the most gestures the learner's tables were sized for.
+    """
+
+    name = "clustering"
+
+    def __init__(self, kind: SignalKind, threshold: float = 0.45, max_gestures: int = 64) -> None:
+        if not threshold > 0.0:
+            raise SignalError(f"a grounding threshold must be positive, got {threshold}")
+        self.kind = kind
+        self.threshold = float(threshold)
+        self.max_gestures = int(max_gestures)
+        self._features = np.empty((16, kind.feature_size))
+        self._gesture = np.empty(16, np.int64)
+        self.n_signals = 0
+        self.n_gestures_made = 0
+
+    # --- storage --------------------------------------------------------------------
+
+    @property
+    def features(self) -> np.ndarray:
+        return self._features[: self.n_signals]
+
+    @property
+    def labels(self) -> np.ndarray:
+        """The gesture every signal read so far is now grounded as (int ``[n_signals]``)."""
+        return self._gesture[: self.n_signals].copy()
+
+    def gesture_of(self, signal_index: int) -> int:
+        return int(self._gesture[signal_index])
+
+    @property
+    def n_gestures(self) -> int:
+        """Gestures that hold at least one signal now."""
+        return int(np.unique(self._gesture[: self.n_signals]).size)
+
+    def _append(self, features: np.ndarray, gesture: int) -> int:
+        if self.n_signals == len(self._gesture):
+            self._features = np.concatenate((self._features, np.empty_like(self._features)))
+            self._gesture = np.concatenate((self._gesture, np.empty_like(self._gesture)))
+        i = self.n_signals
+        self._features[i] = features
+        self._gesture[i] = gesture
+        self.n_signals += 1
+        return i
+
+    def _new_gesture_id(self) -> int:
+        if self.n_gestures_made >= self.max_gestures:
+            raise SignalError(
+                f"more than {self.max_gestures} distinct gestures; raise max_gestures "
+                "or draw fewer kinds of gesture"
+            )
+        self.n_gestures_made += 1
+        return self.n_gestures_made - 1
+
+    # --- reading --------------------------------------------------------------------
+
+    def _nearest(self, features: np.ndarray) -> tuple[int, float]:
+        if self.n_signals == 0:
+            return -1, float("inf")
+        d = self.kind.distances(features, self.features)
+        i = int(np.argmin(d))
+        return i, float(d[i])
+
+    def _join_distance(self) -> float:
+        return self.threshold
+
+    def read(self, raw: Any, state: int = -1) -> Reading:
+        """Read one raw signal given in task state ``state``; nothing is stored if it is bad."""
+        features = self.kind.features(raw)  # raises SignalError before anything is stored
+        nearest, distance = self._nearest(features)
+        if nearest >= 0 and distance <= self._join_distance():
+            gesture, new = int(self._gesture[nearest]), False
+        else:
+            gesture, new = self._new_gesture_id(), True
+        index = self._append(features, gesture)
+        self._after_read(index, state)
+        return Reading(gesture, index, new, distance)
+
+    def _after_read(self, index: int, state: int) -> None:
+        """Hook for groundings that keep more per signal."""
+
+    def feedback(self, signal_index: int, action: int, value: float) -> None:
+        """The teacher's feedback on ``action`` in the state signal ``signal_index`` was given in."""
+
+
+class FeedbackGrounding(OnlineClustering):
+    """Reading and re-grounding decided by the feedback's evidence of what signals mean.
+
+    Every signal keeps the evidence of the feedback in its state: the action confirmed by
+    a +1, the actions ruled out by -1s. A gesture means the action most of its signals
+    have confirmed.
+
+    Args:
+        kind: the signal kind.
+        threshold: the distance within which a new signal is read as a known gesture; it
+            can be larger than clustering's, since feedback undoes a wrong reading.
+        merge_threshold: the distance within which two gestures of one confirmed meaning
+            become one.
+        n_actions: the task's number of actions.
+        max_gestures: as for :class:`OnlineClustering`.
+    """
+
+    name = "feedback"
+
+    def __init__(
+        self,
+        kind: SignalKind,
+        n_actions: int,
+        threshold: float = 0.7,
+        merge_threshold: float = 0.7,
+        max_gestures: int = 64,
+    ) -> None:
+        super().__init__(kind, threshold, max_gestures)
+        self.n_actions = int(n_actions)
+        self.merge_threshold = float(merge_threshold)
+        self._confirmed = np.empty(16, np.int64)  # action confirmed by a +1, -1 if none
+        self._ruled_out = np.empty((16, self.n_actions), np.bool_)
+        self.moves = 0
+
+    def _after_read(self, index: int, state: int) -> None:
+        if index == len(self._confirmed):
+            self._confirmed = np.concatenate((self._confirmed, np.empty_like(self._confirmed)))
+            self._ruled_out = np.concatenate((self._ruled_out, np.empty_like(self._ruled_out)))
+        self._confirmed[index] = -1
+        self._ruled_out[index] = False
+
+    def meaning(self, gesture: int, without: int = -1) -> tuple[int, int]:
+        """(action, how many signals confirm it) for ``gesture``; (-1, 0) if none confirms any.
+
+        ``without`` leaves one signal out of the count.
+        """
+        members = self._gesture[: self.n_signals] == gesture
+        if 0 <= without < self.n_signals:
+            members[without] = False
+        confirmed = self._confirmed[: self.n_signals][members]
+        confirmed = confirmed[confirmed >= 0]
+        if confirmed.size == 0:
+            return -1, 0
+        counts = np.bincount(confirmed, minlength=self.n_actions)
+        best = int(np.argmax(counts))
+        return best, int(counts[best])
+
+    def feedback(self, signal_index: int, action: int, value: float) -> None:
+        if not 0 <= signal_index < self.n_signals:
+            raise SignalError(f"no signal {signal_index} has been read")
+        if not 0 <= action < self.n_actions:
+            raise SignalError(f"action {action} is out of range (0..{self.n_actions - 1})")
+        if value > 0:
+            self._confirmed[signal_index] = action
+            self._ruled_out[signal_index, action] = False
+        elif value < 0:
+            self._ruled_out[signal_index, action] = True
+            if self._confirmed[signal_index] == action:
+                self._confirmed[signal_index] = -1
+        else:
+            return
+        self._reground(signal_index)
+
+    def _reground(self, i: int) -> None:
+        gesture = int(self._gesture[i])
+        believed, support = self.meaning(gesture, without=i)
+        own = int(self._confirmed[i])
+        contradicted = support > 0 and (
+            (own >= 0 and own != believed) or bool(self._ruled_out[i, believed])
+        )
+        if contradicted:
+            self._move_out(i, gesture)
+        elif own >= 0:
+            self._merge_into_older(i)
+
+    def _move_out(self, i: int, gesture: int) -> None:
+        """Signal ``i`` is not what its gesture means: the nearest fitting gesture, or a new one."""
+        d = self.kind.distances(self._features[i], self.features)
+        d[self._gesture[: self.n_signals] == gesture] = np.inf
+        own = int(self._confirmed[i])
+        for j in np.argsort(d):
+            if not d[j] <= self.threshold:
+                break
+            candidate = int(self._gesture[j])
+            meaning, support = self.meaning(candidate)
+            fits = meaning == own if own >= 0 else not self._ruled_out[i, meaning]
+            if support > 0 and fits:
+                self._gesture[i] = candidate
+                self.moves += 1
+                return
+        self._gesture[i] = self._new_gesture_id()
+        self.moves += 1
+
+    def _merge_into_older(self, i: int) -> None:
+        """Signal ``i``'s gesture joins an older, near gesture that has the same confirmed meaning.
+
+        Only signal ``i``'s own neighbours are looked at, so a merge costs one distance row.
+        """
+        gesture = int(self._gesture[i])
+        meaning, support = self.meaning(gesture)
+        if support == 0:
+            return
+        labels = self._gesture[: self.n_signals]
+        d = self.kind.distances(self._features[i], self.features)
+        d[labels >= gesture] = np.inf  # only older gestures
+        for j in np.argsort(d)[:8]:
+            if not d[j] <= self.merge_threshold:
+                return
+            candidate = int(labels[j])
+            other_meaning, other_support = self.meaning(candidate)
+            if other_support > 0 and other_meaning == meaning:
+                members = labels == gesture
+                labels[members] = candidate
+                self.moves += int(members.sum())
+                return
