@@ -186,6 +186,10 @@ class FeedbackGrounding(OnlineClustering):
             raise SignalError(f"no signal {signal_index} has been read")
         if not 0 <= action < self.n_actions:
             raise SignalError(f"action {action} is out of range (0..{self.n_actions - 1})")
+        if value > 0 and self._confirmed[signal_index] == action:
+            return  # nothing new: most feedback repeats what is known
+        if value < 0 and self._ruled_out[signal_index, action]:
+            return
         if value > 0:
             self._confirmed[signal_index] = action
             self._ruled_out[signal_index, action] = False

@@ -26,15 +26,22 @@ def _star() -> np.ndarray:
 SHAPES: dict[str, np.ndarray] = {
     "line-right": _polyline((0, 0.5), (1, 0.5)),
     "line-down": _polyline((0.5, 1), (0.5, 0)),
-    "diagonal-up": _polyline((0, 0), (1, 1)),
+    "hook": np.concatenate(
+        (
+            _polyline((0.8, 1), (0.8, 0.35)),
+            _curve(
+                lambda t: 0.5 + 0.3 * np.cos(t), lambda t: 0.35 + 0.35 * np.sin(t), 0, -np.pi, 32
+            ),
+        )
+    ),
     "circle-ccw": _curve(
         lambda t: 0.5 + 0.5 * np.cos(t), lambda t: 0.5 + 0.5 * np.sin(t), np.pi / 2, 2.5 * np.pi
     ),
     "circle-cw": _curve(
         lambda t: 0.5 + 0.5 * np.cos(t), lambda t: 0.5 + 0.5 * np.sin(t), np.pi / 2, -1.5 * np.pi
     ),
-    "triangle": _polyline((0.5, 1), (0, 0), (1, 0), (0.5, 1)),
-    "square": _polyline((0, 1), (0, 0), (1, 0), (1, 1), (0, 1)),
+    "triangle": _polyline((0, 0), (1, 0), (0.5, 1), (0, 0)),
+    "square": _polyline((0, 0), (0, 1), (1, 1), (1, 0), (0, 0)),
     "zigzag": _polyline((0, 1), (0.25, 0), (0.5, 1), (0.75, 0), (1, 1)),
     "check": _polyline((0, 0.5), (0.3, 0), (1, 1)),
     "caret": _polyline((0, 0), (0.5, 1), (1, 0)),
@@ -61,7 +68,14 @@ SHAPES: dict[str, np.ndarray] = {
     "arrow-right": _polyline((0, 0.5), (1, 0.5), (0.7, 0.75), (1, 0.5), (0.7, 0.25)),
     "x-cross": _polyline((0, 1), (1, 0), (1, 1), (0, 0)),
     "left-bracket": _polyline((0.7, 1), (0.2, 1), (0.2, 0), (0.7, 0)),
-    "u-shape": _curve(lambda t: 0.5 - 0.5 * np.cos(t), lambda t: 1 - 0.9 * np.sin(t), 0, np.pi),
+    "heart": _curve(
+        lambda t: 0.5 + 0.5 * np.sin(t) ** 3,
+        lambda t: (
+            0.45 + (13 * np.cos(t) - 5 * np.cos(2 * t) - 2 * np.cos(3 * t) - np.cos(4 * t)) / 32
+        ),
+        np.pi,
+        -np.pi,
+    ),
     "figure-eight": _curve(
         lambda t: 0.5 + 0.35 * np.sin(2 * t), lambda t: 0.5 + 0.5 * np.cos(t), 0, 2 * np.pi
     ),

@@ -1,0 +1,249 @@
+"""The raw-signals study's ``report.md`` and PNG figures (matplotlib)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from svfb.signals.drawing_teacher import DrawingNoise, DrawingTeacher  # noqa: E402
+from svfb.signals.shapes import SHAPE_NAMES  # noqa: E402
+from svfb.studies.raw_signals import ConditionResult, RawSignalsResult  # noqa: E402
+
+_COLOURS = {"clustering": "#ff7f0e", "feedback": "#2ca02c", "symbolic": "#1f77b4", "fb": "#d62728"}
+_LABELS = {
+    "clustering": "SVFB, online clustering",
+    "feedback": "SVFB, feedback-informed grounding",
+    "symbolic": "symbolic SVFB (upper bound)",
+    "fb": "FB (lower bound)",
+}
+
+
+def _number(value: float | None, digits: int = 0) -> str:
+    return "—" if value is None else f"{value:.{digits}f}"
+
+
+def _median_ci(summary: dict) -> str:
+    low, high = summary["median_ci95"]
+    return f"{_number(summary['median'])} [{_number(low)}, {_number(high)}]"
+
+
+def _grounded(result: RawSignalsResult, name: str) -> list[ConditionResult]:
+    return sorted(
+        (c for c in result.conditions if c.condition == name), key=lambda c: c.noise or 0.0
+    )
+
+
+def plot_against_quality(result: RawSignalsResult, measure: str, path: Path) -> Path:
+    """Median (95% CI) of ``measure`` ("steps" or "teaching_signals") per noise level."""
+    fig, ax = plt.subplots(figsize=(6.4, 4.2), dpi=120)
+    levels = sorted(result.quality)
+    for name in result.config.groundings:
+        conditions = _grounded(result, name)
+        x = np.array([c.noise for c in conditions], float)
+        y = [
+            np.nan if c.__dict__[measure]["median"] is None else c.__dict__[measure]["median"]
+            for c in conditions
+        ]
+        ci = np.array(
+            [
+                [np.nan if v is None else v for v in c.__dict__[measure]["median_ci95"]]
+                for c in conditions
+            ]
+        )
+        ax.plot(x, y, "o-", color=_COLOURS[name], label=_LABELS[name])
+        ax.fill_between(x, ci[:, 0], ci[:, 1], color=_COLOURS[name], alpha=0.2)
+    for name in ("symbolic", "fb"):
+        value = result.condition(name).__dict__[measure]["median"]
+        if value is not None:
+            ax.axhline(value, color=_COLOURS[name], ls="--", label=_LABELS[name])
+    ax.set_xticks(levels)
+    ax.set_xticklabels(
+        [f"{level:g}\n{100 * result.quality[level]['accuracy']:.0f}%" for level in levels],
+        fontsize=8,
+    )
+    ax.set_xlabel("drawing-noise level / signal quality (1-NN accuracy)")
+    ax.set_ylabel(
+        "steps to convergence (median)" if measure == "steps" else "teaching signals (median)"
+    )
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
+def plot_grounding_quality(result: RawSignalsResult, path: Path) -> Path:
+    """Adjusted Rand index against true meanings as strokes accumulate, one line per level."""
+    groundings = result.config.groundings
+    fig, axes = plt.subplots(
+        1, len(groundings), figsize=(5.6 * len(groundings), 4.0), dpi=120, squeeze=False
+    )
+    levels = sorted(result.quality)
+    cmap = plt.get_cmap("viridis")
+    for ax, name in zip(axes[0], groundings, strict=True):
+        for i, c in enumerate(_grounded(result, name)):
+            strokes = sorted(c.ari_by_strokes)
+            colour = cmap(i / max(1, len(levels) - 1))
+            ax.plot(
+                strokes,
+                [c.ari_by_strokes[k] for k in strokes],
+                "o-",
+                color=colour,
+                ms=3,
+                label=f"noise {c.noise:g} ({100 * (c.quality or 0):.0f}%)",
+            )
+        ax.set_title(_LABELS[name], fontsize=10)
+        ax.set_xlabel("strokes read")
+        ax.set_ylabel("adjusted Rand index vs true meanings (mean)")
+        ax.set_ylim(-0.05, 1.05)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
+def plot_stroke_gallery(path: Path, levels: tuple[float, ...] = (0.0, 1.0, 2.0, 4.0)) -> Path:
+    """Every shape of the library as the simulated teacher draws it at a few noise levels."""
+    names = SHAPE_NAMES
+    fig, axes = plt.subplots(
+        len(levels), len(names), figsize=(len(names) * 0.9, len(levels) * 1.0), dpi=100
+    )
+    for row, level in enumerate(levels):
+        teacher = DrawingTeacher(1, np.random.default_rng(row), DrawingNoise().at_level(level))
+        for col, name in enumerate(names):
+            ax = axes[row, col]
+            stroke = teacher.draw(name)
+            ax.plot(stroke.points[:, 0], stroke.points[:, 1], "-", color="#333", lw=1)
+            ax.plot(*stroke.points[0], "o", color="#2ca02c", ms=2)
+            ax.set_aspect("equal")
+            ax.set_xticks([])
+            ax.set_yticks([])
+            if row == 0:
+                ax.set_title(name, fontsize=5)
+            if col == 0:
+                ax.set_ylabel(f"noise {level:g}", fontsize=6)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
+def report_text(result: RawSignalsResult) -> str:
+    """The study's ``report.md`` (without its figure links)."""
+    config = result.config
+    symbolic, fb = result.condition("symbolic"), result.condition("fb")
+    lines = [
+        "# Raw guidance signals: SVFB taught with drawn strokes",
+        "",
+        f"Large sorting condition without TakePicture, {config.runs} runs x {config.trials} trials, "
+        f"seed {config.seed}; the teacher guides the first time each state is met and gives "
+        "perfect feedback. Medians with 95% bootstrap CIs; runs that did not converge count as "
+        "infinite.",
+        "",
+        f"The Python-stepped runner with exact glyphs reproduces the engine's symbolic SVFB runs "
+        f"step for step ({config.check_runs} runs checked): **{'yes' if result.runner_matches_engine else 'NO'}**.",
+        "",
+        "## Steps and teaching signals to convergence",
+        "",
+        "| condition | noise | signal quality | converged | steps | teaching signals | gestures found / used | final ARI |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for c in result.conditions:
+        quality = (
+            "exact"
+            if c.condition == "symbolic"
+            else ("—" if c.quality is None else f"{100 * c.quality:.1f}%")
+        )
+        gestures = (
+            "—" if c.gestures_found is None else f"{c.gestures_found:.1f} / {c.gestures_used:.1f}"
+        )
+        lines.append(
+            f"| {_LABELS[c.condition]} | {'—' if c.noise is None else f'{c.noise:g}'} | {quality} "
+            f"| {100 * c.converged_share:.0f}% | {_median_ci(c.steps)} | {_median_ci(c.teaching_signals)} "
+            f"| {gestures} | {_number(c.final_ari, 3)} |"
+        )
+    lines += ["", f"## Targets at the default noise ({config.default_noise:g})", ""]
+    for name, verdict in result.targets.items():
+        steps_ratio = verdict["steps_ratio_to_symbolic"]
+        signals_ratio = verdict["signals_ratio_to_fb"]
+        lines.append(
+            f"- {_LABELS[name]}: every run converges: **{'yes' if verdict['every_run_converges'] else 'no'}**; "
+            f"median steps {_number(steps_ratio, 2)}x symbolic (target <= 1.5): "
+            f"**{'met' if verdict['steps_within_1.5x_symbolic'] else 'not met'}**; "
+            f"median teaching signals {_number(signals_ratio, 2)}x FB's (target <= 0.5): "
+            f"**{'met' if verdict['signals_at_most_half_fb'] else 'not met'}**."
+        )
+    lines += [
+        "",
+        f"Symbolic SVFB: {_median_ci(symbolic.steps)} steps, {_median_ci(symbolic.teaching_signals)} "
+        f"teaching signals. FB: {_median_ci(fb.steps)} steps, {_median_ci(fb.teaching_signals)} teaching signals.",
+        "",
+        "## Where each grounding breaks down",
+        "",
+        "A grounding holds at a level where every run converges, its median steps stay within "
+        "1.5x symbolic SVFB's and its median teaching signals within half of FB's.",
+        "",
+    ]
+    for name, verdict in result.breakdown.items():
+        holds, breaks, no_better = (
+            verdict["holds_up_to"],
+            verdict["breaks_at"],
+            verdict["no_better_than_fb_at"],
+        )
+        text = f"- {_LABELS[name]}: "
+        text += (
+            "holds at no level; "
+            if holds is None
+            else f"holds up to noise {holds['noise']:g} (quality {100 * holds['quality']:.1f}%); "
+        )
+        text += (
+            "never breaks in the sweep"
+            if breaks is None
+            else f"breaks at noise {breaks['noise']:g} (quality {100 * breaks['quality']:.1f}%: "
+            f"{', '.join(breaks['fails'])})"
+        )
+        text += (
+            "; it needs as many teaching signals as FB from noise "
+            f"{no_better['noise']:g} (quality {100 * no_better['quality']:.1f}%) on."
+            if no_better is not None
+            else "; it needs fewer teaching signals than FB at every level."
+        )
+        lines.append(text)
+    lines += [
+        "",
+        "Signal quality is Grizou's measure: the leave-one-out accuracy of a nearest-neighbour "
+        "classifier given the true meanings, over "
+        f"{config.quality_sessions} simulated sessions of {config.quality_strokes_per_action} "
+        "strokes per action. He found no task learnt below 60% and fast learning above 90%.",
+        "",
+        f"Study time: {result.seconds:.1f} s.",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def write_report(result: RawSignalsResult, out: Path, figures: bool = True) -> Path:
+    """Write ``raw-signals.json``, the PNG figures and ``report.md`` into ``out``; returns report.md."""
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "raw-signals.json").write_text(json.dumps(result.to_json(), indent=1))
+    text = report_text(result)
+    if figures:
+        paths = [
+            plot_against_quality(result, "steps", out / "steps-vs-quality.png"),
+            plot_against_quality(result, "teaching_signals", out / "signals-vs-quality.png"),
+            plot_grounding_quality(result, out / "grounding-quality.png"),
+            plot_stroke_gallery(out / "stroke-gallery.png"),
+        ]
+        text += "\n## Figures\n\n" + "\n".join(f"![{p.stem}]({p.name})" for p in paths) + "\n"
+    path = out / "report.md"
+    path.write_text(text)
+    return path

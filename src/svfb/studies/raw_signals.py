@@ -1,0 +1,444 @@
+"""The raw-signals study: SVFB taught with drawn strokes that it grounds itself.
+
+It compares symbolic SVFB (exact glyphs, the upper bound), SVFB with each grounding of
+noisy strokes, and FB (feedback only, the lower bound) on the paper's simulation (large
+sorting condition without TakePicture), at a sweep of drawing-noise levels, each with
+its signal quality (nearest-neighbour accuracy given true meanings). Symbolic SVFB and
+FB come from the compiled engine; the stroke runs are stepped in Python with the same
+learner code, which is checked to reproduce the engine's symbolic runs exactly.
+
+``n_signals`` is sized as ``max_gestures`` (default 64): the learner's Teaching Model gets
+that many rows, unused rows change nothing, and a grounding that would need more stops
+with a one-line :class:`svfb.errors.SignalError` naming the cap.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import asdict, dataclass, field
+from multiprocessing import get_context
+
+import numpy as np
+
+from svfb.engine import Experiment, StepRecord, deal_runs, simulate
+from svfb.errors import ConfigError
+from svfb.learners import make_learner
+from svfb.metrics import RunMetrics, bootstrap_ci, run_metrics, summarize
+from svfb.signals.drawing_teacher import DrawingNoise, DrawingTeacher
+from svfb.signals.grounded_run import CHECKPOINTS, GroundedRun, concatenate_records, grounded_run
+from svfb.signals.grounding import FeedbackGrounding, OnlineClustering
+from svfb.signals.kinds import GlyphKind
+from svfb.signals.quality import nearest_neighbour_accuracy
+from svfb.signals.strokes import StrokeKind
+from svfb.tasks.finite import FiniteTask
+from svfb.tasks.sorting import make_sorting_task
+from svfb.teacher import TeacherConfig, plan_intended_actions
+
+GROUNDINGS = ("clustering", "feedback")
+
+
+@dataclass(frozen=True)
+class RawSignalsConfig:
+    """Settings of the raw-signals study."""
+
+    runs: int = 100
+    """Runs per condition."""
+    trials: int = 200
+    """Trials per run."""
+    seed: int = 0
+    """The seed every run's randomness comes from."""
+    noise_levels: tuple[float, ...] = (0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0)
+    """Drawing-noise levels swept: each knob of DrawingNoise is scaled by the level."""
+    default_noise: float = 1.0
+    """The level the targets are judged at (DrawingNoise's defaults)."""
+    groundings: tuple[str, ...] = GROUNDINGS
+    """Groundings compared: clustering, feedback."""
+    synonyms: int = 1
+    """Shapes the teacher uses per action (2: every action has two drawings)."""
+    clustering_threshold: float = 0.45
+    """Online clustering: the farthest a stroke may be from a known gesture to join it."""
+    feedback_threshold: float = 0.5
+    """Feedback-informed grounding: the same, for reading a new stroke."""
+    merge_threshold: float = 1.2
+    """Feedback-informed grounding: how near two gestures of one meaning must be to merge."""
+    max_gestures: int = 64
+    """The learner's Teaching Model rows: the most gestures a run may find."""
+    quality_sessions: int = 20
+    """Simulated sessions whose strokes estimate each level's signal quality."""
+    quality_strokes_per_action: int = 5
+    """Strokes per action in each such session."""
+    check_runs: int = 10
+    """Runs stepped in Python with exact glyphs to check them against the engine."""
+    workers: int = 2
+    """Processes the stroke runs are spread over (results do not depend on it)."""
+
+    def validate(self) -> None:
+        if self.runs < 1 or self.trials < 1:
+            raise ConfigError("runs and trials must be at least 1")
+        if not self.noise_levels or any(not level >= 0 for level in self.noise_levels):
+            raise ConfigError("noise_levels must be one or more non-negative numbers")
+        if self.default_noise not in self.noise_levels:
+            raise ConfigError(f"default_noise {self.default_noise} is not among noise_levels")
+        unknown = set(self.groundings) - set(GROUNDINGS)
+        if unknown or not self.groundings:
+            raise ConfigError(f"groundings must be among {', '.join(GROUNDINGS)}")
+        if self.synonyms < 1 or self.max_gestures < 1 or self.workers < 1:
+            raise ConfigError("synonyms, max_gestures and workers must be at least 1")
+        if self.quality_sessions < 1 or self.quality_strokes_per_action < 1:
+            raise ConfigError("quality_sessions and quality_strokes_per_action must be at least 1")
+        if self.check_runs < 0:
+            raise ConfigError("check_runs must be non-negative")
+
+
+@dataclass(frozen=True)
+class ConditionResult:
+    """One learner-and-signals condition at one noise level (None: no strokes)."""
+
+    condition: str  # "symbolic", "fb", or a grounding's name
+    noise: float | None
+    quality: float | None
+    converged_share: float
+    steps: dict
+    teaching_signals: dict
+    guidance: dict
+    feedback: dict
+    ari_by_strokes: dict[int, float] = field(default_factory=dict)  # mean over runs reaching it
+    final_ari: float | None = None
+    gestures_found: float | None = None  # mean over runs
+    gestures_used: float | None = None
+    regroundings: float | None = None
+
+
+@dataclass(frozen=True)
+class RawSignalsResult:
+    """What the study found."""
+
+    config: RawSignalsConfig
+    quality: dict[float, dict]  # noise level -> {"accuracy", "ci95"}
+    conditions: list[ConditionResult]
+    runner_matches_engine: bool
+    targets: dict
+    breakdown: dict[str, dict]
+    seconds: float
+
+    def condition(self, name: str, noise: float | None = None) -> ConditionResult:
+        for c in self.conditions:
+            if c.condition == name and c.noise == noise:
+                return c
+        raise KeyError((name, noise))
+
+    def to_json(self) -> dict:
+        """A JSON-ready dict of everything above."""
+        return {
+            "study": "raw-signals",
+            "config": asdict(self.config),
+            "quality": {str(k): v for k, v in self.quality.items()},
+            "conditions": [
+                {**asdict(c), "ari_by_strokes": {str(k): v for k, v in c.ari_by_strokes.items()}}
+                for c in self.conditions
+            ],
+            "runner_matches_engine": self.runner_matches_engine,
+            "targets": self.targets,
+            "breakdown": self.breakdown,
+            "seconds": self.seconds,
+        }
+
+
+def study_task() -> FiniteTask:
+    """The paper's simulation task: the large sorting condition without TakePicture."""
+    return make_sorting_task(condition="large", take_picture=False)
+
+
+def _teacher_rng(seed: int, run: int, noise: float) -> np.random.Generator:
+    # The shape assignment is drawn first, so a run has the same shapes at every level.
+    return np.random.default_rng([seed, run, int(round(noise * 1000))])
+
+
+def _make_grounding(config: RawSignalsConfig, name: str, n_actions: int) -> OnlineClustering:
+    kind = StrokeKind()
+    if name == "clustering":
+        return OnlineClustering(kind, config.clustering_threshold, config.max_gestures)
+    return FeedbackGrounding(
+        kind, n_actions, config.feedback_threshold, config.merge_threshold, config.max_gestures
+    )
+
+
+def _stroke_runs(job: tuple[RawSignalsConfig, str, float, int, int]) -> list[GroundedRun]:
+    """Runs ``first..last-1`` of one grounding at one noise level (a worker's unit of work)."""
+    config, name, noise, first, last = job
+    task = study_task()
+    intended = plan_intended_actions(task)
+    setup = deal_runs(task, TeacherConfig(), last, config.trials, config.seed)
+    level = DrawingNoise().at_level(noise)
+    done = []
+    for run in range(first, last):
+        teacher = DrawingTeacher(
+            task.n_actions, _teacher_rng(config.seed, run, noise), level, config.synonyms
+        )
+        grounding = _make_grounding(config, name, task.n_actions)
+        done.append(
+            grounded_run(
+                task,
+                intended,
+                setup.starts[run],
+                setup.streams[run : run + 1],
+                grounding,
+                teacher.draw_for,
+                config.trials,
+            )
+        )
+    return done
+
+
+def _glyph_hand(table: np.ndarray) -> Callable[[int], tuple[int, str]]:
+    """The symbolic teacher's hand: the glyph the engine's signal table gives each action."""
+
+    def press(action: int) -> tuple[int, str]:
+        return int(table[action, 0]), str(action)
+
+    return press
+
+
+def symbolic_runs_match_engine(
+    task: FiniteTask, record: StepRecord, n_runs: int, n_trials: int, seed: int
+) -> bool:
+    """Whether the Python-stepped run with exact glyphs repeats the engine's first runs."""
+    if n_runs == 0:
+        return True
+    setup = deal_runs(task, TeacherConfig(), n_runs, n_trials, seed)
+    intended = plan_intended_actions(task)
+    for run in range(n_runs):
+        table = setup.signal_tables[run]
+        grounding = OnlineClustering(GlyphKind(int(table.max()) + 1), max_gestures=64)
+        mine = grounded_run(
+            task,
+            intended,
+            setup.starts[run],
+            setup.streams[run : run + 1],
+            grounding,
+            _glyph_hand(table),
+            n_trials,
+        ).record
+        theirs = record.run(run)
+        for name in ("state", "action", "feedback", "outcome", "trial", "recalled"):
+            ours = getattr(mine, name)
+            if name == "recalled":  # glyph numbers differ; whether one is recalled does not
+                ours, other = ours >= 0, theirs[name] >= 0
+            else:
+                other = theirs[name]
+            if not np.array_equal(ours, other):
+                return False
+        if not np.array_equal(mine.guidance >= 0, theirs["guidance"] >= 0):
+            return False
+    return True
+
+
+def signal_quality(config: RawSignalsConfig, noise: float, n_actions: int) -> dict:
+    """Nearest-neighbour accuracy given true meanings, over simulated sessions of strokes."""
+    kind = StrokeKind()
+    level = DrawingNoise().at_level(noise)
+    accuracies = []
+    for session in range(config.quality_sessions):
+        rng = np.random.default_rng([config.seed, 1_000_000 + session, int(round(noise * 1000))])
+        teacher = DrawingTeacher(n_actions, rng, level, config.synonyms)
+        meanings = np.tile(np.arange(n_actions), config.quality_strokes_per_action)
+        features = np.array([kind.features(teacher.draw_for(int(a))[0]) for a in meanings])
+        accuracies.append(nearest_neighbour_accuracy(kind, features, meanings))
+    values = np.array(accuracies)
+    low, high = bootstrap_ci(values, np.mean, np.random.default_rng(config.seed))
+    return {"accuracy": float(values.mean()), "ci95": [low, high]}
+
+
+def _summaries(metrics: RunMetrics, seed: int) -> dict:
+    return {
+        "converged_share": float(np.mean(metrics.converged)),
+        "steps": summarize(metrics.steps_to_convergence, seed=seed).as_dict(),
+        "teaching_signals": summarize(metrics.teaching_signals, seed=seed).as_dict(),
+        "guidance": summarize(metrics.guidance, seed=seed).as_dict(),
+        "feedback": summarize(metrics.feedback, seed=seed).as_dict(),
+    }
+
+
+def _grounded_condition(
+    name: str, noise: float, quality: float, runs: list[GroundedRun], task: FiniteTask, seed: int
+) -> ConditionResult:
+    record = concatenate_records([r.record for r in runs])
+    ari: dict[int, float] = {}
+    for k in CHECKPOINTS:
+        reached = [r.ari_at[k] for r in runs if k in r.ari_at]
+        if len(reached) >= max(1, len(runs) // 2):  # a mean over most runs, not a few
+            ari[k] = float(np.mean(reached))
+    return ConditionResult(
+        condition=name,
+        noise=noise,
+        quality=quality,
+        **_summaries(run_metrics(record, task.undesired), seed),
+        ari_by_strokes=ari,
+        final_ari=float(np.mean([r.final_ari for r in runs])),
+        gestures_found=float(np.mean([r.gestures_found for r in runs])),
+        gestures_used=float(np.mean([r.gestures_used for r in runs])),
+        regroundings=float(np.mean([r.regroundings for r in runs])),
+    )
+
+
+def _meets(condition: ConditionResult, symbolic: ConditionResult, fb: ConditionResult) -> dict:
+    steps, best_steps = condition.steps["median"], symbolic.steps["median"]
+    signals, fb_signals = condition.teaching_signals["median"], fb.teaching_signals["median"]
+    return {
+        "every_run_converges": condition.converged_share == 1.0,
+        "steps_ratio_to_symbolic": None if steps is None or not best_steps else steps / best_steps,
+        "steps_within_1.5x_symbolic": steps is not None and steps <= 1.5 * best_steps,
+        "signals_ratio_to_fb": None if signals is None or not fb_signals else signals / fb_signals,
+        "signals_at_most_half_fb": signals is not None and signals <= 0.5 * fb_signals,
+    }
+
+
+def run_raw_signals(
+    config: RawSignalsConfig = RawSignalsConfig(),
+    progress: Callable[[int], None] | None = None,
+    on_start: Callable[[int], None] | None = None,
+) -> RawSignalsResult:
+    """Run the study.
+
+    Args:
+        config: its settings.
+        progress: called with the number of runs just finished.
+        on_start: called once with the total number of runs.
+    """
+    config.validate()
+    started = time.perf_counter()
+    task = study_task()
+    levels = tuple(sorted(config.noise_levels))
+    stroke_cells = [(name, noise) for noise in levels for name in config.groundings]
+    if on_start is not None:
+        on_start(config.runs * (2 + len(stroke_cells)))
+
+    symbolic_record = simulate(
+        Experiment(task, make_learner("svfb"), n_trials=config.trials),
+        config.runs,
+        seed=config.seed,
+    )
+    if progress is not None:
+        progress(config.runs)
+    fb_record = simulate(
+        Experiment(task, make_learner("fb"), n_trials=config.trials), config.runs, seed=config.seed
+    )
+    if progress is not None:
+        progress(config.runs)
+    symbolic = ConditionResult(
+        "symbolic",
+        None,
+        None,
+        **_summaries(run_metrics(symbolic_record, task.undesired), config.seed),
+    )
+    fb = ConditionResult(
+        "fb", None, None, **_summaries(run_metrics(fb_record, task.undesired), config.seed)
+    )
+    matches = symbolic_runs_match_engine(
+        task, symbolic_record, min(config.check_runs, config.runs), config.trials, config.seed
+    )
+    quality = {noise: signal_quality(config, noise, task.n_actions) for noise in levels}
+
+    chunk = max(1, -(-config.runs // (4 * config.workers)))
+    jobs = [
+        (config, name, noise, lo, min(lo + chunk, config.runs))
+        for name, noise in stroke_cells
+        for lo in range(0, config.runs, chunk)
+    ]
+    results: dict[tuple[str, float], list[GroundedRun]] = {cell: [] for cell in stroke_cells}
+
+    def collect(job: tuple, runs: list[GroundedRun]) -> None:
+        results[(job[1], job[2])].extend(runs)  # jobs finish in order: runs stay in order
+        if progress is not None:
+            progress(len(runs))
+
+    if config.workers == 1:
+        for job in jobs:
+            collect(job, _stroke_runs(job))
+    else:
+        workers = min(config.workers, os.cpu_count() or 1)
+        # fork, not spawn: spawn re-imports the caller's main module, which a script
+        # without a main guard cannot survive; the workers share no threads or locks.
+        with ProcessPoolExecutor(workers, mp_context=get_context("fork")) as pool:
+            for job, runs in zip(jobs, pool.map(_stroke_runs, jobs), strict=True):
+                collect(job, runs)
+
+    conditions = [symbolic, fb]
+    for name, noise in stroke_cells:
+        conditions.append(
+            _grounded_condition(
+                name, noise, quality[noise]["accuracy"], results[(name, noise)], task, config.seed
+            )
+        )
+    targets = {}
+    breakdown = {}
+    for name in config.groundings:
+        targets[name] = _meets(
+            next(c for c in conditions if c.condition == name and c.noise == config.default_noise),
+            symbolic,
+            fb,
+        )
+        holds, breaks = None, None
+        for c in (c for c in conditions if c.condition == name):
+            verdict = _meets(c, symbolic, fb)
+            failed = [
+                k
+                for k in (
+                    "every_run_converges",
+                    "steps_within_1.5x_symbolic",
+                    "signals_at_most_half_fb",
+                )
+                if not verdict[k]
+            ]
+            if failed and breaks is None:
+                breaks = {"noise": c.noise, "quality": c.quality, "fails": failed}
+            if not failed and breaks is None:
+                holds = {"noise": c.noise, "quality": c.quality}
+        no_better = next(
+            (
+                {"noise": c.noise, "quality": c.quality}
+                for c in conditions
+                if c.condition == name
+                and (
+                    c.teaching_signals["median"] is None
+                    or c.teaching_signals["median"] >= fb.teaching_signals["median"]
+                )
+            ),
+            None,
+        )
+        breakdown[name] = {
+            "holds_up_to": holds,
+            "breaks_at": breaks,
+            "no_better_than_fb_at": no_better,
+        }
+    return RawSignalsResult(
+        config=config,
+        quality=quality,
+        conditions=conditions,
+        runner_matches_engine=matches,
+        targets=targets,
+        breakdown=breakdown,
+        seconds=round(time.perf_counter() - started, 2),
+    )
+
+
+def run_with_progress(config: RawSignalsConfig = RawSignalsConfig()) -> RawSignalsResult:
+    """:func:`run_raw_signals` with a rich progress bar counting runs."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    with Progress(
+        TextColumn("study raw-signals"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("runs"),
+        TimeElapsedColumn(),
+    ) as bar:
+        job = bar.add_task("raw-signals", total=None)
+        return run_raw_signals(
+            config,
+            progress=lambda n: bar.advance(job, n),
+            on_start=lambda total: bar.update(job, total=total),
+        )
