@@ -284,14 +284,23 @@ def _grounded_condition(
     )
 
 
+def _ratio(value: float | None, bound: float) -> float | None:
+    if value is None or not 0.0 < bound < float("inf"):
+        return None
+    return value / bound
+
+
 def _meets(condition: ConditionResult, symbolic: ConditionResult, fb: ConditionResult) -> dict:
     steps, best_steps = condition.steps["median"], symbolic.steps["median"]
     signals, fb_signals = condition.teaching_signals["median"], fb.teaching_signals["median"]
+    # A bound that did not converge (too few trials) leaves nothing to be within: infinite.
+    best_steps = float("inf") if best_steps is None else best_steps
+    fb_signals = float("inf") if fb_signals is None else fb_signals
     return {
         "every_run_converges": condition.converged_share == 1.0,
-        "steps_ratio_to_symbolic": None if steps is None or not best_steps else steps / best_steps,
+        "steps_ratio_to_symbolic": _ratio(steps, best_steps),
         "steps_within_1.5x_symbolic": steps is not None and steps <= 1.5 * best_steps,
-        "signals_ratio_to_fb": None if signals is None or not fb_signals else signals / fb_signals,
+        "signals_ratio_to_fb": _ratio(signals, fb_signals),
         "signals_at_most_half_fb": signals is not None and signals <= 0.5 * fb_signals,
     }
 
@@ -404,7 +413,7 @@ def run_raw_signals(
                 if c.condition == name
                 and (
                     c.teaching_signals["median"] is None
-                    or c.teaching_signals["median"] >= fb.teaching_signals["median"]
+                    or c.teaching_signals["median"] >= (fb.teaching_signals["median"] or np.inf)
                 )
             ),
             None,
