@@ -144,3 +144,15 @@ def test_nearest_neighbour_accuracy_by_hand():
     features = np.array([[0.0], [0.1], [5.0], [5.1]])
     assert nearest_neighbour_accuracy(kind, features, np.array([0, 0, 1, 1])) == 1.0
     assert nearest_neighbour_accuracy(kind, features, np.array([0, 1, 0, 1])) == 0.0
+
+
+def test_the_reading_distance_widens_to_the_spread_feedback_reveals():
+    grounding = FeedbackGrounding(
+        PointKind(), n_actions=3, threshold=1.0, merge_threshold=3.0, max_threshold=2.0
+    )
+    for k in range(10):  # one meaning, drawn 1.5 apart: wider than the threshold of 1.0
+        r = grounding.read(1.5 * k)
+        grounding.feedback(r.signal_index, 0, +1.0)
+    assert grounding.n_gestures == 1  # each new gesture merged into the first
+    assert grounding.read(13.5 + 1.4).new_gesture is False  # 1.4 > 1.0, within the spread
+    assert grounding.read(30.0).new_gesture is True

@@ -124,6 +124,10 @@ class OnlineClustering:
         """The teacher's feedback on ``action`` in the state signal ``signal_index`` was given in."""
 
 
+_CALIBRATION_PAIRS = 8
+"""Confirmed same-meaning gaps needed before the reading distance adapts to them."""
+
+
 class FeedbackGrounding(OnlineClustering):
     """Reading and re-grounding decided by the feedback's evidence of what signals mean.
 
@@ -137,6 +141,8 @@ class FeedbackGrounding(OnlineClustering):
             can be larger than clustering's, since feedback undoes a wrong reading.
         merge_threshold: the distance within which two gestures of one confirmed meaning
             become one.
+        adaptive: widen the reading distance to the spread the feedback reveals.
+        max_threshold: the widest the reading distance may become.
         n_actions: the task's number of actions.
         max_gestures: as for :class:`OnlineClustering`.
     """
@@ -147,16 +153,53 @@ class FeedbackGrounding(OnlineClustering):
         self,
         kind: SignalKind,
         n_actions: int,
-        threshold: float = 0.7,
-        merge_threshold: float = 0.7,
+        threshold: float = 0.5,
+        merge_threshold: float = 1.2,
         max_gestures: int = 64,
+        adaptive: bool = True,
+        max_threshold: float = 1.2,
     ) -> None:
         super().__init__(kind, threshold, max_gestures)
         self.n_actions = int(n_actions)
         self.merge_threshold = float(merge_threshold)
+        self.adaptive = adaptive
+        self.max_threshold = max(float(max_threshold), self.threshold)
+        # For each newly confirmed signal: how far its nearest confirmed signal of the
+        # same meaning is, and of another meaning. They show how sloppy this teacher is.
+        self._same_meaning_gaps: list[float] = []
+        self._other_meaning_gaps: list[float] = []
+        self._join = self.threshold
         self._confirmed = np.empty(16, np.int64)  # action confirmed by a +1, -1 if none
         self._ruled_out = np.empty((16, self.n_actions), np.bool_)
         self.moves = 0
+
+    def _join_distance(self) -> float:
+        return self._join
+
+    def _calibrate(self, i: int) -> None:
+        """Widen the reading distance to what the feedback shows one gesture's spread to be.
+
+        The join distance becomes the 90th percentile of the gaps between confirmed signals
+        of one meaning, but never beyond the 5th percentile of the gaps between meanings,
+        nor below ``threshold`` or above ``max_threshold``.
+        """
+        confirmed = self._confirmed[: self.n_signals]
+        others = np.flatnonzero(confirmed >= 0)
+        others = others[others != i]
+        if others.size == 0:
+            return
+        d = self.kind.distances(self._features[i], self._features[others])
+        same = confirmed[others] == confirmed[i]
+        if np.any(same):
+            self._same_meaning_gaps.append(float(d[same].min()))
+        if np.any(~same):
+            self._other_meaning_gaps.append(float(d[~same].min()))
+        if len(self._same_meaning_gaps) < _CALIBRATION_PAIRS:
+            return
+        spread = float(np.quantile(self._same_meaning_gaps, 0.9))
+        if self._other_meaning_gaps:
+            spread = min(spread, float(np.quantile(self._other_meaning_gaps, 0.05)))
+        self._join = float(np.clip(spread, self.threshold, self.max_threshold))
 
     def _after_read(self, index: int, state: int) -> None:
         if index == len(self._confirmed):
@@ -193,6 +236,8 @@ class FeedbackGrounding(OnlineClustering):
         if value > 0:
             self._confirmed[signal_index] = action
             self._ruled_out[signal_index, action] = False
+            if self.adaptive:
+                self._calibrate(signal_index)
         elif value < 0:
             self._ruled_out[signal_index, action] = True
             if self._confirmed[signal_index] == action:
