@@ -179,9 +179,9 @@ class FeedbackGrounding(OnlineClustering):
     def _calibrate(self, i: int) -> None:
         """Widen the reading distance to what the feedback shows one gesture's spread to be.
 
-        The join distance becomes the 90th percentile of the gaps between confirmed signals
-        of one meaning, but never beyond the 5th percentile of the gaps between meanings,
-        nor below ``threshold`` or above ``max_threshold``.
+        The join distance becomes the 95th percentile of the gaps between confirmed signals
+        of one meaning, but never beyond 0.8 of the median gap between meanings, nor below
+        ``threshold`` or above ``max_threshold``.
         """
         confirmed = self._confirmed[: self.n_signals]
         others = np.flatnonzero(confirmed >= 0)
@@ -196,9 +196,11 @@ class FeedbackGrounding(OnlineClustering):
             self._other_meaning_gaps.append(float(d[~same].min()))
         if len(self._same_meaning_gaps) < _CALIBRATION_PAIRS:
             return
-        spread = float(np.quantile(self._same_meaning_gaps, 0.9))
+        spread = float(np.quantile(self._same_meaning_gaps, 0.95))
         if self._other_meaning_gaps:
-            spread = min(spread, float(np.quantile(self._other_meaning_gaps, 0.05)))
+            # Well short of where other meanings typically lie: a misreading costs more
+            # than a new gesture that feedback soon merges.
+            spread = min(spread, 0.8 * float(np.median(self._other_meaning_gaps)))
         self._join = float(np.clip(spread, self.threshold, self.max_threshold))
 
     def _after_read(self, index: int, state: int) -> None:
