@@ -325,8 +325,10 @@ def run_raw_signals(
     if on_start is not None:
         on_start(config.runs * (2 + len(stroke_cells)))
 
+    # The upper bound gives exact glyphs with as many synonyms as the drawing teacher.
+    symbolic_teacher = TeacherConfig(synonyms=config.synonyms)
     symbolic_record = simulate(
-        Experiment(task, make_learner("svfb"), n_trials=config.trials),
+        Experiment(task, make_learner("svfb"), symbolic_teacher, n_trials=config.trials),
         config.runs,
         seed=config.seed,
     )
@@ -346,9 +348,18 @@ def run_raw_signals(
     fb = ConditionResult(
         "fb", None, None, **_summaries(run_metrics(fb_record, task.undesired), config.seed)
     )
-    matches = symbolic_runs_match_engine(
-        task, symbolic_record, min(config.check_runs, config.runs), config.trials, config.seed
+    checked = min(config.check_runs, config.runs)
+    # The check replays one glyph per action: the engine's synonym draws are its own.
+    check_record = (
+        symbolic_record
+        if config.synonyms == 1
+        else simulate(
+            Experiment(task, make_learner("svfb"), n_trials=config.trials),
+            max(checked, 1),
+            seed=config.seed,
+        )
     )
+    matches = symbolic_runs_match_engine(task, check_record, checked, config.trials, config.seed)
     quality = {noise: signal_quality(config, noise, task.n_actions) for noise in levels}
 
     chunk = max(1, -(-config.runs // (4 * config.workers)))
