@@ -109,3 +109,13 @@ def test_bad_study_settings_are_config_errors():
         run_raw_signals(RawSignalsConfig(noise_levels=(1.0,), default_noise=2.0))
     with pytest.raises(ConfigError):
         run_raw_signals(RawSignalsConfig(groundings=("k-means",)))
+
+
+def test_run_and_report_at_a_tiny_budget(tmp_path):
+    from svfb.report.raw_signals import run_and_report
+
+    config = RawSignalsConfig(
+        runs=2, trials=5, noise_levels=(1.0,), quality_sessions=1, check_runs=1, workers=1
+    )
+    path = run_and_report(config, tmp_path / "out", figures=False)
+    assert path.name == "report.md" and "## Figures" not in path.read_text()

@@ -95,3 +95,10 @@ def test_glyphs_are_exact_symbols():
         with pytest.raises(SignalError):
             grounding.read(bad)
     assert grounding.n_signals == 5
+
+
+def test_a_tuple_of_two_points_is_a_stroke_and_timestamps_go_through_parse():
+    kind = StrokeKind()
+    line = kind.features(((0.0, 0.0), (1.0, 1.0)))
+    timed = kind.features(Stroke.parse([(0.0, 0.0), (1.0, 1.0)], [0.0, 0.5]))
+    assert np.array_equal(line, timed)

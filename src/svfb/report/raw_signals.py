@@ -13,7 +13,12 @@ import numpy as np  # noqa: E402
 
 from svfb.signals.drawing_teacher import DrawingNoise, DrawingTeacher  # noqa: E402
 from svfb.signals.shapes import SHAPE_NAMES  # noqa: E402
-from svfb.studies.raw_signals import ConditionResult, RawSignalsResult  # noqa: E402
+from svfb.studies.raw_signals import (  # noqa: E402
+    ConditionResult,
+    RawSignalsConfig,
+    RawSignalsResult,
+    run_with_progress,
+)
 
 _COLOURS = {"clustering": "#ff7f0e", "feedback": "#2ca02c", "symbolic": "#1f77b4", "fb": "#d62728"}
 _LABELS = {
@@ -247,3 +252,8 @@ def write_report(result: RawSignalsResult, out: Path, figures: bool = True) -> P
     path = out / "report.md"
     path.write_text(text)
     return path
+
+
+def run_and_report(config: RawSignalsConfig, out: Path, figures: bool = True) -> Path:
+    """The whole of ``svfb study raw-signals``: run with a progress bar, then write the report."""
+    return write_report(run_with_progress(config), out, figures)

@@ -138,13 +138,9 @@ class StrokeKind:
         self._cos, self._sin = np.cos(angles), np.sin(angles)
 
     def features(self, raw: Any) -> np.ndarray:
-        """Features of a :class:`Stroke`, or of ``(points, times)``, or of bare points."""
-        if isinstance(raw, Stroke):
-            stroke = raw
-        elif isinstance(raw, tuple) and len(raw) == 2:
-            stroke = Stroke.parse(*raw)
-        else:
-            stroke = Stroke.parse(raw)
+        """Features of a :class:`Stroke` (build one with :meth:`Stroke.parse` to give
+        timestamps), or of bare points."""
+        stroke = raw if isinstance(raw, Stroke) else Stroke.parse(raw)
         path = normalise(resample(stroke.points, self.n_points))
         scaled = path.ravel() / np.sqrt(self.n_points)
         return np.concatenate((scaled, self.feature_weight * shape_features(path)))
