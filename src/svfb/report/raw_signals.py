@@ -85,31 +85,41 @@ def plot_against_quality(result: RawSignalsResult, measure: str, path: Path) -> 
 
 
 def plot_grounding_quality(result: RawSignalsResult, path: Path) -> Path:
-    """Adjusted Rand index against true meanings as strokes accumulate, one line per level."""
+    """As strokes accumulate: the adjusted Rand index against true meanings (top) and
+    gestures found against shapes used (bottom), one line per noise level."""
     groundings = result.config.groundings
     fig, axes = plt.subplots(
-        1, len(groundings), figsize=(5.6 * len(groundings), 4.0), dpi=120, squeeze=False
+        2, len(groundings), figsize=(5.6 * len(groundings), 7.4), dpi=120, squeeze=False
     )
     levels = sorted(result.quality)
     cmap = plt.get_cmap("viridis")
-    for ax, name in zip(axes[0], groundings, strict=True):
+    for column, name in enumerate(groundings):
+        top, bottom = axes[0, column], axes[1, column]
         for i, c in enumerate(_grounded(result, name)):
-            strokes = sorted(c.ari_by_strokes)
             colour = cmap(i / max(1, len(levels) - 1))
-            ax.plot(
+            label = f"noise {c.noise:g} ({100 * (c.quality or 0):.0f}%)"
+            strokes = sorted(c.ari_by_strokes)
+            top.plot(
                 strokes,
                 [c.ari_by_strokes[k] for k in strokes],
                 "o-",
                 color=colour,
                 ms=3,
-                label=f"noise {c.noise:g} ({100 * (c.quality or 0):.0f}%)",
+                label=label,
             )
-        ax.set_title(_LABELS[name], fontsize=10)
-        ax.set_xlabel("strokes read")
-        ax.set_ylabel("adjusted Rand index vs true meanings (mean)")
-        ax.set_ylim(-0.05, 1.05)
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
+            strokes = sorted(c.gestures_by_strokes)
+            found = [c.gestures_by_strokes[k][0] for k in strokes]
+            used = [c.gestures_by_strokes[k][1] for k in strokes]
+            bottom.plot(strokes, found, "o-", color=colour, ms=3, label=label)
+            bottom.plot(strokes, used, ":", color=colour, lw=1)
+        top.set_title(_LABELS[name], fontsize=10)
+        top.set_ylabel("adjusted Rand index vs true meanings (mean)")
+        top.set_ylim(-0.05, 1.05)
+        bottom.set_ylabel("gestures found (solid) / shapes used (dotted), mean")
+        for ax in (top, bottom):
+            ax.set_xlabel("strokes read")
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)

@@ -35,6 +35,7 @@ class GroundedRun:
 
     record: StepRecord
     ari_at: dict[int, float]  # strokes read -> ARI of the grounding against true meanings
+    gestures_at: dict[int, tuple[int, int]]  # strokes read -> (gestures found, shapes used)
     final_ari: float
     gestures_found: int  # gestures holding a signal at the end
     gestures_used: int  # distinct shapes the teacher drew
@@ -70,6 +71,7 @@ def grounded_run(
     meanings: list[int] = []
     shapes: list[str] = []
     ari_at: dict[int, float] = {}
+    gestures_at: dict[int, tuple[int, int]] = {}
     steps: dict[str, list] = {name: [] for name in _FIELDS}
     regroundings = 0
     for trial in range(n_trials):
@@ -91,6 +93,7 @@ def grounded_run(
                     ari_at[len(meanings)] = adjusted_rand_index(
                         np.array(meanings), grounding.labels
                     )
+                    gestures_at[len(meanings)] = (grounding.n_gestures, len(set(shapes)))
             elif signal_in_state[s] >= 0:
                 current = grounding.gesture_of(int(signal_in_state[s]))
                 if current != run.recalled_signal(s):
@@ -130,6 +133,7 @@ def grounded_run(
     return GroundedRun(
         record=record,
         ari_at=ari_at,
+        gestures_at=gestures_at,
         final_ari=adjusted_rand_index(np.array(meanings), grounding.labels),
         gestures_found=grounding.n_gestures,
         gestures_used=len(set(shapes)),

@@ -106,6 +106,7 @@ class ConditionResult:
     guidance: dict
     feedback: dict
     ari_by_strokes: dict[int, float] = field(default_factory=dict)  # mean over runs reaching it
+    gestures_by_strokes: dict[int, list[float]] = field(default_factory=dict)  # [found, used] means
     final_ari: float | None = None
     gestures_found: float | None = None  # mean over runs
     gestures_used: float | None = None
@@ -137,7 +138,11 @@ class RawSignalsResult:
             "config": asdict(self.config),
             "quality": {str(k): v for k, v in self.quality.items()},
             "conditions": [
-                {**asdict(c), "ari_by_strokes": {str(k): v for k, v in c.ari_by_strokes.items()}}
+                {
+                    **asdict(c),
+                    "ari_by_strokes": {str(k): v for k, v in c.ari_by_strokes.items()},
+                    "gestures_by_strokes": {str(k): v for k, v in c.gestures_by_strokes.items()},
+                }
                 for c in self.conditions
             ],
             "runner_matches_engine": self.runner_matches_engine,
@@ -267,16 +272,20 @@ def _grounded_condition(
 ) -> ConditionResult:
     record = concatenate_records([r.record for r in runs])
     ari: dict[int, float] = {}
+    gestures: dict[int, list[float]] = {}
     for k in CHECKPOINTS:
         reached = [r.ari_at[k] for r in runs if k in r.ari_at]
         if len(reached) >= max(1, len(runs) // 2):  # a mean over most runs, not a few
             ari[k] = float(np.mean(reached))
+            counts = np.array([r.gestures_at[k] for r in runs if k in r.gestures_at], float)
+            gestures[k] = [float(counts[:, 0].mean()), float(counts[:, 1].mean())]
     return ConditionResult(
         condition=name,
         noise=noise,
         quality=quality,
         **_summaries(run_metrics(record, task.undesired), seed),
         ari_by_strokes=ari,
+        gestures_by_strokes=gestures,
         final_ari=float(np.mean([r.final_ari for r in runs])),
         gestures_found=float(np.mean([r.gestures_found for r in runs])),
         gestures_used=float(np.mean([r.gestures_used for r in runs])),
