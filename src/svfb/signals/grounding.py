@@ -266,7 +266,7 @@ class FeedbackGrounding(OnlineClustering):
         d[self._gesture[: self.n_signals] == gesture] = np.inf
         own = int(self._confirmed[i])
         for j in np.argsort(d):
-            if not d[j] <= self.threshold:
+            if not d[j] <= self._join_distance():
                 break
             candidate = int(self._gesture[j])
             meaning, support = self.meaning(candidate)
