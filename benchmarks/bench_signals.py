@@ -96,7 +96,7 @@ def main() -> None:
     print(
         f"study raw-signals ({args.runs} x {args.trials}, {len(config.noise_levels)} levels x "
         f"{len(config.groundings)} groundings): {seconds:.1f} s on {os.cpu_count()} cores "
-        f"(baseline: engine symbolic SVFB {baseline:.1f} s); budget 180 s; "
+        f"(baseline: engine symbolic SVFB {baseline:.2f} s); budget 180 s; "
         f"{'ok' if seconds < 180 else 'OVER BUDGET'}"
     )
     for name, verdict in result.targets.items():
