@@ -31,3 +31,7 @@ class StoreError(UserError):
 
 class RecordFileError(UserError, ValueError):
     """A file (Parquet) or table cannot be read as a step record: missing, foreign or corrupt."""
+
+
+class SignalError(UserError, ValueError):
+    """A raw guidance signal (a stroke, a press) is malformed or cannot be grounded."""

@@ -18,6 +18,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from svfb.metrics import Summary  # noqa: E402
+from svfb.report import raw_signals  # noqa: E402
 from svfb.report.paper_report import (  # noqa: E402
     robot_figure,
     robot_section,
@@ -415,6 +416,7 @@ RENDERERS: dict[str, StudyRenderer] = {
     "relearning": StudyRenderer(relearning_markdown, relearning_figures),
     "cost": StudyRenderer(cost_markdown, cost_figures),
     "wrong-feedback": StudyRenderer(wrong_feedback_markdown, wrong_feedback_figures),
+    "raw-signals": StudyRenderer(raw_signals.report_text, raw_signals.figures_of),
 }
 """The renderer of every study in :data:`svfb.studies.STUDIES`, under the same name."""
 

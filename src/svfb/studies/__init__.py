@@ -10,6 +10,7 @@ from __future__ import annotations
 from svfb.studies.base import Study, StudyResult, StudySettings
 from svfb.studies.cost import CostStudy
 from svfb.studies.paper import RobotProtocolStudy, SimulationStudy
+from svfb.studies.raw_signals import RawSignalsStudy
 from svfb.studies.relearning import RelearningStudy
 from svfb.studies.robustness import RobustnessStudy
 from svfb.studies.wrong_feedback import WrongFeedbackStudy
@@ -23,6 +24,7 @@ STUDIES: dict[str, type[Study]] = {
         RelearningStudy,
         CostStudy,
         WrongFeedbackStudy,
+        RawSignalsStudy,
     )
 }
 """Every study by the name ``svfb study NAME`` takes."""
