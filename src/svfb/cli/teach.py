@@ -50,6 +50,12 @@ class TeachFlags:
     """Continue the database's latest session: ask (on a terminal; otherwise resume), yes, or no (start a new one)."""
     session: int | None = None
     """Resume this session instead of the latest."""
+    # --- drawn guidance (issue 11) ---
+    signals: Literal["palette", "strokes"] = "palette"
+    """palette: guidance is a press of a gesture symbol; strokes: the teacher draws gestures on a pad and the robot grounds what they mean (the palette then draws built-in shapes, for the keyboard)."""
+    grounding: Literal["feedback", "clustering"] = "feedback"
+    """How drawn strokes become gestures (--signals strokes): feedback lets the feedback re-ground misread strokes; clustering joins the nearest known gesture or starts a new one."""
+    # --- end drawn guidance ---
 
 
 def main(argv: list[str]) -> int:
@@ -64,21 +70,25 @@ def main(argv: list[str]) -> int:
 
     from svfb.errors import ConfigError
     from svfb.teach.access import AccessPolicy, is_loopback, new_token
-    from svfb.teach.live import LiveSession
-    from svfb.teach.replay import ReplayError, SessionSettings
+    from svfb.teach.replay import MAX_GESTURES, ReplayError, SessionSettings
     from svfb.teach.server import create_app
     from svfb.teach.store import EventStore, StoreError
+    from svfb.teach.strokes import TeachingSessions
 
     # Everything a flag can get wrong is refused before any file is created.
     settings = SessionSettings(
         learner=flags.learner,
         condition=flags.condition,
         picture=flags.picture,
-        gestures=flags.gestures,
         seed=secrets.randbelow(2**31) if flags.seed is None else flags.seed,
         pace=flags.pace,
         guidance_window=flags.guidance_window,
         feedback_window=flags.feedback_window,
+        signals=flags.signals,
+        grounding=flags.grounding,
+        # A stroke session's gesture ids come from its grounding; the learner's tables
+        # hold as many as the page can show.
+        gestures=MAX_GESTURES if flags.signals == "strokes" else flags.gestures,
     )
     try:
         settings.validate()
@@ -105,7 +115,7 @@ def main(argv: list[str]) -> int:
     try:
         try:
             store = EventStore(flags.db)
-            live = _open_session(store, flags, settings, LiveSession)
+            live = _open_session(store, flags, settings, TeachingSessions)
         except (StoreError, ReplayError) as error:
             raise CommandError(str(error)) from None
         host, port = listener.getsockname()[:2]
@@ -195,7 +205,12 @@ def _has_sessions(db: Path) -> bool:
 
 def _describe(settings) -> str:
     picture = "with TakePicture" if settings.picture else "without TakePicture"
-    return f"learner {settings.learner}, {settings.condition} condition, {picture}, {settings.gestures} gestures, seed {settings.seed}"
+    signals = (
+        f"drawn strokes, {settings.grounding} grounding"
+        if settings.signals == "strokes"
+        else f"{settings.gestures} gestures"
+    )
+    return f"learner {settings.learner}, {settings.condition} condition, {picture}, {signals}, seed {settings.seed}"
 
 
 def _ask_to_resume(store, session: int) -> bool:

@@ -18,7 +18,7 @@ from svfb.errors import ConfigError, StoreError
 from svfb.learners import LEARNERS, make_learner
 from svfb.session import ActResult, InteractiveRun, SessionError
 from svfb.tasks.sorting import SortingTask, make_sorting_task
-from svfb.teach.store import ACT, CLOSE, FEEDBACK, OBJECT, OPEN, PACE, SETTINGS, UNDO, Event
+from svfb.teach.store import ACT, CLOSE, FEEDBACK, OBJECT, OPEN, PACE, SETTINGS, STROKE, UNDO, Event
 
 Pace = Literal["teacher", "timed"]
 
@@ -47,6 +47,10 @@ class SessionSettings:
     pace: Pace = "teacher"
     guidance_window: float = 3.0
     feedback_window: float = 3.0
+    # --- drawn guidance (issue 11, svfb.teach.strokes) ---
+    signals: Literal["palette", "strokes"] = "palette"
+    grounding: Literal["feedback", "clustering"] = "feedback"
+    # --- end drawn guidance ---
 
     def validate(self) -> None:
         teachable = teachable_learners()
@@ -65,6 +69,14 @@ class SessionSettings:
                 f"gestures must be between 1 and {MAX_GESTURES} (the page's symbols), got {self.gestures!r}"
             )
         check_pace(self.pace, self.guidance_window, self.feedback_window)
+        # --- drawn guidance (issue 11, svfb.teach.strokes) ---
+        if self.signals not in ("palette", "strokes"):
+            raise ConfigError(f"signals must be 'palette' or 'strokes', got {self.signals!r}")
+        if self.grounding not in ("feedback", "clustering"):
+            raise ConfigError(
+                f"grounding must be 'feedback' or 'clustering', got {self.grounding!r}"
+            )
+        # --- end drawn guidance ---
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -241,7 +253,7 @@ def replay(events: list[Event]) -> Replayed:
                 pending, result = None, None
             elif event.kind == CLOSE:
                 closed = True
-            elif event.kind not in (OPEN, PACE):
+            elif event.kind not in (OPEN, PACE, STROKE):  # a stroke: svfb.teach.strokes
                 raise ReplayError(f"event {event.seq} has unknown kind {event.kind!r}")
         except (KeyError, TypeError, ValueError) as error:
             if isinstance(error, ReplayError):

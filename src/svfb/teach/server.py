@@ -28,7 +28,9 @@ from svfb.teach.access import TOKEN_COOKIE, AccessPolicy, GuardedApp
 from svfb.teach.live import CommandError, LiveSession
 from svfb.teach.store import StoreError
 
-MAX_MESSAGE_CHARS = 4096
+# --- drawn guidance (issue 11): a stroke of up to 10,000 raw points must fit in one message ---
+MAX_MESSAGE_CHARS = 262_144
+# --- end drawn guidance ---
 READ_ONLY = "This session is being taught in another tab: this tab is a read-only view."
 NOW_TEACHER = "The teaching tab closed: you teach now."
 COMMANDS = (
@@ -42,6 +44,7 @@ COMMANDS = (
     "pace",
     "digest",
     "view",
+    "stroke",  # drawn guidance (issue 11): svfb.teach.strokes
 )
 
 
@@ -77,6 +80,18 @@ class TeachingConsole:
             if "value" not in message:
                 raise CommandError("a feedback message needs a 'value': 1, -1 or null")
             event = live.give_feedback(message["value"])
+        # --- drawn guidance (issue 11) ---
+        elif kind == "stroke":
+            from svfb.teach.strokes import StrokeSession
+
+            if not isinstance(live, StrokeSession):
+                raise CommandError(
+                    "this session takes palette gestures, not strokes (svfb teach --signals strokes)"
+                )
+            event = live.guide_stroke(
+                message.get("points"), message.get("times"), message.get("pointer", "mouse")
+            )
+        # --- end drawn guidance ---
         elif kind == "undo":
             event = live.undo()
         elif kind == "end":
@@ -105,7 +120,7 @@ class TeachingConsole:
             seed=secrets.randbelow(2**31),
         )
         try:
-            live = LiveSession.start(self.live.store, settings)
+            live = type(self.live).start(self.live.store, settings)  # palette or strokes
         except ConfigError as error:
             raise CommandError(str(error)) from None
         self.live = live

@@ -1,0 +1,287 @@
+"""Drawn guidance in the console: strokes stored raw, grounded into gestures, given to the learner.
+
+A ``stroke`` message is checked (:meth:`svfb.signals.Stroke.parse`), read by the session's
+grounding, appended to the store as a ``stroke`` event with its raw points, and then
+given to the learner as that gesture's guidance (the ``act`` event right after it). The
+feedback on every action in a state where a stroke was drawn also goes to the grounding.
+
+The grounding, like the learner, is rebuilt from the log: a stroke counts exactly when
+the event after it is its ``act`` and that act is still in force, so an undone stroke,
+or one whose act a killed server never wrote, leaves no trace in the grounding.
+
+For the keyboard, the palette stays: in a stroke session its buttons and keys draw
+built-in *stamps* (shapes of :mod:`svfb.signals.shapes`), read like any drawing.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from typing import Any
+
+import numpy as np
+
+from svfb.errors import SignalError
+from svfb.session import Phase
+from svfb.signals.grounding import FeedbackGrounding, OnlineClustering, Reading
+from svfb.signals.shapes import SHAPES
+from svfb.signals.strokes import Stroke, StrokeKind, resample
+from svfb.teach.live import CommandError, LiveSession
+from svfb.teach.replay import ReplayError, SessionSettings, effective_events
+from svfb.teach.store import ACT, FEEDBACK, STROKE, Event, EventStore
+
+STAMPS: tuple[str, ...] = (
+    "line-right",
+    "line-down",
+    "hook",
+    "caret",
+    "pigtail",
+    "star",
+    "spiral",
+    "s-curve",
+    "arrow-right",
+    "x-cross",
+    "left-bracket",
+    "heart",
+)
+"""The shapes the palette draws in a stroke session, one per key (keyboard guidance)."""
+
+POINTER_TYPES = ("mouse", "pen", "touch", "stamp")
+THUMBNAIL_POINTS = 32
+
+
+def make_grounding(settings: SessionSettings, n_actions: int) -> OnlineClustering:
+    """The session's grounding, sized to its learner's gesture tables."""
+    kind = StrokeKind()
+    if settings.grounding == "clustering":
+        return OnlineClustering(kind, max_gestures=settings.gestures)
+    return FeedbackGrounding(kind, n_actions, max_gestures=settings.gestures)
+
+
+def stamp_stroke(index: int) -> Stroke:
+    """Stamp ``index`` as a stroke on a 300-pixel pad (y down, as the page's pad)."""
+    path = resample(SHAPES[STAMPS[index]], 48)
+    points = np.column_stack((30.0 + 240.0 * path[:, 0], 270.0 - 240.0 * path[:, 1]))
+    return Stroke(np.round(points, 1), np.arange(len(points)) / 60.0)
+
+
+def grounding_digest(grounding: OnlineClustering) -> str:
+    """A short fingerprint of everything the grounding has learned."""
+    digest = hashlib.sha256()
+    n = grounding.n_signals
+    digest.update(np.ascontiguousarray(grounding.features).tobytes())
+    digest.update(grounding.labels.tobytes())
+    digest.update(repr((n, grounding.n_gestures_made, grounding._join_distance())).encode())
+    if isinstance(grounding, FeedbackGrounding):
+        digest.update(np.ascontiguousarray(grounding._confirmed[:n]).tobytes())
+        digest.update(np.ascontiguousarray(grounding._ruled_out[:n]).tobytes())
+        digest.update(repr((grounding._same_meaning_gaps, grounding._other_meaning_gaps)).encode())
+    return digest.hexdigest()[:16]
+
+
+class StrokeGrounder:
+    """The grounding and what it needs from the log: which signal was drawn in which state."""
+
+    def __init__(self, settings: SessionSettings, n_actions: int) -> None:
+        self.grounding = make_grounding(settings, n_actions)
+        self.signal_in_state: dict[int, int] = {}  # state -> its latest stroke's signal index
+        self.last_act: dict[str, Any] | None = None
+        self.readings: list[tuple[int, Reading]] = []  # (stroke event seq, reading)
+
+    def read(self, stroke: Stroke, state: int) -> Reading:
+        try:
+            return self.grounding.read(stroke, state)
+        except SignalError as error:
+            raise CommandError(str(error)) from None
+
+    def noted(self, seq: int, state: int, reading: Reading) -> None:
+        self.signal_in_state[state] = reading.signal_index
+        self.readings.append((seq, reading))
+
+    def acted(self, payload: dict[str, Any]) -> None:
+        self.last_act = payload
+
+    def fed_back(self, value: int) -> None:
+        act = self.last_act
+        if act is None or value == 0:
+            return
+        signal = self.signal_in_state.get(int(act["state"]))
+        if signal is not None:
+            self.grounding.feedback(signal, int(act["action"]), float(value))
+
+    @classmethod
+    def rebuilt(
+        cls, settings: SessionSettings, n_actions: int, events: list[Event]
+    ) -> StrokeGrounder:
+        """The grounding of a session's log: its strokes in force and their feedback, in order."""
+        grounder = cls(settings, n_actions)
+        effective = effective_events(events)
+        in_force = {e.seq for e in effective}
+        by_seq = {e.seq: e for e in events}
+        for event in effective:
+            p = event.payload
+            if event.kind == STROKE:
+                after = by_seq.get(event.seq + 1)
+                if after is None or after.kind != ACT or after.seq not in in_force:
+                    continue  # undone, or its act was never written
+                try:
+                    stroke = Stroke.parse(p["points"], p["times"])
+                    reading = grounder.grounding.read(stroke, int(p["state"]))
+                except (KeyError, TypeError, SignalError) as error:
+                    raise ReplayError(f"event {event.seq} (stroke) is malformed: {error}") from None
+                if reading.gesture != int(p["gesture"]):
+                    raise ReplayError(
+                        f"event {event.seq}: the stroke replays as gesture {reading.gesture}, "
+                        f"the log says {p['gesture']}"
+                    )
+                grounder.noted(event.seq, int(p["state"]), reading)
+            elif event.kind == ACT:
+                grounder.acted(p)
+            elif event.kind == FEEDBACK:
+                grounder.fed_back(int(p["value"]))
+        return grounder
+
+
+class StrokeSession(LiveSession):
+    """A live session whose guidance is drawn: strokes from the pad, or the palette's stamps."""
+
+    def _load(self, events: list[Event]) -> None:
+        super()._load(events)
+        self.grounder = StrokeGrounder.rebuilt(self.settings, self.task.n_actions, events)
+
+    def guide_stroke(self, points: Any, times: Any = None, pointer: Any = "mouse") -> Event:
+        """Read a drawn stroke as a gesture, store it raw, and let the robot act on it."""
+        self._check_open()
+        if pointer not in POINTER_TYPES:
+            raise CommandError(
+                f"a stroke's pointer must be one of {', '.join(POINTER_TYPES)}, got {pointer!r}"
+            )
+        if self.run.phase is not Phase.GUIDANCE:
+            raise CommandError(
+                "no object is on the table: place one first"
+                if self.run.phase is Phase.OBJECT
+                else "the robot has acted and waits for feedback (nod or shake)"
+            )
+        if not self.run.learner.uses_guidance:
+            raise CommandError(
+                f"the {self.run.learner.name} learner takes no guidance; give feedback only"
+            )
+        try:
+            stroke = Stroke.parse(points, times)
+        except SignalError as error:
+            raise CommandError(str(error)) from None
+        state = self.run.state
+        reading = self.grounder.read(stroke, state)
+        stroke_event = self._log(
+            STROKE,
+            {
+                "points": stroke.points.tolist(),
+                "times": stroke.times.tolist(),
+                "pointer": pointer,
+                "state": state,
+                "gesture": reading.gesture,
+                "signal": reading.signal_index,
+                "new": reading.new_gesture,
+            },
+        )
+        self.grounder.noted(stroke_event.seq, state, reading)
+        try:
+            event = super().act(reading.gesture)
+        except CommandError:
+            self._load(self._events)  # the stroke stays stored, without its act: not in force
+            raise
+        self.grounder.acted(event.payload)
+        return event
+
+    def act(self, gesture: Any, window_closed: bool = False) -> Event:
+        """Unguided (``None``), or stamp ``gesture`` of the palette drawn as a stroke."""
+        if gesture is None:
+            event = super().act(None, window_closed)
+            self.grounder.acted(event.payload)
+            return event
+        if (
+            isinstance(gesture, bool)
+            or not isinstance(gesture, int)
+            or not 0 <= gesture < len(STAMPS)
+        ):
+            raise CommandError(f"a stamp is a number 0..{len(STAMPS) - 1}, got {gesture!r}")
+        stamp = stamp_stroke(gesture)
+        return self.guide_stroke(stamp.points.tolist(), stamp.times.tolist(), "stamp")
+
+    def give_feedback(self, value: Any, window_closed: bool = False) -> Event:
+        event = super().give_feedback(value, window_closed)
+        self.grounder.fed_back(int(event.payload["value"]))
+        return event
+
+    # --- what the page shows ----------------------------------------------------------
+
+    def digest(self) -> str:
+        return f"{super().digest()}-{grounding_digest(self.grounder.grounding)}"
+
+    def _thumbnail(self, signal_index: int) -> list[list[float]]:
+        n = self.grounder.grounding.kind.n_points  # type: ignore[attr-defined]
+        path = self.grounder.grounding.features[signal_index, : 2 * n].reshape(n, 2) * np.sqrt(n)
+        return np.round(path, 3).tolist()
+
+    def view(self) -> dict[str, Any]:
+        view = super().view()
+        grounding = self.grounder.grounding
+        made = grounding.n_gestures_made
+        labels = grounding.labels
+        meanings = view["teaching"]["meanings"][:made]
+        gestures = []
+        for g in range(made):
+            members = np.flatnonzero(labels == g)
+            if members.size == 0:
+                continue  # merged into another, or all its strokes moved out
+            gestures.append(
+                {
+                    "gesture": g,
+                    "strokes": int(members.size),
+                    "meaning": meanings[g],
+                    "thumbnail": self._thumbnail(int(members[-1])),
+                }
+            )
+        reading = None
+        if self.grounder.readings:
+            seq, r = self.grounder.readings[-1]
+            reading = {
+                "seq": seq,
+                "gesture": r.gesture,
+                "now": grounding.gesture_of(r.signal_index),
+                "new": r.new_gesture,
+                "thumbnail": self._thumbnail(r.signal_index),
+            }
+        view["gestures"] = len(STAMPS)  # the palette: one key per stamp
+        view["teaching"] = {
+            **view["teaching"],
+            "values": view["teaching"]["values"][:made],
+            "meanings": meanings,
+        }
+        view["strokes"] = {
+            "grounding": grounding.name,
+            "gestures": gestures,
+            "last_reading": reading,
+            "stamps": [
+                {"index": i, "name": name, "points": stamp_stroke(i).points.tolist()}
+                for i, name in enumerate(STAMPS)
+            ],
+            "strokes_read": grounding.n_signals,
+        }
+        return view
+
+
+class TeachingSessions:
+    """Starts or resumes the session class its settings call for (palette or strokes)."""
+
+    @staticmethod
+    def session_type(settings: SessionSettings) -> type[LiveSession]:
+        return StrokeSession if settings.signals == "strokes" else LiveSession
+
+    @classmethod
+    def start(cls, store: EventStore, settings: SessionSettings) -> LiveSession:
+        return cls.session_type(settings).start(store, settings)
+
+    @classmethod
+    def resume(cls, store: EventStore, session: int) -> LiveSession:
+        stored = SessionSettings.from_dict(store.settings(session))
+        return cls.session_type(stored).resume(store, session)
