@@ -27,9 +27,7 @@ pytestmark = [
 
 
 def _arc(start: float, stop: float, n: int = 40) -> list[tuple[float, float]]:
-    return [
-        (0.5 + 0.5 * math.cos(t), 0.5 + 0.5 * math.sin(t)) for t in np.linspace(start, stop, n)
-    ]
+    return [(0.5 + 0.5 * math.cos(t), 0.5 + 0.5 * math.sin(t)) for t in np.linspace(start, stop, n)]
 
 
 # The teacher's own gestures, in the unit square with y down, drawn first point to last.
@@ -70,7 +68,9 @@ class DrawingHand:
         along = np.concatenate(([0], np.cumsum(steps)))
         n = int(self.rng.integers(18, 40))
         at = np.linspace(0, along[-1], n)
-        path = np.column_stack((np.interp(at, along, corners[:, 0]), np.interp(at, along, corners[:, 1])))
+        path = np.column_stack(
+            (np.interp(at, along, corners[:, 0]), np.interp(at, along, corners[:, 1]))
+        )
         tilt = math.radians(self.rng.normal(0, 6))
         rotation = np.array([[math.cos(tilt), math.sin(tilt)], [-math.sin(tilt), math.cos(tilt)]])
         size = 170 * math.exp(self.rng.normal(0, 0.15))
@@ -135,7 +135,9 @@ def test_a_teacher_draws_its_own_gestures_and_the_robot_learns_to_sort_all_six(t
                         reading = page.locator("#stroke-reading")
                         assert "Read as" in reading.inner_text()
                         assert reading.locator("svg").count() == 1
-                        readings["new" if reading.get_attribute("data-new") == "true" else "known"] += 1
+                        readings[
+                            "new" if reading.get_attribute("data-new") == "true" else "known"
+                        ] += 1
                 else:
                     right = seen["action"] == intended[seen["state"]]
                     if not right:
@@ -150,8 +152,10 @@ def test_a_teacher_draws_its_own_gestures_and_the_robot_learns_to_sort_all_six(t
             # The Teaching-Model panel: a thumbnail per gesture, with its believed meaning.
             gestures = page.locator("#stroke-gestures li")
             assert gestures.count() >= 1
-            assert gestures.first.locator("svg[role=img]").get_attribute("aria-label").startswith(
-                "gesture "
+            assert (
+                gestures.first.locator("svg[role=img]")
+                .get_attribute("aria-label")
+                .startswith("gesture ")
             )
             known = page.locator("#stroke-gestures li:not([data-action='-1'])")
             assert known.count() >= 3

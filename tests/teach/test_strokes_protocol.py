@@ -7,7 +7,7 @@ import signal
 
 import numpy as np
 import pytest
-from conftest import Server, Tab
+from conftest import Server, Tab, svfb
 from fastapi.testclient import TestClient
 
 from svfb.signals.drawing_teacher import DrawingTeacher
@@ -238,3 +238,9 @@ def test_a_killed_stroke_session_resumes_with_the_same_learner_and_grounding(tmp
             assert resumed["strokes"]["strokes_read"] == view["strokes"]["strokes_read"]
     finally:
         server.stop()
+    # svfb report measures a stroke session like any other.
+    report = svfb("report", "1", "--db", str(db), "--out", str(tmp_path / "report"))
+    assert report.returncode == 0, report.stderr
+    assert " steps;" in report.stdout and (tmp_path / "report" / "report.md").exists()
+    sessions = svfb("sessions", "--db", str(db))
+    assert sessions.returncode == 0, sessions.stderr

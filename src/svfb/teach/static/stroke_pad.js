@@ -38,7 +38,7 @@
       `<p id="pad-label">Draw one stroke for the robot before it acts: mouse, finger or pen.</p>` +
       `<svg id="stroke-pad" viewBox="0 0 ${PAD} ${PAD}" role="img" aria-labelledby="pad-label pad-keyboard">` +
       `<rect width="${PAD}" height="${PAD}"></rect><polyline id="pad-ink" points=""></polyline></svg>` +
-      `<p id="pad-keyboard" class="note">Without a pointer, the shape buttons below (keys 1…0, q, w) draw a shape for you.</p>` +
+      `<p id="pad-keyboard" class="note">Without a pointer, the shape buttons above (keys 1…0, q, w) draw a shape for you.</p>` +
       `<div id="stroke-reading" role="status" aria-live="polite" data-gesture="-1" data-new="" data-seq="-1">No stroke yet.</div>`;
     $("stroke-gestures-panel").innerHTML =
       `<h3>The robot's gestures</h3><p class="note">Each drawing it has grouped as one gesture, shown by its latest stroke (the dot is where it starts), and what the robot believes it means.</p>` +
