@@ -66,7 +66,8 @@ class DrawingHand:
         corners = np.array(TEACHER_SHAPES[self.shape_of[action]], float)
         steps = np.sqrt(np.sum(np.diff(corners, axis=0) ** 2, axis=1))
         along = np.concatenate(([0], np.cumsum(steps)))
-        n = int(self.rng.integers(18, 40))
+        # Few points: each mouse move waits for a frame of the page (about 17 ms).
+        n = int(self.rng.integers(12, 20))
         at = np.linspace(0, along[-1], n)
         path = np.column_stack(
             (np.interp(at, along, corners[:, 0]), np.interp(at, along, corners[:, 1]))
@@ -76,7 +77,8 @@ class DrawingHand:
         size = 170 * math.exp(self.rng.normal(0, 0.15))
         centre = 150 + self.rng.normal(0, 12, 2)
         points = centre + size * (path - 0.5) @ rotation
-        return points + self.rng.normal(0, 0.02 * size, points.shape)
+        points = points + self.rng.normal(0, 0.02 * size, points.shape)
+        return np.clip(points, 4, 296)  # a stroke starts on the pad
 
 
 def draw_on_pad(page, points: np.ndarray) -> None:
@@ -101,6 +103,7 @@ def test_a_teacher_draws_its_own_gestures_and_the_robot_learns_to_sort_all_six(t
     server = Server(*flags, "--pace", "teacher", "--seed", "6", "--resume", "no")
     drawn_for: dict[int, int] = {}
     readings = {"new": 0, "known": 0}
+    undone = False
     try:
         with sync_playwright() as playwright:
             browser = playwright.chromium.launch(
@@ -135,9 +138,19 @@ def test_a_teacher_draws_its_own_gestures_and_the_robot_learns_to_sort_all_six(t
                         reading = page.locator("#stroke-reading")
                         assert "Read as" in reading.inner_text()
                         assert reading.locator("svg").count() == 1
-                        readings[
-                            "new" if reading.get_attribute("data-new") == "true" else "known"
-                        ] += 1
+                        new = reading.get_attribute("data-new") == "true"
+                        readings["new" if new else "known"] += 1
+                        if not undone:
+                            # A slip of the pen, taken back: the reading goes; draw again.
+                            settle(page)
+                            page.keyboard.press("z")
+                            page.wait_for_function(
+                                "document.getElementById('stroke-reading')"
+                                ".textContent.includes('taken back')",
+                                timeout=TIMEOUT_MS,
+                            )
+                            undone = True
+                            drawn_for.pop(seen["state"])
                 else:
                     right = seen["action"] == intended[seen["state"]]
                     if not right:
@@ -147,7 +160,7 @@ def test_a_teacher_draws_its_own_gestures_and_the_robot_learns_to_sort_all_six(t
                 assert page.inner_text("#message") == "", page.inner_text("#message")
             else:
                 raise AssertionError("the robot did not learn from the drawn gestures")
-            assert readings["new"] >= 1 and readings["known"] >= 1, readings
+            assert readings["new"] >= 1 and readings["known"] >= 1 and undone, readings
             assert len(page.query_selector_all("#progress li[data-alone=true]")) == 6
             # The Teaching-Model panel: a thumbnail per gesture, with its believed meaning.
             gestures = page.locator("#stroke-gestures li")

@@ -90,8 +90,11 @@ class StrokeGrounder:
     def read(self, stroke: Stroke, state: int) -> Reading:
         try:
             return self.grounding.read(stroke, state)
-        except SignalError as error:
-            raise CommandError(str(error)) from None
+        except SignalError:  # the stroke was checked already: only the gesture ids can run out
+            raise CommandError(
+                f"the robot has found {self.grounding.max_gestures} gestures, the most a session "
+                "holds: draw one it knows (see its gestures), or start a new session"
+            ) from None
 
     def noted(self, seq: int, state: int, reading: Reading) -> None:
         self.signal_in_state[state] = reading.signal_index

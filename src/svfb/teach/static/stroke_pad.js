@@ -116,8 +116,20 @@
   function drawReading(view) {
     const reading = view.strokes.last_reading;
     const box = $("stroke-reading");
-    if (!reading) return;
-    if (box.dataset.seq === String(reading.seq)) return;
+    const shown = +box.dataset.seq;
+    if (!reading || reading.seq < shown) {
+      // An undo took the latest stroke back: the robot forgot how it read it.
+      if (shown >= 0) {
+        box.dataset.seq = reading ? reading.seq : -1;
+        box.dataset.gesture = -1;
+        box.dataset.new = "";
+        box.textContent = "The last stroke was taken back: the robot forgot how it read it.";
+        pad.points = [];
+        ink();
+      }
+      return;
+    }
+    if (shown === reading.seq) return;
     const names = view.action_names;
     const gesture = view.strokes.gestures.find((g) => g.gesture === reading.gesture);
     const meaning = gesture && gesture.meaning >= 0 ? names[gesture.meaning] : null;
