@@ -244,3 +244,14 @@ def test_a_killed_stroke_session_resumes_with_the_same_learner_and_grounding(tmp
     assert " steps;" in report.stdout and (tmp_path / "report" / "report.md").exists()
     sessions = svfb("sessions", "--db", str(db))
     assert sessions.returncode == 0, sessions.stderr
+
+
+def test_sessions_stored_before_strokes_stay_palette_sessions_and_resume_picks_the_kind(store):
+    old = SessionSettings(seed=2, pace="teacher").to_dict()
+    del old["signals"], old["grounding"]
+    assert SessionSettings.from_dict(old).signals == "palette"
+    palette = TeachingSessions.start(store, SessionSettings(seed=2, pace="teacher"))
+    _, strokes = stroke_client(store)
+    assert not isinstance(TeachingSessions.resume(store, palette.session), StrokeSession)
+    assert isinstance(TeachingSessions.resume(store, strokes.session), StrokeSession)
+    assert "strokes" not in palette.view()
