@@ -1,11 +1,15 @@
 """A plain, one-run reference loop: the test oracle for the compiled engine.
 
 Everything here is written again, as simply as possible and in pure Python: the random
-stream, the teacher's policy and the four paper learners. Only the per-run setup (start
+stream, the teacher's policy and every registered learner. Only the per-run setup (start
 states, signal meanings, stream seeds) is taken from the engine's ``deal_runs``.
 """
 
 from __future__ import annotations
+
+import math
+
+from svfb.learners import LEARNERS
 
 MASK = (1 << 64) - 1
 
@@ -34,26 +38,211 @@ def greedy(row: list[float], stream: Stream) -> int:
     return ties[0] if len(ties) == 1 else ties[stream.below(len(ties))]
 
 
+def table(n_rows: int, n_columns: int, value: float) -> list[list[float]]:
+    return [[value] * n_columns for _ in range(n_rows)]
+
+
+class Robot:
+    """A learner's tables and its three steps; this base keeps the Contingency Model."""
+
+    def __init__(self, settings: dict, n_s: int, n_a: int, n_g: int, meaning: list[int]):
+        self.settings = settings
+        self.init = settings["initial_value"]
+        self.alpha = settings.get("alpha", 0.0)
+        self.q = table(n_s, n_a, self.init)
+        self.counts = [[0] * max(n_g, 1) for _ in range(n_s)]
+        self.recalled_signal = [-1] * n_s
+        self.meaning = meaning
+
+    def recalled(self, s: int) -> int:
+        return self.recalled_signal[s]
+
+    def count(self, s: int, given: int) -> None:
+        """Algorithm 1, line 4: the newest signal wins a tie of counts."""
+        if given >= 0:
+            self.counts[s][given] += 1
+            best = self.recalled_signal[s]
+            if best < 0 or self.counts[s][given] >= self.counts[s][best]:
+                self.recalled_signal[s] = given
+
+    def perceive(self, s: int, given: int) -> int:
+        return -1
+
+    def choose(self, s: int, stream: Stream) -> int:
+        return greedy(self.q[s], stream)
+
+    def learn(self, s, g, a, r, has_reward, s_next, ends) -> None:
+        if has_reward:
+            self.q[s][a] += self.alpha * (r - self.q[s][a])
+
+    def values_learned(self) -> int:
+        return sum(v != self.init for row in self.q for v in row)
+
+
+class FB(Robot):
+    pass
+
+
+class SVFB(Robot):
+    def __init__(self, settings, n_s, n_a, n_g, meaning):
+        super().__init__(settings, n_s, n_a, n_g, meaning)
+        self.teach = table(max(n_g, 1), n_a, self.init)
+
+    def perceive(self, s, given):
+        self.count(s, given)
+        g = self.recalled_signal[s]
+        if g >= 0:
+            for a in range(len(self.q[s])):
+                self.q[s][a] += self.alpha * (self.teach[g][a] - self.q[s][a])
+        return g
+
+    def learn(self, s, g, a, r, has_reward, s_next, ends):
+        if has_reward:
+            self.q[s][a] += self.alpha * (r - self.q[s][a])
+            if g >= 0:
+                self.teach[g][a] += self.alpha * (r - self.teach[g][a])
+
+
+class QLearning(Robot):
+    def __init__(self, settings, n_s, n_a, n_g, meaning):
+        super().__init__(settings, n_s, n_a, n_g, meaning)
+        self.epsilon = settings["epsilon"]
+
+    def choose(self, s, stream):
+        if self.epsilon > 0 and stream.uniform() < self.epsilon:
+            a = stream.below(len(self.q[s]))
+        else:
+            a = greedy(self.q[s], stream)
+        self.epsilon = max(0.0, self.epsilon - self.settings["epsilon_decay"])
+        return a
+
+    def learn(self, s, g, a, r, has_reward, s_next, ends):
+        future = 0.0 if ends else max(self.q[s_next])
+        self.q[s][a] += self.alpha * (r + self.settings["gamma"] * future - self.q[s][a])
+
+
+class SVRL(QLearning):
+    def __init__(self, settings, n_s, n_a, n_g, meaning):
+        super().__init__(settings, n_s, n_a, n_g, meaning)
+        self.teach = table(max(n_g, 1), n_a, self.init)
+
+    perceive = SVFB.perceive
+
+    def learn(self, s, g, a, r, has_reward, s_next, ends):
+        super().learn(s, g, a, r, has_reward, s_next, ends)
+        if g >= 0:
+            if ends:
+                signal_future = 0.0
+            elif self.recalled_signal[s_next] >= 0:
+                signal_future = max(self.teach[self.recalled_signal[s_next]])
+            else:
+                signal_future = max(self.q[s_next])
+            gamma = self.settings["gamma"]
+            self.teach[g][a] += self.alpha * (r + gamma * signal_future - self.teach[g][a])
+
+
+class Coach(Robot):
+    """q holds the preferences θ; the policy is their softmax."""
+
+    def policy_terms(self, s):
+        top = max(self.q[s])
+        terms = [math.exp(p - top) for p in self.q[s]]
+        return terms, sum(terms)
+
+    def choose(self, s, stream):
+        terms, total = self.policy_terms(s)
+        u = stream.uniform() * total
+        cumulative = 0.0
+        for a in range(len(terms) - 1):
+            cumulative += terms[a]
+            if u < cumulative:
+                return a
+        return len(terms) - 1
+
+    def learn(self, s, g, a, r, has_reward, s_next, ends):
+        terms, total = self.policy_terms(s)
+        if has_reward:
+            for b in range(len(terms)):
+                self.q[s][b] += self.alpha * r * ((1.0 if b == a else 0.0) - terms[b] / total)
+
+
+class Advise(Robot):
+    """q holds the feedback labels Δ; advice holds the labels from told signals."""
+
+    def __init__(self, settings, n_s, n_a, n_g, meaning):
+        super().__init__(settings, n_s, n_a, n_g, meaning)
+        self.advice = table(n_s, n_a, 0.0)
+
+    @staticmethod
+    def optimal(consistency, delta):
+        c = min(max(consistency, 1e-12), 1.0 - 1e-12)
+        return 1.0 / (1.0 + math.exp(-delta * math.log(c / (1.0 - c))))
+
+    def perceive(self, s, given):
+        self.count(s, given)
+        if given >= 0 and self.meaning[given] >= 0:
+            self.advice[s][self.meaning[given]] += 1.0
+        return self.recalled_signal[s]
+
+    def choose(self, s, stream):
+        c, c_g = self.settings["consistency"], self.settings["advice_consistency"]
+        scores = [
+            self.optimal(c, self.q[s][a]) * self.optimal(c_g, self.advice[s][a])
+            for a in range(len(self.q[s]))
+        ]
+        return greedy(scores, stream)
+
+    def learn(self, s, g, a, r, has_reward, s_next, ends):
+        if has_reward:
+            self.q[s][a] += 1.0 if r > 0 else -1.0
+
+
+class Preprogrammed(Robot):
+    def perceive(self, s, given):
+        self.count(s, given)
+        return self.recalled_signal[s]
+
+    def choose(self, s, stream):
+        g = self.recalled_signal[s]
+        if g >= 0 and self.meaning[g] >= 0 and self.q[s][self.meaning[g]] >= max(self.q[s]):
+            return self.meaning[g]
+        return greedy(self.q[s], stream)
+
+
+ROBOTS = {
+    "svfb": SVFB,
+    "fb": FB,
+    "q-learning": QLearning,
+    "svrl": SVRL,
+    "tamer": FB,
+    "advise": Advise,
+    "advise-guided": Advise,
+    "coach": Coach,
+    "preprogrammed": Preprogrammed,
+}
+"""Every registered learner, written again."""
+
+
 def reference_run(
     task, learner: str, settings: dict, teacher, setup, run: int, intended, n_trials: int
 ):
-    """Simulate run ``run`` step by step; return its steps as tuples and the learned Q count.
+    """Simulate run ``run`` step by step; return its steps as tuples and the values learned.
 
     Each step is (trial, state, guidance, recalled, action, intended, feedback, reward, outcome).
     """
+    config = LEARNERS[learner]  # only for what the learner takes: feedback, guidance, meanings
     stream = Stream(setup.streams[run])
     signal_of = setup.signal_tables[run].tolist()
     n_s, n_a = task.n_states, task.n_actions
-    uses_guidance = learner in ("svfb", "svrl")
-    uses_feedback = learner in ("svfb", "fb")
+    uses_guidance = config.uses_guidance
+    uses_feedback = config.uses_feedback
     n_g = teacher.n_signals(n_a) if uses_guidance else 0
-    alpha, init = settings["alpha"], settings["initial_value"]
-    gamma = settings.get("gamma", 0.0)
-    epsilon, decay = settings.get("epsilon", 0.0), settings.get("epsilon_decay", 0.0)
-    task_q = [[init] * n_a for _ in range(n_s)]
-    teach_q = [[init] * n_a for _ in range(max(n_g, 1))]
-    counts = [[0] * max(n_g, 1) for _ in range(n_s)]
-    recalled = [-1] * n_s
+    meaning = [-1] * max(n_g, 1)
+    if config.told_signal_meanings:
+        for a, signals in enumerate(signal_of):
+            for signal in signals:
+                meaning[signal] = a
+    robot = ROBOTS[learner](settings, n_s, n_a, n_g, meaning)
     guided_for = [-1] * n_s
     punished = [False] * n_s
     late_queue = [(False, 0.0)] * 8  # feedback waiting to land, by slot
@@ -70,7 +259,7 @@ def reference_run(
                 due = (
                     guided_for[s] != want
                     if int(teacher.guidance) == 1
-                    else (recalled[s] < 0 or recalled[s] not in signal_of[want])
+                    else (robot.recalled(s) < 0 or robot.recalled(s) not in signal_of[want])
                 )
                 guided_for[s] = want
                 if due and not (
@@ -87,26 +276,9 @@ def reference_run(
                         else 0
                     )
                     given = signal_of[action_meant][k]
-            # Algorithm 1, lines 2-8.
-            g = -1
-            if uses_guidance:
-                if given >= 0:
-                    counts[s][given] += 1
-                    if recalled[s] < 0 or counts[s][given] >= counts[s][recalled[s]]:
-                        recalled[s] = given
-                g = recalled[s]
-                if g >= 0:
-                    for a in range(n_a):
-                        task_q[s][a] += alpha * (teach_q[g][a] - task_q[s][a])
-            # Line 9.
-            if learner in ("q-learning", "svrl"):
-                if epsilon > 0 and stream.uniform() < epsilon:
-                    a = stream.below(n_a)
-                else:
-                    a = greedy(task_q[s], stream)
-                epsilon = max(0.0, epsilon - decay)
-            else:
-                a = greedy(task_q[s], stream)
+            # Algorithm 1, lines 1-9.
+            g = robot.perceive(s, given)
+            a = robot.choose(s, stream)
             # The world moves.
             k = 0
             if task.next_world.shape[2] > 1:
@@ -143,29 +315,9 @@ def reference_run(
                     feedback_clock += 1
                     (fb_given, fb), late_queue[slot] = late_queue[slot], (fb_given, fb)
             s_next = int(task.observation[w_next])
-            # Lines 11-14.
-            if learner == "svfb":
-                if fb_given:
-                    task_q[s][a] += alpha * (fb - task_q[s][a])
-                    if g >= 0:
-                        teach_q[g][a] += alpha * (fb - teach_q[g][a])
-            elif learner == "fb":
-                if fb_given:
-                    task_q[s][a] += alpha * (fb - task_q[s][a])
-            elif learner == "q-learning":
-                future = 0.0 if ends else max(task_q[s_next])
-                task_q[s][a] += alpha * (goal + gamma * future - task_q[s][a])
-            else:  # svrl
-                future = 0.0 if ends else max(task_q[s_next])
-                task_q[s][a] += alpha * (goal + gamma * future - task_q[s][a])
-                if g >= 0:
-                    if ends:
-                        signal_future = 0.0
-                    elif recalled[s_next] >= 0:
-                        signal_future = max(teach_q[recalled[s_next]])
-                    else:
-                        signal_future = max(task_q[s_next])
-                    teach_q[g][a] += alpha * (goal + gamma * signal_future - teach_q[g][a])
+            # Lines 10-14.
+            reward, has_reward = (fb, fb_given) if uses_feedback else (goal, True)
+            robot.learn(s, g, a, reward, has_reward, s_next, ends)
             if ends:
                 outcome = 1 if task.success[w, a, k] else 2
             elif step == task.time_limit - 1:
@@ -176,5 +328,4 @@ def reference_run(
             w = w_next
             if ends:
                 break
-    learned = sum(v != init for row in task_q for v in row)
-    return steps, learned
+    return steps, robot.values_learned()

@@ -13,10 +13,11 @@ import pytest
 from oracle import reference_run
 
 from svfb.engine import STEP_FIELDS, Experiment, deal_runs, simulate
+from svfb.learners import LEARNERS as REGISTERED
 from svfb.learners import make_learner
 from svfb.teacher import GuidanceProtocol, TeacherConfig
 
-LEARNERS = ("svfb", "fb", "q-learning", "svrl")
+LEARNERS = tuple(REGISTERED)  # the oracle writes every registered learner again
 TEACHERS = {
     "perfect": TeacherConfig(),
     "robot protocol": TeacherConfig(guidance=GuidanceProtocol.NEW_OR_WRONG),
@@ -134,7 +135,7 @@ def test_compiled_and_uncompiled_engine_agree(tmp_path):
         out.mkdir()
         env = {**os.environ, "NUMBA_DISABLE_JIT": mode}
         subprocess.run([sys.executable, "-c", script, str(out)], check=True, env=env, timeout=300)
-    for name in LEARNERS:
+    for name in ("svfb", "fb", "q-learning", "svrl"):
         np.testing.assert_array_equal(
             np.load(tmp_path / "0" / f"{name}.npy"), np.load(tmp_path / "1" / f"{name}.npy")
         )

@@ -9,17 +9,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from svfb.learners import dispatch, make_learner
-from svfb.learners.base import EPSILON, new_learner_state
+from svfb.learners import dispatch, fresh_state, make_learner
 from svfb.learners.contingency import get_contingency, update_contingency
 
 
 def fresh(name, n_states=2, n_actions=3, n_signals=2):
     config = make_learner(name)
-    state = new_learner_state(
-        n_states, n_actions, n_signals, config.initial_value, config.initial_epsilon
-    )
-    return config.params(), state
+    return config.params(), fresh_state(config, n_states, n_actions, n_signals)
 
 
 def stream():
@@ -74,7 +70,7 @@ def test_feedback_learner_two_punishments():
     assert st.task_values[0, 1] == pytest.approx(0.05)
     dispatch.learn(params, st, 0, -1, 1, -1.0, True, 0, False)
     assert st.task_values[0, 1] == pytest.approx(-0.265)
-    assert np.all(st.signal_counts == 0)
+    assert type(st)._fields == ("task_values",)  # FB keeps no signal tables at all
 
 
 def test_q_learning_three_step_trace():
@@ -112,9 +108,9 @@ def test_epsilon_decays_to_zero_after_100_steps():
     s = stream()
     for _ in range(100):
         dispatch.choose(params, st, 0, s)
-    assert st.scalars[EPSILON] == pytest.approx(0.0, abs=1e-12)
+    assert st.exploration[0] == pytest.approx(0.0, abs=1e-12)
     dispatch.choose(params, st, 0, s)
-    assert st.scalars[EPSILON] == 0.0
+    assert st.exploration[0] == 0.0
 
 
 def test_contingency_recalls_most_frequent_then_most_recent():

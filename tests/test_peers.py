@@ -8,36 +8,35 @@ import numpy as np
 import pytest
 
 from svfb.engine import Experiment, simulate
-from svfb.learners import LEARNERS, advise, coach, make_learner, preprogrammed
-from svfb.learners.base import new_learner_state
+from svfb.learners import LEARNERS, advise, coach, fresh_state, make_learner, preprogrammed
 from svfb.tasks.sorting import make_sorting_task
 from svfb.teacher import TeacherConfig
 
 STREAM = np.array([12345], np.uint64)
 
 
-def fresh(n_actions=3, n_signals=0, initial=0.0):
-    return new_learner_state(1, n_actions, n_signals, initial, 0.0)
+def fresh(name, n_actions=3, n_signals=0, meanings=None):
+    return fresh_state(make_learner(name), 1, n_actions, n_signals, meanings)
 
 
 def test_coach_follows_the_policy_gradient_with_feedback_as_advantage():
     params = make_learner("coach", alpha=1.0).params()
-    state = fresh()
+    state = fresh("coach")
     # Step 1: uniform policy (1/3 each), +1 on action 0: θ += (1 - 1/3, -1/3, -1/3).
     coach.learn(params, state, 0, -1, 0, 1.0, True, 0, False)
-    np.testing.assert_allclose(state.task_values[0], [2 / 3, -1 / 3, -1 / 3])
+    np.testing.assert_allclose(state.preferences[0], [2 / 3, -1 / 3, -1 / 3])
     # Step 2: π = (e, 1, 1)/(e + 2) = (0.576117, 0.211942, 0.211942); -1 on action 1.
     coach.learn(params, state, 0, -1, 1, -1.0, True, 0, False)
-    np.testing.assert_allclose(state.task_values[0], [1.242784, -1.121391, -0.121391], atol=1e-6)
+    np.testing.assert_allclose(state.preferences[0], [1.242784, -1.121391, -0.121391], atol=1e-6)
     # Step 3: no feedback, no change.
     coach.learn(params, state, 0, -1, 2, 1.0, False, 0, False)
-    np.testing.assert_allclose(state.task_values[0], [1.242784, -1.121391, -0.121391], atol=1e-6)
+    np.testing.assert_allclose(state.preferences[0], [1.242784, -1.121391, -0.121391], atol=1e-6)
 
 
 def test_coach_samples_its_softmax_policy():
     params = make_learner("coach").params()
-    state = fresh()
-    state.task_values[0] = [math.log(6.0), math.log(3.0), 0.0]  # π = (0.6, 0.3, 0.1)
+    state = fresh("coach")
+    state.preferences[0] = [math.log(6.0), math.log(3.0), 0.0]  # π = (0.6, 0.3, 0.1)
     stream = np.array([7], np.uint64)
     counts = np.bincount(
         [coach.choose(params, state, 0, stream) for _ in range(20000)], minlength=3
@@ -48,11 +47,10 @@ def test_coach_samples_its_softmax_policy():
 
 def test_advise_combines_feedback_labels_and_advice_by_consistency():
     params = make_learner("advise-guided", consistency=0.8, advice_consistency=0.9).params()
-    state = fresh(n_signals=3)
-    state.signal_meaning[:] = [0, 1, 2]
+    state = fresh("advise-guided", n_signals=3, meanings=[0, 1, 2])
     for a, r in [(0, 1.0), (0, 1.0), (1, -1.0)]:
         advise.learn(params, state, 0, -1, a, r, True, 0, False)
-    np.testing.assert_array_equal(state.task_values[0], [2.0, -1.0, 0.0])
+    np.testing.assert_array_equal(state.feedback_labels[0], [2.0, -1.0, 0.0])
     scores = np.array([advise.action_probability(params, state, 0, a) for a in range(3)])
     # C^Δ/(C^Δ+(1-C)^Δ): Δ=2 → .64/.68, Δ=-1 → .2, Δ=0 → .5; no advice yet: × 0.5 each.
     np.testing.assert_allclose(scores, [0.941176 * 0.5, 0.2 * 0.5, 0.5 * 0.5], atol=1e-6)
@@ -71,15 +69,14 @@ def test_advise_combines_feedback_labels_and_advice_by_consistency():
 def test_advise_on_feedback_alone_ignores_meanings_it_is_not_told():
     assert not LEARNERS["advise"].uses_guidance and LEARNERS["advise-guided"].told_signal_meanings
     params = make_learner("advise").params()
-    state = fresh(n_signals=3)  # signal_meaning stays -1: nothing is told
+    state = fresh("advise", n_signals=3)  # signal_meaning stays -1: nothing is told
     advise.perceive(params, state, 0, 1)
-    np.testing.assert_array_equal(state.auxiliary[0], [0.0, 0.0, 0.0])
+    np.testing.assert_array_equal(state.advice_labels[0], [0.0, 0.0, 0.0])
 
 
 def test_preprogrammed_takes_the_guided_action_until_feedback_overrules_it():
     params = make_learner("preprogrammed").params()
-    state = fresh(n_signals=3, initial=0.5)
-    state.signal_meaning[:] = [2, 0, 1]  # signal 0 means action 2
+    state = fresh("preprogrammed", n_signals=3, meanings=[2, 0, 1])  # signal 0 means action 2
     assert preprogrammed.perceive(params, state, 0, 0) == 0
     assert preprogrammed.choose(params, state, 0, STREAM) == 2
     # -1 on action 2: Q = 0.5 + 0.3 (-1 - 0.5) = 0.05, below the others' 0.5.

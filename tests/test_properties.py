@@ -9,7 +9,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from svfb.engine import StepRecord
-from svfb.learners.base import argmax_random_ties, new_learner_state
+from svfb.learners import fresh_state, make_learner
+from svfb.learners.base import argmax_random_ties
 from svfb.learners.contingency import get_contingency, update_contingency
 from svfb.metrics import steps_to_convergence
 
@@ -18,7 +19,7 @@ from svfb.metrics import steps_to_convergence
 @settings(deadline=None)
 @given(st.lists(st.integers(0, 4), min_size=1, max_size=40))
 def test_contingency_recalls_the_most_recent_of_the_most_frequent(signals):
-    state = new_learner_state(1, 3, 5, 0.5, 0.0)
+    state = fresh_state(make_learner("svfb"), 1, 3, 5)
     for g in signals:
         update_contingency(state, 0, g)
     counts = np.bincount(signals, minlength=5)

@@ -28,7 +28,7 @@ def configure_cache() -> None:
         return  # numba falls back to __pycache__ beside the sources
     import numba
 
-    numba.config.CACHE_DIR = str(folder)
+    numba.config.CACHE_DIR = str(folder)  # type: ignore[attr-defined]
 
 
 def _cache_root() -> Path:

@@ -12,15 +12,19 @@ all cores. A run's random streams depend only on the seed and its index.
 from __future__ import annotations
 
 import os
+import queue
+from collections import namedtuple
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
+from svfb.errors import ConfigError
 from svfb.learners import dispatch
-from svfb.learners.base import LearnerConfig, new_learner_state
+from svfb.learners.base import LearnerConfig
 from svfb.seeding import counter_words, mix64, run_keys, to_unit, uniform
 from svfb.tasks.finite import FiniteTask
 from svfb.teacher import (
@@ -31,31 +35,61 @@ from svfb.teacher import (
     new_teacher_state,
     plan_intended_actions,
 )
+from svfb.world import Outcome, TaskTables, task_tables, world_step
 
-# How a step ended its trial (StepRecord.outcome).
-CONTINUES, SUCCEEDED, FAILED, TRUNCATED = 0, 1, 2, 3
+# How a step ended its trial (StepRecord.outcome): the names predate Outcome and stay.
+CONTINUES: int = Outcome.CONTINUES
+SUCCEEDED: int = Outcome.SUCCEEDED
+FAILED: int = Outcome.FAILED
+TRUNCATED: int = Outcome.TRUNCATED
+
+STEP_COLUMNS: dict[str, type[np.generic]] = {
+    "trial": np.int32,  # the trial's index within its run
+    "state": np.int32,  # perceived state
+    "guidance": np.int16,  # signal given by the teacher this step, -1 for none
+    "recalled": np.int16,  # signal the learner recalled (Algorithm 1, line 5), -1 for none
+    "action": np.int8,
+    "intended": np.int8,  # the teacher's intended action
+    "feedback": np.int8,  # +1, -1, or 0 where none was given
+    "reward": np.float32,  # the task's goal-based reward, whatever the learner used
+    "outcome": np.int8,  # an Outcome
+}
+"""Every column of a step record and its dtype: the one declaration the record, the
+engine's buffers, the metrics, a session's replay and the tests derive theirs from."""
+
+STEP_FIELDS = tuple(STEP_COLUMNS)
+
+StepBuffers = namedtuple("StepBuffers", STEP_FIELDS)  # type: ignore[misc]
+"""One array per step column: what the compiled engine writes steps into."""
+
+
+def new_step_buffers(size: int) -> tuple:
+    """Uninitialised buffers for ``size`` steps: the engine writes every step it records."""
+    return StepBuffers(*(np.empty(size, dtype) for dtype in STEP_COLUMNS.values()))
 
 
 @dataclass(frozen=True)
 class StepRecord:
     """What happened at every step of every run, runs laid end to end.
 
-    Steps of run ``i`` are ``run_offsets[i]:run_offsets[i+1]``. Signals are -1 where none
-    was given or recalled; ``feedback`` is +1, -1, or 0 where none was given; ``reward``
-    is the task's goal-based reward of the step whatever the learner used.
+    Steps of run ``i`` are ``run_offsets[i]:run_offsets[i+1]``. The step columns are
+    those of :data:`STEP_COLUMNS` (see there for their meaning and dtype).
+    ``q_values_learned`` counts, per run, the learner's values that moved from their
+    initial value; what a "value" is, each learner's spec says (``value_meaning``):
+    Q-values for most, COACH's preferences, Advise's label counts.
     """
 
     run_offsets: np.ndarray  # int64 [R+1]
-    trial: np.ndarray  # int32, the trial's index within its run
-    state: np.ndarray  # int32, perceived state
-    guidance: np.ndarray  # int16, signal given by the teacher this step
-    recalled: np.ndarray  # int16, signal the learner recalled (Algorithm 1, line 5)
-    action: np.ndarray  # int8
-    intended: np.ndarray  # int8, the teacher's intended action
-    feedback: np.ndarray  # int8
-    reward: np.ndarray  # float32
-    outcome: np.ndarray  # int8, CONTINUES / SUCCEEDED / FAILED / TRUNCATED
-    q_values_learned: np.ndarray  # int32 [R], Task Model entries moved from their initial value
+    trial: np.ndarray
+    state: np.ndarray
+    guidance: np.ndarray
+    recalled: np.ndarray
+    action: np.ndarray
+    intended: np.ndarray
+    feedback: np.ndarray
+    reward: np.ndarray
+    outcome: np.ndarray
+    q_values_learned: np.ndarray  # int32 [R]
     n_trials: int
 
     @property
@@ -71,29 +105,12 @@ class StepRecord:
         lo, hi = self.run_offsets[i], self.run_offsets[i + 1]
         return {name: getattr(self, name)[lo:hi] for name in STEP_FIELDS}
 
+    def columns(self) -> dict[str, np.ndarray]:
+        """Every step column, by name."""
+        return {name: getattr(self, name) for name in STEP_FIELDS}
 
-STEP_FIELDS = (
-    "trial",
-    "state",
-    "guidance",
-    "recalled",
-    "action",
-    "intended",
-    "feedback",
-    "reward",
-    "outcome",
-)
-_FIELD_DTYPES = dict(
-    trial=np.int32,
-    state=np.int32,
-    guidance=np.int16,
-    recalled=np.int16,
-    action=np.int8,
-    intended=np.int8,
-    feedback=np.int8,
-    reward=np.float32,
-    outcome=np.int8,
-)
+
+assert {f.name for f in fields(StepRecord)} >= set(STEP_COLUMNS), "a step column has no field"
 
 
 @dataclass(frozen=True)
@@ -141,76 +158,81 @@ def deal_runs(
         starts = np.asarray(starts, np.int32)
         drawn = np.broadcast_to(starts, (n_runs, n_trials)).copy()
         if drawn.size and (drawn.min() < 0 or drawn.max() >= task.n_worlds):
-            raise ValueError("start schedule holds a world state out of range")
+            raise ConfigError("start schedule holds a world state out of range")
     return RunSetup(streams, drawn, tables)
 
 
+class RunPlan(NamedTuple):
+    """Everything the compiled engine needs of the runs besides the task and the learner."""
+
+    streams: np.ndarray  # uint64 [R]
+    starts: np.ndarray  # int32 [R, T]
+    signal_tables: np.ndarray  # int32 [R, A, synonyms]
+    n_signals: int  # guidance signals the learner tells apart (0 without guidance)
+    observation: np.ndarray  # int32 [W]
+    intended: np.ndarray  # [phases, S] the teacher's intended action
+    switch_trial: int  # the first trial of the second phase
+    time_limit: int
+    told_meanings: bool  # the learner is told what each signal means
+    uses_feedback: bool  # the learner's reward is the teacher's feedback
+
+
+class RunTotals(NamedTuple):
+    """Per-run results besides the steps: ``[R]`` step counts and values learned."""
+
+    steps: np.ndarray  # int64
+    values_learned: np.ndarray  # int32
+
+
 @njit(cache=True, nogil=True)
-def _simulate_runs(
-    first: int,
-    last: int,
-    streams: np.ndarray,
-    starts: np.ndarray,
-    signal_tables: np.ndarray,
-    n_signals: int,
-    next_world: np.ndarray,
-    cumulative: np.ndarray,
-    reward: np.ndarray,
-    terminal: np.ndarray,
-    success: np.ndarray,
-    observation: np.ndarray,
-    intended: np.ndarray,
-    switch_trial: int,
-    time_limit: int,
-    learner: tuple,
-    initial_value: float,
-    initial_epsilon: float,
-    told_meanings: bool,
-    uses_feedback: bool,
-    teacher_params: TeacherParams,
-    out_trial: np.ndarray,
-    out_state: np.ndarray,
-    out_guidance: np.ndarray,
-    out_recalled: np.ndarray,
-    out_action: np.ndarray,
-    out_intended: np.ndarray,
-    out_feedback: np.ndarray,
-    out_reward: np.ndarray,
-    out_outcome: np.ndarray,
-    out_steps: np.ndarray,
-    out_q_learned: np.ndarray,
-) -> int:
-    """Runs ``first``.. laid end to end in the 1-D output buffers, until one does not fit.
+def _simulate_runs(first, last, plan, tables, learner, teacher_params, out, totals):
+    """Runs ``first``.. laid end to end in the 1-D step buffers ``out``, until one does not fit.
 
     Returns how many runs were completed; the steps of run ``first + i`` are
-    ``out_steps[i]`` long and follow those of the runs before it.
+    ``totals.steps[i]`` long and follow those of the runs before it.
     """
+    # Arrays come out of their tuples once, not at every step.
+    starts = plan.starts
+    signal_tables = plan.signal_tables
+    observation = plan.observation
+    intended = plan.intended
+    time_limit = plan.time_limit
+    n_states = intended.shape[1]
+    n_actions = tables.next_world.shape[2]
+    n_outcomes = tables.next_world.shape[3]
+    n_trials = starts.shape[1]
+    out_trial = out.trial
+    out_state = out.state
+    out_guidance = out.guidance
+    out_recalled = out.recalled
+    out_action = out.action
+    out_intended = out.intended
+    out_feedback = out.feedback
+    out_reward = out.reward
+    out_outcome = out.outcome
     position = 0
     for run in range(first, last):
         row = run - first
-        n_states = intended.shape[1]
-        n_actions = next_world.shape[2]
-        n_outcomes = next_world.shape[3]
-        n_trials = starts.shape[1]
         capacity = out_state.shape[0] - position
         stream = np.empty(1, np.uint64)
-        stream[0] = streams[run]
-        state = new_learner_state(n_states, n_actions, n_signals, initial_value, initial_epsilon)
+        stream[0] = plan.streams[run]
+        meanings = np.empty(max(plan.n_signals, 1), np.int32)
+        meanings[:] = -1
+        if plan.told_meanings:
+            for a in range(n_actions):
+                for k in range(signal_tables.shape[2]):
+                    meanings[signal_tables[run, a, k]] = a
+        state = dispatch.new_state(learner, n_states, n_actions, plan.n_signals, meanings)
         teacher = new_teacher_state(signal_tables[run], n_states)
         signal_of = teacher.signal_of
         guided_for = teacher.guided_for
         punished = teacher.punished
         pending = teacher.pending
         clock = teacher.clock
-        recalled_signal = state.recalled_signal
-        if told_meanings:
-            for a in range(n_actions):
-                for k in range(signal_tables.shape[2]):
-                    state.signal_meaning[signal_tables[run, a, k]] = a
         t = 0
         overflow = False
         for trial in range(n_trials):
-            phase = 1 if trial >= switch_trial else 0
+            phase = 1 if trial >= plan.switch_trial else 0
             w = starts[run, trial]
             for step in range(time_limit):
                 if t >= capacity:
@@ -219,24 +241,34 @@ def _simulate_runs(
                 s = observation[w]
                 wanted = intended[phase, s]
                 given = guidance_signal(
-                    teacher_params, signal_of, guided_for, s, recalled_signal[s], wanted, stream
+                    teacher_params,
+                    signal_of,
+                    guided_for,
+                    s,
+                    dispatch.recalled_signal(state, s),
+                    wanted,
+                    stream,
                 )
                 g = dispatch.perceive(learner, state, s, given)
                 a = dispatch.choose(learner, state, s, stream)
-                k = 0
-                if n_outcomes > 1:
-                    u = uniform(stream)
-                    while k < n_outcomes - 1 and u >= cumulative[phase, w, a, k]:
-                        k += 1
-                w_next = next_world[phase, w, a, k]
-                ends = terminal[phase, w, a, k]
-                goal_reward = reward[phase, w, a, k]
+                u = uniform(stream) if n_outcomes > 1 else 0.0
+                moved = world_step(tables, phase, w, a, u, step, time_limit)
                 fb_given, fb_value = feedback_signal(
                     teacher_params, punished, pending, clock, s, a, wanted, trial, stream
                 )
-                r = fb_value if uses_feedback else goal_reward
-                has_reward = fb_given if uses_feedback else True
-                dispatch.learn(learner, state, s, g, a, r, has_reward, observation[w_next], ends)
+                r = fb_value if plan.uses_feedback else moved.reward
+                has_reward = fb_given if plan.uses_feedback else True
+                dispatch.learn(
+                    learner,
+                    state,
+                    s,
+                    g,
+                    a,
+                    r,
+                    has_reward,
+                    observation[moved.next_world],
+                    moved.ends,
+                )
                 out_trial[position + t] = trial
                 out_state[position + t] = s
                 out_guidance[position + t] = given
@@ -244,29 +276,18 @@ def _simulate_runs(
                 out_action[position + t] = a
                 out_intended[position + t] = wanted
                 out_feedback[position + t] = int(fb_value) if fb_given else 0
-                out_reward[position + t] = goal_reward
-                if ends:
-                    out_outcome[position + t] = SUCCEEDED if success[phase, w, a, k] else FAILED
-                elif step == time_limit - 1:
-                    out_outcome[position + t] = TRUNCATED
-                else:
-                    out_outcome[position + t] = CONTINUES
+                out_reward[position + t] = moved.reward
+                out_outcome[position + t] = moved.outcome
                 t += 1
-                w = w_next
-                if ends:
+                w = moved.next_world
+                if moved.ends:
                     break
             if overflow:
                 break
-        learned = 0
-        task_values = state.task_values
-        for s in range(n_states):
-            for a in range(n_actions):
-                if task_values[s, a] != initial_value:
-                    learned += 1
         if overflow:
             return row
-        out_steps[row] = t
-        out_q_learned[row] = learned
+        totals.steps[row] = t
+        totals.values_learned[row] = dispatch.values_learned(learner, state)
         position += t
     return last - first
 
@@ -294,7 +315,7 @@ class Experiment:
 
     def validate(self) -> None:
         if self.n_trials < 1:
-            raise ValueError(f"n_trials must be at least 1, got {self.n_trials}")
+            raise ConfigError(f"n_trials must be at least 1, got {self.n_trials}")
         self.learner.validate()
         self.teacher.validate()
         if self.changed_task is not None:
@@ -304,9 +325,11 @@ class Experiment:
                 self.task.n_actions,
                 self.task.n_worlds,
             ):
-                raise ValueError("changed_task must have the same states, actions and world states")
+                raise ConfigError(
+                    "changed_task must have the same states, actions and world states"
+                )
             if self.switch_trial is None or not 0 <= self.switch_trial <= self.n_trials:
-                raise ValueError("switch_trial must be a trial index when changed_task is given")
+                raise ConfigError("switch_trial must be a trial index when changed_task is given")
 
     @property
     def phases(self) -> list[FiniteTask]:
@@ -344,100 +367,69 @@ def simulate(
         progress: called with the number of runs just finished.
     """
     if n_runs < 1:
-        raise ValueError(f"the number of runs must be at least 1, got {n_runs}")
+        raise ConfigError(f"the number of runs must be at least 1, got {n_runs}")
     experiment.validate()
     task = experiment.task
-    setup = deal_runs(task, experiment.teacher, n_runs, experiment.n_trials, seed, starts)
-    phases = experiment.phases
-    tables = dict(
-        next_world=np.stack([p.next_world for p in phases]),
-        cumulative=np.stack([p.cumulative_probability for p in phases]),
-        reward=np.stack([p.reward for p in phases]),
-        terminal=np.stack([p.terminal for p in phases]),
-        success=np.stack([p.success for p in phases]),
-    )
-    intended = experiment.intended_actions()
     learner = experiment.learner
-    switch = experiment.switch_trial if experiment.changed_task is not None else experiment.n_trials
-    teacher_params = experiment.teacher.params(learner.uses_feedback, learner.uses_guidance)
-    max_steps = experiment.n_trials * task.time_limit
-
-    # Each chunk's steps go end to end into flat buffers sized from what runs so far
-    # needed. When a run does not fit, the chunk goes on from that run in fresh buffers:
-    # runs are seeded by their index, so running one again gives the same steps.
-    steps_per_run = [min(max_steps, experiment.n_trials * 8 + 64)]
-
-    def run_chunk(first: int, last: int) -> _Chunk:
-        pieces: list[dict[str, np.ndarray]] = []
-        steps = np.zeros(last - first, np.int64)
-        learned = np.zeros(last - first, np.int32)
-        lo = first
-        size = steps_per_run[0] * (last - first)
-        while lo < last:
-            # Uninitialised: the engine writes every step it records, and only those are read.
-            buffers = {f: np.empty(size, _FIELD_DTYPES[f]) for f in STEP_FIELDS}
-            done = _simulate_runs(
-                lo,
-                last,
-                setup.streams,
-                setup.starts,
-                setup.signal_tables,
-                experiment.n_signals,
-                tables["next_world"],
-                tables["cumulative"],
-                tables["reward"],
-                tables["terminal"],
-                tables["success"],
-                task.observation,
-                intended,
-                switch,
-                task.time_limit,
-                learner.params(),
-                learner.initial_value,
-                learner.initial_epsilon,
-                learner.told_signal_meanings,
-                learner.uses_feedback,
-                teacher_params,
-                buffers["trial"],
-                buffers["state"],
-                buffers["guidance"],
-                buffers["recalled"],
-                buffers["action"],
-                buffers["intended"],
-                buffers["feedback"],
-                buffers["reward"],
-                buffers["outcome"],
-                steps[lo - first :],
-                learned[lo - first :],
-            )
-            used = int(steps[lo - first : lo - first + done].sum())
-            pieces.append({f: buffers[f][:used] for f in STEP_FIELDS})
-            lo += done
-            remaining = last - lo
-            # The rest at the rate seen so far; if not even one run fitted, four times
-            # the room, up to what the longest possible runs need.
-            size = size * 4 if done == 0 else steps_per_run[0] * remaining
-            size = min(size, max_steps * remaining)
-        steps_per_run[0] = min(max_steps, int(steps.max(initial=0) * 1.25) + 64)
-        fields = {
-            f: np.concatenate([p[f] for p in pieces]) if len(pieces) > 1 else pieces[0][f]
-            for f in STEP_FIELDS
-        }
-        if progress is not None:
-            progress(last - first)
-        return _Chunk(steps, learned, fields)
-
+    setup = deal_runs(task, experiment.teacher, n_runs, experiment.n_trials, seed, starts)
+    plan = RunPlan(
+        streams=setup.streams,
+        starts=setup.starts,
+        signal_tables=setup.signal_tables,
+        n_signals=experiment.n_signals,
+        observation=task.observation,
+        intended=experiment.intended_actions(),
+        switch_trial=(
+            experiment.switch_trial
+            if experiment.changed_task is not None and experiment.switch_trial is not None
+            else experiment.n_trials
+        ),
+        time_limit=task.time_limit,
+        told_meanings=learner.told_signal_meanings,
+        uses_feedback=learner.uses_feedback,
+    )
+    chunker = _Chunker(
+        plan=plan,
+        tables=task_tables(experiment.phases),
+        learner=learner.params(),
+        teacher=experiment.teacher.params(learner.uses_feedback, learner.uses_guidance),
+        max_steps=experiment.n_trials * task.time_limit,
+        first_guess=experiment.n_trials * 8 + 64,
+    )
     n_workers = workers or os.cpu_count() or 1
     if chunk_size is None:
         # Large enough to amortise the per-call overhead, small enough to keep every
         # worker busy and the progress display moving.
         chunk_size = max(8, min(256, -(-n_runs // (4 * n_workers))))
     bounds = [(lo, min(lo + chunk_size, n_runs)) for lo in range(0, n_runs, chunk_size)]
-    if n_workers == 1 or len(bounds) == 1:
-        chunks = [run_chunk(lo, hi) for lo, hi in bounds]
+    n_workers = min(n_workers, len(bounds))
+    # Each worker takes chunks from the queue in turn and keeps its own guess of the
+    # steps a run needs; the queue is all the workers share.
+    todo: queue.SimpleQueue[int] = queue.SimpleQueue()
+    for index in range(len(bounds)):
+        todo.put(index)
+
+    def work() -> list[tuple[int, _Chunk]]:
+        done: list[tuple[int, _Chunk]] = []
+        steps_per_run = chunker.first_guess
+        while True:
+            try:
+                index = todo.get_nowait()
+            except queue.Empty:
+                return done
+            chunk = chunker.run(*bounds[index], steps_per_run)
+            steps_per_run = chunk.steps_per_run
+            if progress is not None:
+                progress(len(chunk.steps))
+            done.append((index, chunk))
+
+    if n_workers == 1:
+        finished = work()
     else:
         with ThreadPoolExecutor(max_workers=n_workers) as pool:
-            chunks = list(pool.map(lambda b: run_chunk(*b), bounds))
+            futures = [pool.submit(work) for _ in range(n_workers)]
+            finished = [item for future in futures for item in future.result()]
+    chunks = [chunk for _, chunk in sorted(finished, key=lambda item: item[0])]
     return _assemble(chunks, experiment.n_trials)
 
 
@@ -445,13 +437,56 @@ def simulate(
 class _Chunk:
     steps: np.ndarray
     learned: np.ndarray
-    fields: dict[str, np.ndarray]
+    columns: dict[str, np.ndarray]
+    steps_per_run: int  # a guess for the next chunk's buffers
+
+
+@dataclass(frozen=True)
+class _Chunker:
+    """Runs one chunk of runs through the compiled engine (read-only: threads share it)."""
+
+    plan: RunPlan
+    tables: TaskTables
+    learner: tuple
+    teacher: TeacherParams
+    max_steps: int
+    first_guess: int
+
+    def run(self, first: int, last: int, steps_per_run: int) -> _Chunk:
+        # A chunk's steps go end to end into flat buffers sized from what runs so far
+        # needed. When a run does not fit, the chunk goes on from that run in fresh
+        # buffers: runs are seeded by their index, so running one again gives the same steps.
+        steps_per_run = min(self.max_steps, steps_per_run)
+        pieces: list[tuple] = []
+        totals = RunTotals(np.zeros(last - first, np.int64), np.zeros(last - first, np.int32))
+        lo = first
+        size = steps_per_run * (last - first)
+        while lo < last:
+            buffers = new_step_buffers(size)
+            rest = RunTotals(totals.steps[lo - first :], totals.values_learned[lo - first :])
+            done = _simulate_runs(
+                lo, last, self.plan, self.tables, self.learner, self.teacher, buffers, rest
+            )
+            used = int(rest.steps[:done].sum())
+            pieces.append(tuple(column[:used] for column in buffers))
+            lo += done
+            remaining = last - lo
+            # The rest at the rate guessed; if not even one run fitted, four times
+            # the room, up to what the longest possible runs need.
+            size = size * 4 if done == 0 else steps_per_run * remaining
+            size = min(size, self.max_steps * remaining)
+        columns = {
+            name: np.concatenate([p[i] for p in pieces]) if len(pieces) > 1 else pieces[0][i]
+            for i, name in enumerate(STEP_FIELDS)
+        }
+        guess = min(self.max_steps, int(totals.steps.max(initial=0) * 1.25) + 64)
+        return _Chunk(totals.steps, totals.values_learned, columns, guess)
 
 
 def _assemble(chunks: Sequence[_Chunk], n_trials: int) -> StepRecord:
     lengths = np.concatenate([c.steps for c in chunks]) if chunks else np.zeros(0, np.int64)
     offsets = np.zeros(len(lengths) + 1, np.int64)
     np.cumsum(lengths, out=offsets[1:])
-    fields = {f: np.concatenate([c.fields[f] for c in chunks]) for f in STEP_FIELDS}
+    columns = {f: np.concatenate([c.columns[f] for c in chunks]) for f in STEP_FIELDS}
     learned = np.concatenate([c.learned for c in chunks]).astype(np.int32)
-    return StepRecord(run_offsets=offsets, q_values_learned=learned, n_trials=n_trials, **fields)
+    return StepRecord(run_offsets=offsets, q_values_learned=learned, n_trials=n_trials, **columns)

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from svfb.engine import StepRecord
+from svfb.engine import STEP_COLUMNS, StepRecord
 
 
 @dataclass(frozen=True)
@@ -282,23 +282,11 @@ def trials_between(record: StepRecord, first: int, last: int | None = None) -> S
     lengths = np.bincount(run_of_step[keep], minlength=record.n_runs)
     offsets = np.zeros(record.n_runs + 1, np.int64)
     np.cumsum(lengths, out=offsets[1:])
-    fields = {
-        name: getattr(record, name)[keep]
-        for name in (
-            "state",
-            "guidance",
-            "recalled",
-            "action",
-            "intended",
-            "feedback",
-            "reward",
-            "outcome",
-        )
-    }
+    columns = {name: column[keep] for name, column in record.columns().items()}
+    columns["trial"] = (columns["trial"] - first).astype(STEP_COLUMNS["trial"])
     return StepRecord(
         run_offsets=offsets,
-        trial=(record.trial[keep] - first).astype(np.int32),
         q_values_learned=record.q_values_learned,
         n_trials=last - first,
-        **fields,
+        **columns,
     )

@@ -9,15 +9,17 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from enum import StrEnum
+from typing import Any
 
 import numpy as np
 
-from svfb.engine import CONTINUES, FAILED, SUCCEEDED, TRUNCATED, run_stream
+from svfb.engine import run_stream
 from svfb.errors import SessionError
 from svfb.learners import dispatch
-from svfb.learners.base import LearnerConfig, LearnerState, new_learner_state
+from svfb.learners.base import LearnerConfig
 from svfb.seeding import uniform
 from svfb.tasks.finite import FiniteTask
+from svfb.world import Outcome, task_tables, world_step
 
 
 class Phase(StrEnum):
@@ -38,7 +40,7 @@ class ActResult:
     action: int
     world_before: int
     world_after: int
-    outcome: int  # CONTINUES, SUCCEEDED, FAILED or TRUNCATED
+    outcome: Outcome
     outcome_index: int  # which of the task's outcomes of (world_before, action) happened
     reward: float  # the task's goal-based reward of the step
 
@@ -70,10 +72,12 @@ class InteractiveRun:
         self.n_signals = n_signals
         self.params = learner.params()
         self.stream = run_stream(seed)  # the stream run 0 of this seed has in the engine
-        self.learner_state: LearnerState = new_learner_state(
-            task.n_states, task.n_actions, n_signals, learner.initial_value, learner.initial_epsilon
+        # Not told what any signal means (see above): every meaning is unknown, -1.
+        meanings = np.full(max(n_signals, 1), -1, np.int32)
+        self.learner_state: Any = dispatch.new_state(
+            self.params, task.n_states, task.n_actions, n_signals, meanings
         )
-        self._cumulative = task.cumulative_probability
+        self._tables = task_tables([task])
         self.phase = Phase.OBJECT
         self.world = -1
         self.trial = -1
@@ -93,7 +97,7 @@ class InteractiveRun:
     def recalled_signal(self, s: int | None = None) -> int:
         """The signal the Contingency Model recalls for ``s`` (default: the current state)."""
         s = self.state if s is None else s
-        return int(self.learner_state.recalled_signal[s]) if s >= 0 else -1
+        return dispatch.recalled_signal(self.learner_state, s) if s >= 0 else -1
 
     def start_trial(self, world: int) -> None:
         """The teacher places an object: a trial starts in world state ``world``."""
@@ -118,21 +122,15 @@ class InteractiveRun:
         s = self.state
         recalled = dispatch.perceive(self.params, self.learner_state, s, g_in)
         action = dispatch.choose(self.params, self.learner_state, s, self.stream)
-        k = 0
-        if self._cumulative.shape[2] > 1:
-            u = uniform(self.stream)
-            row = self._cumulative[self.world, action]
-            while k < len(row) - 1 and u >= row[k]:
-                k += 1
+        u = uniform(self.stream) if self.task.next_world.shape[2] > 1 else 0.0
         before = self.world
-        after = int(self.task.next_world[before, action, k])
-        if self.task.terminal[before, action, k]:
-            outcome = SUCCEEDED if self.task.success[before, action, k] else FAILED
-        elif self.step_in_trial == self.task.time_limit - 1:
-            outcome = TRUNCATED
-        else:
-            outcome = CONTINUES
-        reward = float(self.task.reward[before, action, k])
+        moved = world_step(
+            self._tables, 0, before, action, u, self.step_in_trial, self.task.time_limit
+        )
+        k = int(moved.outcome_index)
+        after = int(moved.next_world)
+        outcome = Outcome(int(moved.outcome))
+        reward = float(moved.reward)
         self._last = ActResult(
             s, g_in, int(recalled), int(action), before, after, outcome, k, reward
         )
@@ -152,7 +150,7 @@ class InteractiveRun:
         if self.learner.uses_feedback:
             reward, has_reward = (0.0, False) if feedback is None else (float(feedback), True)
         else:
-            reward, has_reward = float(self.task.reward[last.world_before, last.action, k]), True
+            reward, has_reward = last.reward, True
         dispatch.learn(
             self.params,
             self.learner_state,
@@ -167,12 +165,23 @@ class InteractiveRun:
         self.steps += 1
         self.step_in_trial += 1
         self.world = last.world_after
-        self.phase = Phase.OBJECT if last.outcome != CONTINUES else Phase.GUIDANCE
+        self.phase = Phase.OBJECT if last.outcome != Outcome.CONTINUES else Phase.GUIDANCE
+
+    def teaching_values(self) -> np.ndarray:
+        """``[G, A]`` the learner's Teaching Model; all at the initial value if it has none."""
+        values = getattr(self.learner_state, "teaching_values", None)
+        if values is None:
+            n_signals = max(self.n_signals, 1)
+            return np.full((n_signals, self.task.n_actions), self.learner.initial_value)
+        return values
+
+    def values_learned(self) -> int:
+        """The learner's values moved from their initial value (the engine's count)."""
+        return int(dispatch.values_learned(self.params, self.learner_state))
 
     def snapshot(self) -> dict[str, np.ndarray]:
         """Copies of the learner's tables and random stream, to compare or to store."""
-        tables = {
-            name: np.array(getattr(self.learner_state, name)) for name in LearnerState._fields
-        }
+        state = self.learner_state
+        tables = {name: np.array(getattr(state, name)) for name in type(state)._fields}
         tables["stream"] = self.stream.copy()
         return tables

@@ -15,6 +15,7 @@ import numpy as np
 from numba import njit
 
 from svfb.compiled import step_function
+from svfb.errors import ConfigError
 from svfb.seeding import below, uniform
 from svfb.tasks.finite import FiniteTask
 
@@ -58,33 +59,33 @@ class TeacherConfig:
     """Discount the teacher plans its intended actions with (shortest paths for goal tasks)."""
 
     def validate(self) -> None:
-        """Raise ValueError naming the first setting out of range."""
+        """Raise ConfigError naming the first setting out of range."""
         for name in ("wrong_feedback", "missing_feedback", "wrong_guidance", "missing_guidance"):
             value = getattr(self, name)
             if not 0.0 <= value <= 1.0:
-                raise ValueError(f"teacher: {name} must be a probability in [0, 1], got {value}")
+                raise ConfigError(f"teacher: {name} must be a probability in [0, 1], got {value}")
         if not 0.0 <= self.feedback_decay <= 1.0:
-            raise ValueError(
+            raise ConfigError(
                 f"teacher: feedback_decay must be in [0, 1], got {self.feedback_decay}"
             )
         if self.synonyms < 1:
-            raise ValueError(f"teacher: synonyms must be at least 1, got {self.synonyms}")
+            raise ConfigError(f"teacher: synonyms must be at least 1, got {self.synonyms}")
         if self.shared_signal < 0:
-            raise ValueError(
+            raise ConfigError(
                 f"teacher: shared_signal must be a count of signals, got {self.shared_signal}"
             )
         if self.shared_signal and self.synonyms != 1:
-            raise ValueError("teacher: shared_signal and synonyms > 1 cannot be combined")
+            raise ConfigError("teacher: shared_signal and synonyms > 1 cannot be combined")
         if not 0 <= self.late_feedback <= MAX_FEEDBACK_DELAY:
-            raise ValueError(
+            raise ConfigError(
                 f"teacher: late_feedback must be a delay of 0 to {MAX_FEEDBACK_DELAY} steps, got {self.late_feedback}"
             )
         if not 0.0 < self.planning_discount < 1.0:
-            raise ValueError("teacher: planning_discount must be in (0, 1)")
+            raise ConfigError("teacher: planning_discount must be in (0, 1)")
         try:
             GuidanceProtocol(self.guidance)
         except ValueError:
-            raise ValueError(f"teacher: unknown guidance protocol {self.guidance!r}") from None
+            raise ConfigError(f"teacher: unknown guidance protocol {self.guidance!r}") from None
 
     def n_signals(self, n_actions: int) -> int:
         """How many distinct guidance signals this teacher uses."""
@@ -123,7 +124,7 @@ class TeacherConfig:
         if not shared:
             return permutations.astype(np.int32).reshape(n_runs, n_actions, self.synonyms)
         if 2 * shared > n_actions:
-            raise ValueError(
+            raise ConfigError(
                 f"teacher: {shared} shared signals need {2 * shared} actions, the task has {n_actions}"
             )
         tables = np.empty((n_runs, n_actions, 1), np.int32)

@@ -1,12 +1,15 @@
 """The learners: SVFB, its baselines, and a registry by name.
 
-A learner is a module with a config dataclass, a params NamedTuple and three compiled
-step functions (``perceive``, ``choose``, ``learn``); it is listed in ``LEARNERS`` and
-its functions are registered with :mod:`svfb.learners.dispatch`.
+A learner is one module with a config dataclass, a state NamedTuple, its compiled
+functions and a :class:`~svfb.learners.base.LearnerSpec` naming them (see
+``docs/add-a-learner.md``); adding one is that module and one line in ``SPECS`` below.
 """
 
 from __future__ import annotations
 
+import numpy as np
+
+from svfb.errors import ConfigError
 from svfb.learners import (
     advise,
     coach,
@@ -19,7 +22,7 @@ from svfb.learners import (
     tamer,
 )
 from svfb.learners.advise import AdviseConfig, AdviseGuidedConfig
-from svfb.learners.base import LearnerConfig, LearnerState
+from svfb.learners.base import LearnerConfig, LearnerSpec
 from svfb.learners.coach import CoachConfig
 from svfb.learners.feedback import FeedbackConfig
 from svfb.learners.preprogrammed import PreprogrammedConfig
@@ -28,24 +31,47 @@ from svfb.learners.svfb import SVFBConfig
 from svfb.learners.svrl import SVRLConfig
 from svfb.learners.tamer import TamerConfig
 
-LEARNERS: dict[str, type[LearnerConfig]] = {}
+SPECS: tuple[LearnerSpec, ...] = (
+    svfb.SPEC,
+    feedback.SPEC,
+    qlearning.SPEC,
+    svrl.SPEC,
+    # Peers for the studies beyond the paper.
+    tamer.SPEC,
+    advise.SPEC,
+    advise.GUIDED_SPEC,
+    coach.SPEC,
+    preprogrammed.SPEC,
+)
+
+LEARNERS: dict[str, type[LearnerConfig]] = {spec.config.name: spec.config for spec in SPECS}
+"""Every learner's config class, by name, in the order the studies list them."""
+
+for _spec in SPECS:
+    dispatch.register(_spec)
 
 
-def _add(config: type[LearnerConfig], module) -> None:
-    LEARNERS[config.name] = config
-    dispatch.register(config.params_type, module.perceive, module.choose, module.learn)
+def spec_of(config: LearnerConfig) -> LearnerSpec:
+    """The spec of the learner ``config`` configures."""
+    return next(spec for spec in SPECS if spec.config is type(config))
 
 
-_add(SVFBConfig, svfb)
-_add(FeedbackConfig, feedback)
-_add(QLearningConfig, qlearning)
-_add(SVRLConfig, svrl)
-# Peers for the studies beyond the paper.
-_add(TamerConfig, tamer)
-_add(AdviseConfig, advise)
-_add(AdviseGuidedConfig, advise)
-_add(CoachConfig, coach)
-_add(PreprogrammedConfig, preprogrammed)
+def fresh_state(
+    config: LearnerConfig,
+    n_states: int,
+    n_actions: int,
+    n_signals: int = 0,
+    meanings: np.ndarray | None = None,
+):
+    """A fresh state of the learner ``config`` configures, as one run of the engine starts it.
+
+    ``meanings[g]`` is the action signal ``g`` means, for a learner that is told; by
+    default none is known (-1).
+    """
+    if meanings is None:
+        meanings = np.full(max(n_signals, 1), -1, np.int32)
+    meanings = np.asarray(meanings, np.int32)
+    return dispatch.new_state(config.params(), n_states, n_actions, n_signals, meanings)
 
 
 def make_learner(name: str, **settings: float) -> LearnerConfig:
@@ -54,17 +80,18 @@ def make_learner(name: str, **settings: float) -> LearnerConfig:
         cls = LEARNERS[name]
     except KeyError:
         known = ", ".join(LEARNERS)
-        raise ValueError(f"unknown learner {name!r}; known learners: {known}") from None
+        raise ConfigError(f"unknown learner {name!r}; known learners: {known}") from None
     try:
         config = cls(**settings)
     except TypeError as error:
-        raise ValueError(f"{name}: {error}") from None
+        raise ConfigError(f"{name}: {error}") from None
     config.validate()
     return config
 
 
 __all__ = [
     "LEARNERS",
+    "SPECS",
     "AdviseConfig",
     "AdviseGuidedConfig",
     "CoachConfig",
@@ -72,9 +99,11 @@ __all__ = [
     "TamerConfig",
     "FeedbackConfig",
     "LearnerConfig",
-    "LearnerState",
+    "LearnerSpec",
     "QLearningConfig",
     "SVFBConfig",
     "SVRLConfig",
+    "fresh_state",
     "make_learner",
+    "spec_of",
 ]

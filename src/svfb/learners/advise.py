@@ -17,7 +17,11 @@ Two readings share this code:
 The action is the one most likely optimal (ties at random). Sampling it in proportion
 instead, as Griffith et al. do with BQL's sharp factor alongside, leaves the
 probability of eight near-equal actions too flat to ever converge on feedback alone.
-Tables: ``task_values`` holds ``Δ`` from feedback, ``auxiliary`` ``Δ`` from advice.
+
+Advise learns no Q-values: its "values learned" are the label counts ``Δ(s,a)`` from
+feedback that are no longer 0, the state-action pairs the teacher's feedback labelled
+on balance. Advice labels are not counted (the teacher's guidance, not the learner's
+learning).
 """
 
 from __future__ import annotations
@@ -26,16 +30,19 @@ import math
 from dataclasses import dataclass
 from typing import ClassVar, NamedTuple
 
+import numpy as np
+
 from svfb.compiled import step_function
-from svfb.learners.base import LearnerConfig
-from svfb.learners.contingency import get_contingency, update_contingency
+from svfb.learners.base import (
+    LearnerConfig,
+    LearnerSpec,
+    count_moved,
+    no_signal_recalled,
+    state_builder,
+    value_table,
+)
+from svfb.learners.contingency import get_contingency, new_signal_counts, update_contingency
 from svfb.seeding import below
-
-
-class AdviseParams(NamedTuple):
-    consistency: float
-    advice_consistency: float
-    initial_value: float
 
 
 @dataclass(frozen=True)
@@ -43,7 +50,6 @@ class AdviseConfig(LearnerConfig):
     """Advise on feedback alone (Griffith et al. 2013)."""
 
     name: ClassVar[str] = "advise"
-    params_type: ClassVar[type] = AdviseParams
     uses_feedback: ClassVar[bool] = True
 
     consistency: float = 0.8
@@ -53,6 +59,14 @@ class AdviseConfig(LearnerConfig):
     initial_value: float = 0.0
     """Every label count starts at 0."""
 
+    def check(self) -> None:
+        self.require("consistency", 0.0 <= self.consistency <= 1.0, "0 <= consistency <= 1")
+        self.require(
+            "advice_consistency",
+            0.0 <= self.advice_consistency <= 1.0,
+            "0 <= advice_consistency <= 1",
+        )
+
 
 @dataclass(frozen=True)
 class AdviseGuidedConfig(AdviseConfig):
@@ -61,6 +75,33 @@ class AdviseGuidedConfig(AdviseConfig):
     name: ClassVar[str] = "advise-guided"
     uses_guidance: ClassVar[bool] = True
     told_signal_meanings: ClassVar[bool] = True
+
+
+class AdviseState(NamedTuple):
+    """The labels of one run.
+
+    feedback_labels: ``[S, A]`` Δ from feedback, positive minus negative labels.
+    advice_labels: ``[S, A]`` Δ from advice, one per guidance signal of known meaning.
+    signal_counts, recalled_signal: the Contingency Model (see ``contingency``).
+    signal_meaning: ``[G]`` the action each signal means, -1 where not told.
+    """
+
+    feedback_labels: np.ndarray
+    advice_labels: np.ndarray
+    signal_counts: np.ndarray
+    recalled_signal: np.ndarray
+    signal_meaning: np.ndarray
+
+
+@state_builder
+def new_state(params, n_states, n_actions, n_signals, meanings):
+    return AdviseState(
+        value_table(n_states, n_actions, params.initial_value),
+        np.zeros((n_states, n_actions)),
+        new_signal_counts(n_states, n_signals),
+        no_signal_recalled(n_states),
+        meanings.copy(),
+    )
 
 
 @step_function
@@ -77,16 +118,16 @@ def perceive(params, state, s, guidance):
         update_contingency(state, s, guidance)
         meaning = state.signal_meaning[guidance]
         if meaning >= 0:
-            state.auxiliary[s, meaning] += 1.0
+            state.advice_labels[s, meaning] += 1.0
     return get_contingency(state, s)
 
 
 @step_function
 def action_probability(params, state, s, a):
     """The probability that action ``a`` is optimal in ``s``, feedback and advice combined."""
-    return optimal_probability(params.consistency, state.task_values[s, a]) * optimal_probability(
-        params.advice_consistency, state.auxiliary[s, a]
-    )
+    return optimal_probability(
+        params.consistency, state.feedback_labels[s, a]
+    ) * optimal_probability(params.advice_consistency, state.advice_labels[s, a])
 
 
 @step_function
@@ -95,7 +136,7 @@ def choose(params, state, s, stream):
 
     Written without a scratch array: per-step code must not allocate (see svfb.compiled).
     """
-    n_actions = state.task_values.shape[1]
+    n_actions = state.feedback_labels.shape[1]
     best = -1.0
     count = 0
     for a in range(n_actions):
@@ -119,4 +160,29 @@ def choose(params, state, s, stream):
 def learn(params, state, s, g, a, r, has_reward, s_next, terminal):
     """A feedback is a label: +1 to ``Δ(s,a)`` if positive, -1 if negative."""
     if has_reward:
-        state.task_values[s, a] += 1.0 if r > 0 else -1.0
+        state.feedback_labels[s, a] += 1.0 if r > 0 else -1.0
+
+
+@step_function
+def values_learned(params, state):
+    return count_moved(state.feedback_labels, params.initial_value)
+
+
+SPEC = LearnerSpec(
+    AdviseConfig,
+    new_state,
+    perceive,
+    choose,
+    learn,
+    values_learned,
+    "feedback label counts Δ(s,a) no longer at 0 (Advise learns no Q-values)",
+)
+GUIDED_SPEC = LearnerSpec(
+    AdviseGuidedConfig,
+    new_state,
+    perceive,
+    choose,
+    learn,
+    values_learned,
+    SPEC.value_meaning,
+)

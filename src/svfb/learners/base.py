@@ -1,72 +1,173 @@
-"""What every learner shares: its settings, its tables, and greedy choice with random ties.
+"""What every learner shares: its config's base class, its spec, and per-step helpers.
 
-All learners keep their state in one :class:`LearnerState` so that a single compiled
-engine can drive any of them, and so can the interactive session, one step at a time.
+A learner is one module holding a config dataclass (its settings, each with a
+docstring), a state NamedTuple of its own, the compiled ``new_state``, ``perceive``,
+``choose``, ``learn`` and ``values_learned``, and a :class:`LearnerSpec` naming them.
+The compiled settings (``config.params()``) are derived from the config's fields.
 """
 
 from __future__ import annotations
 
+import math
+from collections import namedtuple
+from collections.abc import Callable
 from dataclasses import dataclass, fields
-from typing import ClassVar, NamedTuple
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 from numba import njit
 
 from svfb.compiled import step_function
+from svfb.errors import ConfigError
 from svfb.seeding import below, uniform
 
 
-class LearnerState(NamedTuple):
-    """The tables one run of a learner keeps. Each learner uses the ones it needs.
+@dataclass(frozen=True)
+class LearnerConfig:
+    """Settings every learner has. Subclasses set the class attributes below.
 
-    task_values: ``[S, A]`` the Task Model, ``Q^S`` (or a peer's per-state table).
-    teaching_values: ``[G, A]`` the Teaching Model, ``Q^G``.
-    signal_counts: ``[S, G]`` the Contingency Model's counts of signal ``g`` in state ``s``.
-    recalled_signal: ``[S]`` the Contingency Model's most likely signal per state, -1 if none.
-    auxiliary: ``[S, A]`` a second per-state table for peers that need one.
-    signal_meaning: ``[G]`` the action each signal means, for learners that are told; else -1.
-    scalars: ``[4]`` per-run scalars; ``[0]`` is the current exploration rate.
+    Every field is a number; :meth:`params` hands them to the compiled code as a
+    NamedTuple derived from the fields, so no setting is declared twice.
     """
 
-    task_values: np.ndarray
-    teaching_values: np.ndarray
-    signal_counts: np.ndarray
-    recalled_signal: np.ndarray
-    auxiliary: np.ndarray
-    signal_meaning: np.ndarray
-    scalars: np.ndarray
+    name: ClassVar[str]
+    uses_feedback: ClassVar[bool] = False
+    """The teacher gives evaluative feedback (the learner's reward is the feedback)."""
+    uses_guidance: ClassVar[bool] = False
+    """The teacher gives guidance signals."""
+    told_signal_meanings: ClassVar[bool] = False
+    """The learner is told which action each signal means (preprogrammed guidance)."""
+
+    if TYPE_CHECKING:
+        # Every learner has a field of this name: the value its tables start at.
+        initial_value: float
+
+    @classmethod
+    def teachable_by_person(cls) -> bool:
+        """A person can teach it in the console: it learns from feedback and is never told
+        what a signal means (a person's gestures mean nothing the software knows)."""
+        return cls.uses_feedback and not cls.told_signal_meanings
+
+    @classmethod
+    def params_type(cls) -> type:
+        """The NamedTuple of this config's fields, the form the compiled functions take.
+
+        Its type selects the learner's compiled code (see :mod:`svfb.learners.dispatch`).
+        A subclass with the same fields (TAMER of FB, advise-guided of advise) shares its
+        parent's type and so its compiled code. The type is an attribute of the config
+        class, so that numba's cache can find it again by name.
+        """
+        names = tuple(f.name for f in fields(cls))  # type: ignore[arg-type]
+        for owner in cls.__mro__:
+            inherited: Any = owner.__dict__.get("_params")
+            if inherited is not None and inherited._fields == names:
+                return inherited
+        # numba names compiled code after the type's name: it must be unique.
+        derived: Any = namedtuple(cls.__name__.removesuffix("Config") + "Params", names)  # type: ignore[misc]
+        derived.__module__ = cls.__module__
+        derived.__qualname__ = f"{cls.__qualname__}._params"
+        cls._params = derived  # type: ignore[attr-defined]
+        return derived
+
+    def params(self) -> tuple:
+        """The settings as :meth:`params_type`, every one a float."""
+        return self.params_type()(*(float(getattr(self, f.name)) for f in fields(self)))
+
+    def validate(self) -> None:
+        """Raise :class:`ConfigError` naming the first setting out of range.
+
+        Every setting must be a finite number; a learner checks its own ranges in
+        :meth:`check`.
+        """
+        for f in fields(self):
+            value = getattr(self, f.name)
+            try:
+                finite = math.isfinite(float(value))
+            except (TypeError, ValueError):
+                finite = False
+            if not finite:
+                raise ConfigError(f"{self.name}: {f.name} must be a finite number, got {value!r}")
+        self.check()
+
+    def check(self) -> None:
+        """Raise :class:`ConfigError` for a setting out of its range (none by default)."""
+
+    def require(self, setting: str, ok: bool, expected: str) -> None:
+        """Raise :class:`ConfigError` for ``setting`` unless ``ok``; ``expected`` says the range."""
+        if not ok:
+            value = getattr(self, setting)
+            raise ConfigError(f"{self.name}: {setting}={value} is out of range ({expected})")
 
 
-EPSILON = 0  # index into LearnerState.scalars
+@dataclass(frozen=True)
+class LearnerSpec:
+    """Everything the engine and the interactive session need of one learner.
+
+    Attributes:
+        config: the config class; ``config.name`` is the learner's registry name.
+        new_state: compiled ``(params, n_states, n_actions, n_signals, meanings) -> state``;
+            ``meanings`` is int32 ``[G]``, the action each signal means (-1 where the
+            learner is not told).
+        perceive: compiled ``(params, state, s, guidance) -> recalled signal`` (lines 1-8
+            of Algorithm 1; -1 for none).
+        choose: compiled ``(params, state, s, stream) -> action`` (line 9).
+        learn: compiled ``(params, state, s, g, a, r, has_reward, s_next, terminal)``
+            (lines 10-14).
+        values_learned: compiled ``(params, state) -> int``: how many of the learner's
+            state-action values moved from their initial value. What counts as a value is
+            the learner's to say; ``value_meaning`` says it in words.
+        value_meaning: what ``values_learned`` counts, for readers of the results.
+    """
+
+    config: type[LearnerConfig]
+    new_state: Callable[..., Any]
+    perceive: Callable[..., Any]
+    choose: Callable[..., Any]
+    learn: Callable[..., Any]
+    values_learned: Callable[..., Any]
+    value_meaning: str
+
+
+def state_builder(function):
+    """Compile a learner's ``new_state``: run once per run, so it may allocate."""
+    return njit(cache=True, nogil=True)(function)
 
 
 @njit(cache=True, nogil=True)
-def new_learner_state(
-    n_states: int, n_actions: int, n_signals: int, initial_value: float, epsilon: float
-) -> LearnerState:
-    """Fresh tables: every value at ``initial_value``, no signal counted, exploration at ``epsilon``."""
-    # np.empty and a fill rather than np.full: the same tables, about 10% cheaper to
-    # compile (this is compiled on the first simulation of every fresh install).
-    n_signals = max(n_signals, 1)
-    task_values = np.empty((n_states, n_actions))
-    task_values[:] = initial_value
-    teaching_values = np.empty((n_signals, n_actions))
-    teaching_values[:] = initial_value
+def value_table(n_rows: int, n_columns: int, value: float) -> np.ndarray:
+    """A fresh float table ``[n_rows, n_columns]`` with every entry at ``value``."""
+    # np.empty and a fill rather than np.full: the same table, cheaper to compile (this
+    # is compiled on the first simulation of every fresh install).
+    table = np.empty((n_rows, n_columns))
+    table[:] = value
+    return table
+
+
+@njit(cache=True, nogil=True)
+def no_signal_recalled(n_states: int) -> np.ndarray:
+    """``[S]`` int32 at -1: the Contingency Model before any signal."""
     recalled = np.empty(n_states, np.int32)
     recalled[:] = -1
-    meaning = np.empty(n_signals, np.int32)
-    meaning[:] = -1
-    scalars = np.zeros(4)
-    scalars[EPSILON] = epsilon
-    return LearnerState(
-        task_values,
-        teaching_values,
-        np.zeros((n_states, n_signals), np.int32),
-        recalled,
-        np.zeros((n_states, n_actions)),
-        meaning,
-        scalars,
-    )
+    return recalled
+
+
+@njit(cache=True, nogil=True)
+def exploration_rate(epsilon: float) -> np.ndarray:
+    """``[1]`` the current ε of a run, lowered in place by :func:`epsilon_greedy`."""
+    exploration = np.empty(1)
+    exploration[0] = epsilon
+    return exploration
+
+
+@step_function
+def count_moved(table: np.ndarray, initial: float) -> int:
+    """How many entries of a 2-D ``table`` differ from ``initial``."""
+    moved = 0
+    for i in range(table.shape[0]):
+        for j in range(table.shape[1]):
+            if table[i, j] != initial:
+                moved += 1
+    return moved
 
 
 @step_function
@@ -95,16 +196,15 @@ def argmax_random_ties(values: np.ndarray, stream: np.ndarray) -> int:
 
 @step_function
 def epsilon_greedy(
-    values: np.ndarray, state: LearnerState, decay: float, stream: np.ndarray
+    values: np.ndarray, exploration: np.ndarray, decay: float, stream: np.ndarray
 ) -> int:
-    """ε-greedy choice, then ε is lowered by ``decay`` (never below 0)."""
-    scalars = state.scalars
-    epsilon = scalars[EPSILON]
+    """ε-greedy choice with ε in ``exploration[0]``, then ε is lowered by ``decay`` (not below 0)."""
+    epsilon = exploration[0]
     if epsilon > 0.0 and uniform(stream) < epsilon:
         action = below(stream, values.shape[0])
     else:
         action = argmax_random_ties(values, stream)
-    scalars[EPSILON] = max(0.0, epsilon - decay)
+    exploration[0] = max(0.0, epsilon - decay)
     return action
 
 
@@ -117,52 +217,13 @@ def max_value(values: np.ndarray) -> float:
     return best
 
 
-@dataclass(frozen=True)
-class LearnerConfig:
-    """Settings every learner has. Subclasses set the class attributes below."""
+def check_learning_rate(config: LearnerConfig) -> None:
+    config.require("alpha", 0.0 < config.alpha <= 1.0, "0 < alpha <= 1")  # type: ignore[attr-defined]
 
-    name: ClassVar[str]
-    uses_feedback: ClassVar[bool] = False
-    """The teacher gives evaluative feedback (the learner's reward is the feedback)."""
-    uses_guidance: ClassVar[bool] = False
-    """The teacher gives guidance signals."""
-    told_signal_meanings: ClassVar[bool] = False
-    """The learner is told which action each signal means (preprogrammed guidance)."""
 
-    initial_value: ClassVar[float]
-    """Every learner has a field of this name: the value its tables start at."""
-    params_type: ClassVar[type]
-    """The learner's NamedTuple of settings; its type selects the learner's compiled code."""
-
-    @classmethod
-    def teachable_by_person(cls) -> bool:
-        """A person can teach it in the console: it learns from feedback and is never told
-        what a signal means (a person's gestures mean nothing the software knows)."""
-        return cls.uses_feedback and not cls.told_signal_meanings
-
-    def params(self) -> tuple:
-        """The settings as ``params_type``, the form the compiled functions take."""
-        return self.params_type(**{f.name: float(getattr(self, f.name)) for f in fields(self)})
-
-    @property
-    def initial_epsilon(self) -> float:
-        return float(getattr(self, "epsilon", 0.0))
-
-    def validate(self) -> None:
-        """Raise ValueError naming the first setting out of range."""
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if not np.isfinite(float(value)):
-                raise ValueError(f"{self.name}: {f.name} must be a finite number, got {value}")
-        checks = {
-            "alpha": lambda v: 0.0 < v <= 1.0,
-            "gamma": lambda v: 0.0 <= v <= 1.0,
-            "epsilon": lambda v: 0.0 <= v <= 1.0,
-            "epsilon_decay": lambda v: v >= 0.0,
-            "temperature": lambda v: v > 0.0,
-            "consistency": lambda v: 0.0 <= v <= 1.0,
-        }
-        for f in fields(self):
-            check = checks.get(f.name)
-            if check is not None and not check(float(getattr(self, f.name))):
-                raise ValueError(f"{self.name}: {f.name}={getattr(self, f.name)} is out of range")
+def check_exploration(config: LearnerConfig) -> None:
+    """The ranges of the discount and ε settings that Q-learning and SVRL share."""
+    settings: Any = config
+    config.require("gamma", 0.0 <= settings.gamma <= 1.0, "0 <= gamma <= 1")
+    config.require("epsilon", 0.0 <= settings.epsilon <= 1.0, "0 <= epsilon <= 1")
+    config.require("epsilon_decay", settings.epsilon_decay >= 0.0, "epsilon_decay >= 0")

@@ -7,7 +7,9 @@ the action taken and follows the policy gradient with it: a softmax actor
 sampled from ``π``. Real-time COACH sums gradients in an eligibility trace to reach
 feedback that arrives late; with feedback on the step it is given (λ = 0 in the
 paper's terms) the trace is the current gradient, which is what runs here.
-``task_values`` holds ``θ``.
+
+COACH learns no Q-values: its "values learned" are the preferences ``θ[s,a]`` that
+feedback has moved from their initial 0, the state-action pairs whose policy it shaped.
 """
 
 from __future__ import annotations
@@ -16,14 +18,18 @@ import math
 from dataclasses import dataclass
 from typing import ClassVar, NamedTuple
 
+import numpy as np
+
 from svfb.compiled import step_function
-from svfb.learners.base import LearnerConfig
+from svfb.learners.base import (
+    LearnerConfig,
+    LearnerSpec,
+    check_learning_rate,
+    count_moved,
+    state_builder,
+    value_table,
+)
 from svfb.seeding import uniform
-
-
-class CoachParams(NamedTuple):
-    alpha: float
-    initial_value: float
 
 
 @dataclass(frozen=True)
@@ -31,13 +37,26 @@ class CoachConfig(LearnerConfig):
     """Tabular COACH (MacGlashan et al. 2017)."""
 
     name: ClassVar[str] = "coach"
-    params_type: ClassVar[type] = CoachParams
     uses_feedback: ClassVar[bool] = True
 
     alpha: float = 1.0
     """Learning rate of the actor (tabular, so large: each update moves one state's row)."""
     initial_value: float = 0.0
     """Every preference starts at 0: a uniform policy."""
+
+    def check(self) -> None:
+        check_learning_rate(self)
+
+
+class CoachState(NamedTuple):
+    """preferences: ``[S, A]`` the actor's θ; the policy is their softmax per state."""
+
+    preferences: np.ndarray
+
+
+@state_builder
+def new_state(params, n_states, n_actions, n_signals, meanings):
+    return CoachState(value_table(n_states, n_actions, params.initial_value))
 
 
 @step_function
@@ -63,7 +82,7 @@ def perceive(params, state, s, guidance):
 @step_function
 def choose(params, state, s, stream):
     """An action drawn from the softmax policy."""
-    row = state.task_values[s]
+    row = state.preferences[s]
     top, total = softmax_normaliser(row)
     u = uniform(stream) * total
     cumulative = 0.0
@@ -80,7 +99,7 @@ def choose(params, state, s, stream):
 @step_function
 def learn(params, state, s, g, a, r, has_reward, s_next, terminal):
     """θ(s,·) += α f (1[a] - π(·|s)), the feedback f standing in for the advantage."""
-    row = state.task_values[s]
+    row = state.preferences[s]
     top, total = softmax_normaliser(row)
     if has_reward:
         for b in range(row.shape[0]):
@@ -88,3 +107,19 @@ def learn(params, state, s, g, a, r, has_reward, s_next, terminal):
             probability = math.exp(row[b] - top) / total
             indicator = 1.0 if b == a else 0.0
             row[b] += params.alpha * r * (indicator - probability)
+
+
+@step_function
+def values_learned(params, state):
+    return count_moved(state.preferences, params.initial_value)
+
+
+SPEC = LearnerSpec(
+    CoachConfig,
+    new_state,
+    perceive,
+    choose,
+    learn,
+    values_learned,
+    "preferences θ[s,a] moved from their initial value (COACH learns no Q-values)",
+)

@@ -3,16 +3,27 @@
 ``get_contingency(s) = argmax_g P(g|s)`` from counts. Among equally frequent signals the
 most recently given one wins, so that a teacher who corrects a wrong signal is heard at
 once (the robot protocol gives guidance again exactly when the recalled one is wrong).
+
+The functions take any learner state with ``signal_counts`` (int32 ``[S, G]``) and
+``recalled_signal`` (int32 ``[S]``, -1 for none) fields.
 """
 
 from __future__ import annotations
 
+import numpy as np
+from numba import njit
+
 from svfb.compiled import step_function
-from svfb.learners.base import LearnerState
+
+
+@njit(cache=True, nogil=True)
+def new_signal_counts(n_states: int, n_signals: int) -> np.ndarray:
+    """``[S, G]`` zero counts (``G`` at least 1, so that the table always has a column)."""
+    return np.zeros((n_states, max(n_signals, 1)), np.int32)
 
 
 @step_function
-def update_contingency(state: LearnerState, s: int, g: int) -> None:
+def update_contingency(state, s: int, g: int) -> None:
     """Algorithm 1, line 4: count signal ``g`` in state ``s``."""
     counts = state.signal_counts
     counts[s, g] += 1
@@ -23,6 +34,6 @@ def update_contingency(state: LearnerState, s: int, g: int) -> None:
 
 
 @step_function
-def get_contingency(state: LearnerState, s: int) -> int:
+def get_contingency(state, s: int) -> int:
     """Algorithm 1, line 5: the most likely signal for ``s``, or -1 if none was ever given."""
     return state.recalled_signal[s]

@@ -1,60 +1,109 @@
-"""How the engine and the interactive session reach a learner's code, by the type of its params.
+"""The one hop from the engine (or the interactive session) to a learner's own functions.
 
-Each learner module defines ``perceive``, ``choose`` and ``learn`` (compiled) and a
-NamedTuple of settings; :func:`register` files them under that NamedTuple's type.
-Compiled callers (the engine) get the learner's functions inlined at compile time,
-chosen by the params' type, so one engine specialises to each learner with no
-per-step branching. Python callers (the session) get the same functions by lookup.
+The engine calls ``dispatch.choose(params, state, s, stream)``; ``params`` is the
+learner's config as its derived NamedTuple (``config.params()``), and its type selects
+the :class:`~svfb.learners.base.LearnerSpec` that :func:`register` filed, so the call
+lands in that learner module's ``choose``. In compiled code the overloads below inline
+the learner's function at compile time (one engine per learner, no per-step branching);
+from Python the same compiled function is looked up and called.
 """
 
 from __future__ import annotations
 
+from typing import Any
+
 from numba.extending import overload
 
 from svfb.compiled import STEP_FUNCTION_OPTIONS
+from svfb.learners.base import LearnerSpec
 
-_REGISTRY: dict[type, tuple] = {}
-
-
-def register(params_type: type, perceive, choose, learn) -> None:
-    """File a learner's three compiled step functions under its params type."""
-    _REGISTRY[params_type] = (perceive, choose, learn)
+_SPECS: dict[type, LearnerSpec] = {}
+_STEP_OPTIONS: Any = STEP_FUNCTION_OPTIONS  # numba's stubs know no _nrt option
 
 
-def functions_of(params_type: type) -> tuple:
+def register(spec: LearnerSpec) -> None:
+    """File a learner's spec under its params type (configs of the same fields share code)."""
+    params_type = spec.config.params_type()
+    known = _SPECS.get(params_type)
+    if known is not None and known.learn is not spec.learn:
+        raise TypeError(
+            f"{spec.config.__name__} has the fields of another learner; give it its own"
+        )
+    _SPECS.setdefault(params_type, spec)
+
+
+def spec_of(params_type: type) -> LearnerSpec:
     try:
-        return _REGISTRY[params_type]
+        return _SPECS[params_type]
     except KeyError:
-        raise TypeError(f"no learner is registered for {params_type.__name__}") from None
+        raise TypeError(f"no learner is registered for {params_type.__qualname__}") from None
+
+
+def new_state(params, n_states, n_actions, n_signals, meanings):
+    """A run's fresh learner state; ``meanings[g]`` is the action signal ``g`` means, or -1."""
+    return spec_of(type(params)).new_state(params, n_states, n_actions, n_signals, meanings)
 
 
 def perceive(params, state, s, guidance):
     """Before acting: take the guidance signal (-1 for none); return the recalled signal (-1 for none)."""
-    return functions_of(type(params))[0](params, state, s, guidance)
+    return spec_of(type(params)).perceive(params, state, s, guidance)
 
 
 def choose(params, state, s, stream):
     """Pick the action for perceived state ``s``."""
-    return functions_of(type(params))[1](params, state, s, stream)
+    return spec_of(type(params)).choose(params, state, s, stream)
 
 
 def learn(params, state, s, g, a, r, has_reward, s_next, terminal):
     """After acting: learn from the reward (feedback or goal-based) of action ``a`` in ``s``."""
-    return functions_of(type(params))[2](params, state, s, g, a, r, has_reward, s_next, terminal)
+    return spec_of(type(params)).learn(params, state, s, g, a, r, has_reward, s_next, terminal)
+
+
+def values_learned(params, state):
+    """How many of the learner's values moved from their start (the spec says which)."""
+    return spec_of(type(params)).values_learned(params, state)
 
 
 # The overloads compile each learner's own Python function as the implementation, so the
-# engine calls the learner directly, with no wrapper in between.
-@overload(perceive, jit_options=STEP_FUNCTION_OPTIONS)
+# engine calls the learner directly, with no wrapper in between. Building a state
+# allocates, so it is compiled with reference counting, unlike the per-step functions.
+@overload(new_state)
+def _new_state_compiled(params, n_states, n_actions, n_signals, meanings):
+    return spec_of(params.instance_class).new_state.py_func
+
+
+@overload(perceive, jit_options=_STEP_OPTIONS)
 def _perceive_compiled(params, state, s, guidance):
-    return functions_of(params.instance_class)[0].py_func
+    return spec_of(params.instance_class).perceive.py_func
 
 
-@overload(choose, jit_options=STEP_FUNCTION_OPTIONS)
+@overload(choose, jit_options=_STEP_OPTIONS)
 def _choose_compiled(params, state, s, stream):
-    return functions_of(params.instance_class)[1].py_func
+    return spec_of(params.instance_class).choose.py_func
 
 
-@overload(learn, jit_options=STEP_FUNCTION_OPTIONS)
+@overload(learn, jit_options=_STEP_OPTIONS)
 def _learn_compiled(params, state, s, g, a, r, has_reward, s_next, terminal):
-    return functions_of(params.instance_class)[2].py_func
+    return spec_of(params.instance_class).learn.py_func
+
+
+@overload(values_learned, jit_options=_STEP_OPTIONS)
+def _values_learned_compiled(params, state):
+    return spec_of(params.instance_class).values_learned.py_func
+
+
+def recalled_signal(state, s):
+    """The signal the learner's Contingency Model recalls for ``s``; -1 for a learner without one.
+
+    The teacher's robot protocol reads it to decide whether guidance is due.
+    """
+    if "recalled_signal" in getattr(type(state), "_fields", ()):
+        return int(state.recalled_signal[s])
+    return -1
+
+
+@overload(recalled_signal, jit_options=_STEP_OPTIONS)
+def _recalled_signal_compiled(state, s):
+    if "recalled_signal" in getattr(state, "fields", ()):
+        return lambda state, s: state.recalled_signal[s]
+    return lambda state, s: -1

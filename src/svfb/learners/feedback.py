@@ -9,13 +9,18 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar, NamedTuple
 
+import numpy as np
+
 from svfb.compiled import step_function
-from svfb.learners.base import LearnerConfig, argmax_random_ties
-
-
-class FeedbackParams(NamedTuple):
-    alpha: float
-    initial_value: float
+from svfb.learners.base import (
+    LearnerConfig,
+    LearnerSpec,
+    argmax_random_ties,
+    check_learning_rate,
+    count_moved,
+    state_builder,
+    value_table,
+)
 
 
 @dataclass(frozen=True)
@@ -23,13 +28,26 @@ class FeedbackConfig(LearnerConfig):
     """FB with the paper's settings."""
 
     name: ClassVar[str] = "fb"
-    params_type: ClassVar[type] = FeedbackParams
     uses_feedback: ClassVar[bool] = True
 
     alpha: float = 0.3
     """Learning rate."""
     initial_value: float = 0.5
     """Value every Q-value starts at."""
+
+    def check(self) -> None:
+        check_learning_rate(self)
+
+
+class FeedbackState(NamedTuple):
+    """task_values: ``[S, A]`` the Q-function learned from feedback."""
+
+    task_values: np.ndarray
+
+
+@state_builder
+def new_state(params, n_states, n_actions, n_signals, meanings):
+    return FeedbackState(value_table(n_states, n_actions, params.initial_value))
 
 
 @step_function
@@ -47,3 +65,19 @@ def learn(params, state, s, g, a, r, has_reward, s_next, terminal):
     task = state.task_values
     if has_reward:
         task[s, a] += params.alpha * (r - task[s, a])
+
+
+@step_function
+def values_learned(params, state):
+    return count_moved(state.task_values, params.initial_value)
+
+
+SPEC = LearnerSpec(
+    FeedbackConfig,
+    new_state,
+    perceive,
+    choose,
+    learn,
+    values_learned,
+    "Q-values moved from their initial value",
+)

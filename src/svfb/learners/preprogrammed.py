@@ -14,14 +14,21 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar, NamedTuple
 
+import numpy as np
+
 from svfb.compiled import step_function
-from svfb.learners.base import LearnerConfig, argmax_random_ties, max_value
-from svfb.learners.contingency import get_contingency, update_contingency
-
-
-class PreprogrammedParams(NamedTuple):
-    alpha: float
-    initial_value: float
+from svfb.learners.base import (
+    LearnerConfig,
+    LearnerSpec,
+    argmax_random_ties,
+    check_learning_rate,
+    count_moved,
+    max_value,
+    no_signal_recalled,
+    state_builder,
+    value_table,
+)
+from svfb.learners.contingency import get_contingency, new_signal_counts, update_contingency
 
 
 @dataclass(frozen=True)
@@ -29,7 +36,6 @@ class PreprogrammedConfig(LearnerConfig):
     """Feedback with preprogrammed guidance (Suay & Chernova 2011; Thomaz & Breazeal 2006)."""
 
     name: ClassVar[str] = "preprogrammed"
-    params_type: ClassVar[type] = PreprogrammedParams
     uses_feedback: ClassVar[bool] = True
     uses_guidance: ClassVar[bool] = True
     told_signal_meanings: ClassVar[bool] = True
@@ -38,6 +44,29 @@ class PreprogrammedConfig(LearnerConfig):
     """Learning rate."""
     initial_value: float = 0.5
     """Value every Q-value starts at."""
+
+    def check(self) -> None:
+        check_learning_rate(self)
+
+
+class PreprogrammedState(NamedTuple):
+    """task_values: ``[S, A]`` FB's Q-function; the Contingency Model; signal_meaning:
+    ``[G]`` the action each signal means, as the learner is told."""
+
+    task_values: np.ndarray
+    signal_counts: np.ndarray
+    recalled_signal: np.ndarray
+    signal_meaning: np.ndarray
+
+
+@state_builder
+def new_state(params, n_states, n_actions, n_signals, meanings):
+    return PreprogrammedState(
+        value_table(n_states, n_actions, params.initial_value),
+        new_signal_counts(n_states, n_signals),
+        no_signal_recalled(n_states),
+        meanings.copy(),
+    )
 
 
 @step_function
@@ -63,3 +92,19 @@ def choose(params, state, s, stream):
 def learn(params, state, s, g, a, r, has_reward, s_next, terminal):
     if has_reward:
         state.task_values[s, a] += params.alpha * (r - state.task_values[s, a])
+
+
+@step_function
+def values_learned(params, state):
+    return count_moved(state.task_values, params.initial_value)
+
+
+SPEC = LearnerSpec(
+    PreprogrammedConfig,
+    new_state,
+    perceive,
+    choose,
+    learn,
+    values_learned,
+    "Q-values moved from their initial value",
+)

@@ -5,16 +5,21 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar, NamedTuple
 
+import numpy as np
+
 from svfb.compiled import step_function
-from svfb.learners.base import LearnerConfig, epsilon_greedy, max_value
-
-
-class QLearningParams(NamedTuple):
-    alpha: float
-    gamma: float
-    epsilon: float
-    epsilon_decay: float
-    initial_value: float
+from svfb.learners.base import (
+    LearnerConfig,
+    LearnerSpec,
+    check_exploration,
+    check_learning_rate,
+    count_moved,
+    epsilon_greedy,
+    exploration_rate,
+    max_value,
+    state_builder,
+    value_table,
+)
 
 
 @dataclass(frozen=True)
@@ -22,7 +27,6 @@ class QLearningConfig(LearnerConfig):
     """Q-learning with the paper's settings."""
 
     name: ClassVar[str] = "q-learning"
-    params_type: ClassVar[type] = QLearningParams
 
     alpha: float = 0.3
     """Learning rate."""
@@ -35,6 +39,24 @@ class QLearningConfig(LearnerConfig):
     initial_value: float = 0.5
     """Value every Q-value starts at."""
 
+    def check(self) -> None:
+        check_learning_rate(self)
+        check_exploration(self)
+
+
+class QLearningState(NamedTuple):
+    """task_values: ``[S, A]`` the Q-function; exploration: ``[1]`` the current ε."""
+
+    task_values: np.ndarray
+    exploration: np.ndarray
+
+
+@state_builder
+def new_state(params, n_states, n_actions, n_signals, meanings):
+    return QLearningState(
+        value_table(n_states, n_actions, params.initial_value), exploration_rate(params.epsilon)
+    )
+
 
 @step_function
 def perceive(params, state, s, guidance):
@@ -43,7 +65,7 @@ def perceive(params, state, s, guidance):
 
 @step_function
 def choose(params, state, s, stream):
-    return epsilon_greedy(state.task_values[s], state, params.epsilon_decay, stream)
+    return epsilon_greedy(state.task_values[s], state.exploration, params.epsilon_decay, stream)
 
 
 @step_function
@@ -51,3 +73,19 @@ def learn(params, state, s, g, a, r, has_reward, s_next, terminal):
     task = state.task_values
     future = 0.0 if terminal else max_value(task[s_next])
     task[s, a] += params.alpha * (r + params.gamma * future - task[s, a])
+
+
+@step_function
+def values_learned(params, state):
+    return count_moved(state.task_values, params.initial_value)
+
+
+SPEC = LearnerSpec(
+    QLearningConfig,
+    new_state,
+    perceive,
+    choose,
+    learn,
+    values_learned,
+    "Q-values moved from their initial value",
+)

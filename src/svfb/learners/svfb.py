@@ -9,14 +9,20 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar, NamedTuple
 
+import numpy as np
+
 from svfb.compiled import step_function
-from svfb.learners.base import LearnerConfig, argmax_random_ties
-from svfb.learners.contingency import get_contingency, update_contingency
-
-
-class SVFBParams(NamedTuple):
-    alpha: float
-    initial_value: float
+from svfb.learners.base import (
+    LearnerConfig,
+    LearnerSpec,
+    argmax_random_ties,
+    check_learning_rate,
+    count_moved,
+    no_signal_recalled,
+    state_builder,
+    value_table,
+)
+from svfb.learners.contingency import get_contingency, new_signal_counts, update_contingency
 
 
 @dataclass(frozen=True)
@@ -24,7 +30,6 @@ class SVFBConfig(LearnerConfig):
     """SVFB with the paper's settings."""
 
     name: ClassVar[str] = "svfb"
-    params_type: ClassVar[type] = SVFBParams
     uses_feedback: ClassVar[bool] = True
     uses_guidance: ClassVar[bool] = True
 
@@ -32,6 +37,34 @@ class SVFBConfig(LearnerConfig):
     """Learning rate of the Task and Teaching Models."""
     initial_value: float = 0.5
     """Value every Q-value starts at."""
+
+    def check(self) -> None:
+        check_learning_rate(self)
+
+
+class SVFBState(NamedTuple):
+    """The three models of one run.
+
+    task_values: ``[S, A]`` the Task Model, ``Q^S``.
+    teaching_values: ``[G, A]`` the Teaching Model, ``Q^G``.
+    signal_counts: ``[S, G]`` the Contingency Model's counts of signal ``g`` in state ``s``.
+    recalled_signal: ``[S]`` the Contingency Model's most likely signal per state, -1 if none.
+    """
+
+    task_values: np.ndarray
+    teaching_values: np.ndarray
+    signal_counts: np.ndarray
+    recalled_signal: np.ndarray
+
+
+@state_builder
+def new_state(params, n_states, n_actions, n_signals, meanings):
+    return SVFBState(
+        value_table(n_states, n_actions, params.initial_value),
+        value_table(max(n_signals, 1), n_actions, params.initial_value),
+        new_signal_counts(n_states, n_signals),
+        no_signal_recalled(n_states),
+    )
 
 
 @step_function
@@ -65,3 +98,19 @@ def learn(params, state, s, g, a, r, has_reward, s_next, terminal):
         task[s, a] += alpha * (r - task[s, a])
         if g >= 0:
             teaching[g, a] += alpha * (r - teaching[g, a])
+
+
+@step_function
+def values_learned(params, state):
+    return count_moved(state.task_values, params.initial_value)
+
+
+SPEC = LearnerSpec(
+    SVFBConfig,
+    new_state,
+    perceive,
+    choose,
+    learn,
+    values_learned,
+    "Task Model Q-values moved from their initial value",
+)

@@ -11,18 +11,24 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar, NamedTuple
 
+import numpy as np
+
 from svfb.compiled import step_function
 from svfb.learners import svfb
-from svfb.learners.base import LearnerConfig, epsilon_greedy, max_value
-from svfb.learners.contingency import get_contingency
-
-
-class SVRLParams(NamedTuple):
-    alpha: float
-    gamma: float
-    epsilon: float
-    epsilon_decay: float
-    initial_value: float
+from svfb.learners.base import (
+    LearnerConfig,
+    LearnerSpec,
+    check_exploration,
+    check_learning_rate,
+    count_moved,
+    epsilon_greedy,
+    exploration_rate,
+    max_value,
+    no_signal_recalled,
+    state_builder,
+    value_table,
+)
+from svfb.learners.contingency import get_contingency, new_signal_counts
 
 
 @dataclass(frozen=True)
@@ -30,7 +36,6 @@ class SVRLConfig(LearnerConfig):
     """SVRL with the paper's settings."""
 
     name: ClassVar[str] = "svrl"
-    params_type: ClassVar[type] = SVRLParams
     uses_guidance: ClassVar[bool] = True
 
     alpha: float = 0.3
@@ -44,6 +49,31 @@ class SVRLConfig(LearnerConfig):
     initial_value: float = 0.5
     """Value every Q-value starts at."""
 
+    def check(self) -> None:
+        check_learning_rate(self)
+        check_exploration(self)
+
+
+class SVRLState(NamedTuple):
+    """SVFB's three models (see :class:`svfb.learners.svfb.SVFBState`) and ``[1]`` the current ε."""
+
+    task_values: np.ndarray
+    teaching_values: np.ndarray
+    signal_counts: np.ndarray
+    recalled_signal: np.ndarray
+    exploration: np.ndarray
+
+
+@state_builder
+def new_state(params, n_states, n_actions, n_signals, meanings):
+    return SVRLState(
+        value_table(n_states, n_actions, params.initial_value),
+        value_table(max(n_signals, 1), n_actions, params.initial_value),
+        new_signal_counts(n_states, n_signals),
+        no_signal_recalled(n_states),
+        exploration_rate(params.epsilon),
+    )
+
 
 # Lines 2-8 of Algorithm 1 are exactly SVFB's.
 perceive = svfb.perceive
@@ -51,7 +81,7 @@ perceive = svfb.perceive
 
 @step_function
 def choose(params, state, s, stream):
-    return epsilon_greedy(state.task_values[s], state, params.epsilon_decay, stream)
+    return epsilon_greedy(state.task_values[s], state.exploration, params.epsilon_decay, stream)
 
 
 @step_function
@@ -69,3 +99,19 @@ def learn(params, state, s, g, a, r, has_reward, s_next, terminal):
             g_next = get_contingency(state, s_next)
             signal_future = max_value(teaching[g_next]) if g_next >= 0 else max_value(task[s_next])
         teaching[g, a] += alpha * (r + gamma * signal_future - teaching[g, a])
+
+
+@step_function
+def values_learned(params, state):
+    return count_moved(state.task_values, params.initial_value)
+
+
+SPEC = LearnerSpec(
+    SVRLConfig,
+    new_state,
+    perceive,
+    choose,
+    learn,
+    values_learned,
+    "Task Model Q-values moved from their initial value",
+)

@@ -11,12 +11,11 @@ tabular reading here credits the step the feedback lands on.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import ClassVar
 
-from svfb.learners.feedback import FeedbackConfig, FeedbackParams, choose, learn, perceive
-
-__all__ = ["TamerConfig", "perceive", "choose", "learn"]
+from svfb.learners import feedback
+from svfb.learners.feedback import FeedbackConfig
 
 
 @dataclass(frozen=True)
@@ -24,4 +23,6 @@ class TamerConfig(FeedbackConfig):
     """Tabular TAMER: FB's settings and code under TAMER's name (Knox & Stone 2009)."""
 
     name: ClassVar[str] = "tamer"
-    params_type: ClassVar[type] = FeedbackParams
+
+
+SPEC = replace(feedback.SPEC, config=TamerConfig, value_meaning="Ĥ entries moved from 0.5")

@@ -18,6 +18,7 @@ from gymnasium import spaces
 
 from svfb.tasks.finite import FiniteTask, TaskError
 from svfb.tasks.sorting import SortingTask, make_sorting_task
+from svfb.world import Outcome, task_tables, world_step
 
 DEFAULT_TIME_LIMIT = 200
 """Steps per trial for an environment registered without ``max_episode_steps`` (CliffWalking)."""
@@ -271,7 +272,7 @@ class SortingEnv(gymnasium.Env):
         self.render_mode = render_mode
         self.observation_space = spaces.Discrete(self.task.n_states)
         self.action_space = spaces.Discrete(self.task.n_actions)
-        self._cumulative = self.task.cumulative_probability
+        self._tables = task_tables([self.task])
         self._world = int(self.task.start_world(0))
         self._steps = 0
         self._last_action: int | None = None
@@ -296,20 +297,20 @@ class SortingEnv(gymnasium.Env):
         a, w = int(action), self._world
         # One uniform draw picks the outcome (the sorting task has one; the draw keeps
         # the environment right for any stochastic variant).
-        k = int(np.searchsorted(self._cumulative[w, a], self.np_random.random(), side="right"))
-        k = min(k, self._cumulative.shape[2] - 1)
-        self._world = int(self.task.next_world[w, a, k])
+        moved = world_step(
+            self._tables, 0, w, a, self.np_random.random(), self._steps, self.task.time_limit
+        )
+        self._world = int(moved.next_world)
         self._steps += 1
         self._last_action = a
-        terminated = bool(self.task.terminal[w, a, k])
-        truncated = not terminated and self._steps >= self.task.time_limit
-        reward = float(self.task.reward[w, a, k])
+        terminated = bool(moved.ends)
+        truncated = int(moved.outcome) == Outcome.TRUNCATED
         return (
             self._observation(),
-            reward,
+            float(moved.reward),
             terminated,
             truncated,
-            self._info(bool(self.task.success[w, a, k])),
+            self._info(int(moved.outcome) == Outcome.SUCCEEDED),
         )
 
     def render(self) -> str | None:

@@ -212,7 +212,7 @@ class LiveSession:
         A gesture means an action once that action's Teaching Model value has risen
         above where every value starts, i.e. a nod reinforced it under this gesture.
         """
-        values = self.run.learner_state.teaching_values[: self.settings.gestures]
+        values = self.run.teaching_values()[: self.settings.gestures]
         initial = self.run.learner.initial_value
         best = values.argmax(axis=1)
         return [int(b) if values[g, b] > initial else -1 for g, b in enumerate(best)]
@@ -258,7 +258,7 @@ class LiveSession:
         steps = self.steps
         guidance = np.cumsum([s.guidance >= 0 for s in steps]).tolist() if steps else []
         negative = np.cumsum([s.feedback < 0 for s in steps]).tolist() if steps else []
-        teaching = self.run.learner_state.teaching_values[: self.settings.gestures]
+        teaching = self.run.teaching_values()[: self.settings.gestures]
         return {
             "type": "view",
             "session": self.session,

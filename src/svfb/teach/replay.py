@@ -13,7 +13,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from svfb.engine import STEP_FIELDS, StepRecord
+from svfb.engine import STEP_COLUMNS, StepRecord
 from svfb.learners import make_learner
 from svfb.session import InteractiveRun, SessionError
 from svfb.tasks.sorting import SortingTask, make_sorting_task
@@ -191,18 +191,18 @@ def step_record(
     intentions are not logged, so convergence is measured against the simulated teacher.
     """
     n = len(steps)
-    columns = {
-        "trial": np.array([s.trial for s in steps], np.int32),
-        "state": np.array([s.state for s in steps], np.int32),
-        "guidance": np.array([s.guidance for s in steps], np.int16),
-        "recalled": np.array([s.recalled for s in steps], np.int16),
-        "action": np.array([s.action for s in steps], np.int8),
-        "intended": np.array([intended[s.state] for s in steps], np.int8),
-        "feedback": np.array([s.feedback for s in steps], np.int8),
-        "reward": np.array([_goal_reward(task, s) for s in steps], np.float32),
-        "outcome": np.array([s.outcome for s in steps], np.int8),
+    values = {
+        "trial": [s.trial for s in steps],
+        "state": [s.state for s in steps],
+        "guidance": [s.guidance for s in steps],
+        "recalled": [s.recalled for s in steps],
+        "action": [s.action for s in steps],
+        "intended": [intended[s.state] for s in steps],
+        "feedback": [s.feedback for s in steps],
+        "reward": [_goal_reward(task, s) for s in steps],
+        "outcome": [s.outcome for s in steps],
     }
-    assert set(columns) == set(STEP_FIELDS)
+    columns = {name: np.array(values[name], dtype) for name, dtype in STEP_COLUMNS.items()}
     n_trials = (max(s.trial for s in steps) + 1) if steps else 0
     return StepRecord(
         run_offsets=np.array([0, n], np.int64),
@@ -214,7 +214,7 @@ def step_record(
 
 def q_values_learned(run: InteractiveRun) -> int:
     """Task Model entries moved from their initial value (the engine's count)."""
-    return int(np.count_nonzero(run.learner_state.task_values != run.learner.initial_value))
+    return run.values_learned()
 
 
 def _goal_reward(task: SortingTask, step: LoggedStep) -> float:
