@@ -2,23 +2,27 @@
 
 from __future__ import annotations
 
+import importlib.util
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 from svfb.engine import SUCCEEDED, Experiment, deal_runs, run_stream, simulate
-from svfb.learners import make_learner
+from svfb.errors import ConfigError
+from svfb.learners import LEARNERS, make_learner, register_learner
 from svfb.session import InteractiveRun, Phase, SessionError
 from svfb.tasks.sorting import make_sorting_task
 from svfb.teacher import TeacherConfig
 
 
-@pytest.mark.parametrize("name", ["svfb", "fb"])
-def test_session_replays_an_engine_run_exactly(small_picture_task, name):
-    task, seed = small_picture_task, 4
-    experiment = Experiment(task, make_learner(name), n_trials=12)
+def replay_engine_run(task, learner, seed=4, n_trials=12):
+    """Drive an InteractiveRun with an engine run's objects and signals; check it acts alike."""
+    experiment = Experiment(task, learner, n_trials=n_trials)
     record = simulate(experiment, 1, seed=seed)
-    setup = deal_runs(task, experiment.teacher, 1, 12, seed)
-    session = InteractiveRun(task, make_learner(name), n_signals=experiment.n_signals, seed=0)
+    setup = deal_runs(task, experiment.teacher, 1, n_trials, seed)
+    session = InteractiveRun(task, learner, n_signals=experiment.n_signals, seed=0)
     # The session's stream is seeded by its own seed; give it the engine run's stream.
     session.stream[0] = setup.streams[0]
     steps = record.run(0)
@@ -29,15 +33,60 @@ def test_session_replays_an_engine_run_exactly(small_picture_task, name):
             session.start_trial(int(setup.starts[0, trial]))
         guidance = int(steps["guidance"][i])
         result = session.act(None if guidance < 0 else guidance)
-        assert (result.state, result.recalled, result.action) == (
+        assert (result.state, result.recalled, result.action, result.outcome) == (
             steps["state"][i],
             steps["recalled"][i],
             steps["action"][i],
+            steps["outcome"][i],
         ), f"step {i}"
+        assert result.reward == steps["reward"][i]
         feedback = int(steps["feedback"][i])
         session.give_feedback(None if feedback == 0 else feedback)
     assert session.phase is Phase.OBJECT
-    assert int((session.learner_state.task_values != 0.5).sum()) == record.q_values_learned[0]
+    assert session.values_learned() == record.q_values_learned[0]
+    return record
+
+
+@pytest.mark.parametrize("name", [n for n, c in LEARNERS.items() if c.teachable_by_person()])
+def test_session_replays_an_engine_run_exactly(small_picture_task, name):
+    replay_engine_run(small_picture_task, make_learner(name))
+
+
+def test_session_of_svfb_counts_task_model_values(small_picture_task):
+    session = InteractiveRun(small_picture_task, make_learner("svfb"), n_signals=3, seed=0)
+    session.start_trial(small_picture_task.start_world(0))
+    session.act(None)
+    session.give_feedback(-1)
+    assert int((session.learner_state.task_values != 0.5).sum()) == session.values_learned() == 1
+
+
+@pytest.fixture
+def example_learner():
+    """The learner of examples/, registered for one test and forgotten after it."""
+    path = Path(__file__).parents[1] / "examples" / "average_feedback_learner.py"
+    spec = importlib.util.spec_from_file_location("average_feedback_learner", path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # numba's cache finds the config's params by module name
+    spec.loader.exec_module(module)
+    saved = dict(LEARNERS)
+    register_learner(module.SPEC)
+    yield module
+    LEARNERS.clear()
+    LEARNERS.update(saved)
+    sys.modules.pop(spec.name, None)
+
+
+def test_the_example_learner_runs_in_the_engine_and_the_session(
+    small_picture_task, example_learner
+):
+    learner = make_learner("average-feedback")
+    record = replay_engine_run(small_picture_task, learner, n_trials=30)
+    # A perfect teacher's feedback: the mean of a tried action is +1 or -1, so the
+    # learner settles within a few trials of each state.
+    assert record.n_steps > 30
+    with pytest.raises(ConfigError, match="initial_value"):
+        make_learner("average-feedback", initial_value=2.0)
 
 
 def test_session_refuses_out_of_phase_and_out_of_range_input(small_picture_task):

@@ -184,7 +184,6 @@ class RunTotals(NamedTuple):
     values_learned: np.ndarray  # int32
 
 
-@njit(cache=True, nogil=True)
 def _simulate_runs(first, last, plan, tables, learner, teacher_params, out, totals):
     """Runs ``first``.. laid end to end in the 1-D step buffers ``out``, until one does not fit.
 
@@ -290,6 +289,18 @@ def _simulate_runs(first, last, plan, tables, learner, teacher_params, out, tota
         totals.values_learned[row] = dispatch.values_learned(learner, state)
         position += t
     return last - first
+
+
+_simulate_runs_cached = njit(cache=True, nogil=True)(_simulate_runs)
+# A learner registered from outside the package (register_learner) is not compiled into
+# the cache: numba keeps one index of every cached signature, and a process that cannot
+# import that learner's module could not read the index any more.
+_simulate_runs_uncached = njit(cache=False, nogil=True)(_simulate_runs)
+
+
+def _kernel_for(learner_params: tuple):
+    packaged = type(learner_params).__module__.startswith("svfb.")
+    return _simulate_runs_cached if packaged else _simulate_runs_uncached
 
 
 @dataclass(frozen=True)
@@ -464,7 +475,7 @@ class _Chunker:
         while lo < last:
             buffers = new_step_buffers(size)
             rest = RunTotals(totals.steps[lo - first :], totals.values_learned[lo - first :])
-            done = _simulate_runs(
+            done = _kernel_for(self.learner)(
                 lo, last, self.plan, self.tables, self.learner, self.teacher, buffers, rest
             )
             used = int(rest.steps[:done].sum())

@@ -44,16 +44,33 @@ SPECS: tuple[LearnerSpec, ...] = (
     preprogrammed.SPEC,
 )
 
-LEARNERS: dict[str, type[LearnerConfig]] = {spec.config.name: spec.config for spec in SPECS}
+LEARNERS: dict[str, type[LearnerConfig]] = {}
 """Every learner's config class, by name, in the order the studies list them."""
 
+_SPEC_BY_NAME: dict[str, LearnerSpec] = {}
+
+
+def register_learner(spec: LearnerSpec) -> None:
+    """Make a learner defined outside this package known by name, as ``SPECS`` does inside.
+
+    ``make_learner``, the engine and the interactive session then take it like any other.
+    """
+    name = spec.config.name
+    known = _SPEC_BY_NAME.get(name)
+    if known is not None and known is not spec:
+        raise ConfigError(f"a learner named {name!r} is already registered")
+    dispatch.register(spec)
+    _SPEC_BY_NAME[name] = spec
+    LEARNERS[name] = spec.config
+
+
 for _spec in SPECS:
-    dispatch.register(_spec)
+    register_learner(_spec)
 
 
 def spec_of(config: LearnerConfig) -> LearnerSpec:
     """The spec of the learner ``config`` configures."""
-    return next(spec for spec in SPECS if spec.config is type(config))
+    return _SPEC_BY_NAME[config.name]
 
 
 def fresh_state(
@@ -105,5 +122,6 @@ __all__ = [
     "SVRLConfig",
     "fresh_state",
     "make_learner",
+    "register_learner",
     "spec_of",
 ]

@@ -171,6 +171,12 @@ def count_moved(table: np.ndarray, initial: float) -> int:
 
 
 @step_function
+def task_values_learned(params, state) -> int:
+    """``values_learned`` of a learner whose values are its ``task_values`` (Q-values)."""
+    return count_moved(state.task_values, params.initial_value)
+
+
+@step_function
 def argmax_random_ties(values: np.ndarray, stream: np.ndarray) -> int:
     """Index of the largest value; ties are broken uniformly at random (one draw, only on ties)."""
     best = values[0]

@@ -17,8 +17,8 @@ from svfb.learners.base import (
     LearnerSpec,
     argmax_random_ties,
     check_learning_rate,
-    count_moved,
     state_builder,
+    task_values_learned,
     value_table,
 )
 
@@ -67,17 +67,12 @@ def learn(params, state, s, g, a, r, has_reward, s_next, terminal):
         task[s, a] += params.alpha * (r - task[s, a])
 
 
-@step_function
-def values_learned(params, state):
-    return count_moved(state.task_values, params.initial_value)
-
-
 SPEC = LearnerSpec(
     FeedbackConfig,
     new_state,
     perceive,
     choose,
     learn,
-    values_learned,
+    task_values_learned,
     "Q-values moved from their initial value",
 )

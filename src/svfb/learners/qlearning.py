@@ -13,11 +13,11 @@ from svfb.learners.base import (
     LearnerSpec,
     check_exploration,
     check_learning_rate,
-    count_moved,
     epsilon_greedy,
     exploration_rate,
     max_value,
     state_builder,
+    task_values_learned,
     value_table,
 )
 
@@ -75,17 +75,12 @@ def learn(params, state, s, g, a, r, has_reward, s_next, terminal):
     task[s, a] += params.alpha * (r + params.gamma * future - task[s, a])
 
 
-@step_function
-def values_learned(params, state):
-    return count_moved(state.task_values, params.initial_value)
-
-
 SPEC = LearnerSpec(
     QLearningConfig,
     new_state,
     perceive,
     choose,
     learn,
-    values_learned,
+    task_values_learned,
     "Q-values moved from their initial value",
 )

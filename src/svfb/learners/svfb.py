@@ -17,9 +17,9 @@ from svfb.learners.base import (
     LearnerSpec,
     argmax_random_ties,
     check_learning_rate,
-    count_moved,
     no_signal_recalled,
     state_builder,
+    task_values_learned,
     value_table,
 )
 from svfb.learners.contingency import get_contingency, new_signal_counts, update_contingency
@@ -100,17 +100,12 @@ def learn(params, state, s, g, a, r, has_reward, s_next, terminal):
             teaching[g, a] += alpha * (r - teaching[g, a])
 
 
-@step_function
-def values_learned(params, state):
-    return count_moved(state.task_values, params.initial_value)
-
-
 SPEC = LearnerSpec(
     SVFBConfig,
     new_state,
     perceive,
     choose,
     learn,
-    values_learned,
+    task_values_learned,
     "Task Model Q-values moved from their initial value",
 )

@@ -20,12 +20,12 @@ from svfb.learners.base import (
     LearnerSpec,
     check_exploration,
     check_learning_rate,
-    count_moved,
     epsilon_greedy,
     exploration_rate,
     max_value,
     no_signal_recalled,
     state_builder,
+    task_values_learned,
     value_table,
 )
 from svfb.learners.contingency import get_contingency, new_signal_counts
@@ -101,17 +101,12 @@ def learn(params, state, s, g, a, r, has_reward, s_next, terminal):
         teaching[g, a] += alpha * (r + gamma * signal_future - teaching[g, a])
 
 
-@step_function
-def values_learned(params, state):
-    return count_moved(state.task_values, params.initial_value)
-
-
 SPEC = LearnerSpec(
     SVRLConfig,
     new_state,
     perceive,
     choose,
     learn,
-    values_learned,
+    task_values_learned,
     "Task Model Q-values moved from their initial value",
 )
