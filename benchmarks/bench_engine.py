@@ -5,7 +5,11 @@ learner on the large condition at 100 and 10,000 runs, per-run setup and step re
 included, compilation excluded (each setting is warmed up first); the time of
 ``import svfb``, and the wall time of ``svfb reproduce`` on its defaults.
 
-    python benchmarks/bench_engine.py [--quick]
+On a machine shared with other work the wall-clock rates swing with the load;
+``--cpu`` prints instead the rate per CPU-second of one thread (2,000 runs), which
+the load moves far less: compare two versions with it, run back to back.
+
+    python benchmarks/bench_engine.py [--quick] [--cpu]
 """
 
 from __future__ import annotations
@@ -36,6 +40,20 @@ def steps_per_second(name: str, runs: int, repeats: int) -> tuple[float, int]:
     return steps / best, steps
 
 
+def steps_per_cpu_second(name: str, runs: int = 2000, repeats: int = 3) -> float:
+    """Agent-steps per CPU-second of a single worker thread, best of ``repeats``."""
+    task = make_sorting_task(condition="large")
+    experiment = Experiment(task, make_learner(name), n_trials=200)
+    simulate(experiment, 2, seed=0, workers=1)  # compile (or load from the cache) first
+    best = float("inf")
+    steps = 0
+    for repeat in range(repeats):
+        started = time.process_time()
+        steps = simulate(experiment, runs, seed=repeat, workers=1).n_steps
+        best = min(best, time.process_time() - started)
+    return steps / best
+
+
 def timed(command: list[str]) -> float:
     started = time.perf_counter()
     subprocess.run(command, check=True, capture_output=True)
@@ -47,7 +65,15 @@ def main() -> None:
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("--quick", action="store_true", help="skip the 10,000-run setting")
+    parser.add_argument(
+        "--cpu", action="store_true", help="agent-steps per CPU-second of one thread only"
+    )
     args = parser.parse_args()
+    if args.cpu:
+        print(f"{'learner':<22}{'M agent-steps per CPU-s':>26}")
+        for name in LEARNERS:
+            print(f"{name:<22}{steps_per_cpu_second(name) / 1e6:>26.2f}")
+        return
     sizes = (100,) if args.quick else (100, 10_000)
     print(f"{'learner':<22}{'runs':>8}{'agent-steps':>14}{'M agent-steps/s':>18}")
     for name in LEARNERS:

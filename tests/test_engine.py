@@ -150,3 +150,36 @@ def test_bad_experiment_settings_are_refused(large_task):
         make_learner("sarsa")
     with pytest.raises(ValueError, match="alpha"):
         make_learner("svfb", alpha=1.5)
+
+
+def test_outcomes_are_an_enum_with_the_old_names():
+    from svfb.engine import CONTINUES, FAILED, SUCCEEDED, TRUNCATED, Outcome
+
+    assert [CONTINUES, SUCCEEDED, FAILED, TRUNCATED] == list(Outcome) == [0, 1, 2, 3]
+
+
+def test_step_columns_are_declared_once(large_task):
+    from svfb.engine import STEP_COLUMNS
+
+    record = simulate(Experiment(large_task, make_learner("svfb"), n_trials=3), 2, seed=1)
+    assert tuple(STEP_COLUMNS) == STEP_FIELDS
+    for name, dtype in STEP_COLUMNS.items():
+        assert getattr(record, name).dtype == dtype, name
+
+
+def test_settings_out_of_range_are_config_errors(large_task):
+    from svfb.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="n_trials"):
+        Experiment(large_task, make_learner("svfb"), n_trials=0).validate()
+    with pytest.raises(ConfigError, match="wrong_feedback"):
+        TeacherConfig(wrong_feedback=2.0).validate()
+    for name, settings in {
+        "q-learning": {"epsilon": 1.5},
+        "svrl": {"gamma": -1.0},
+        "coach": {"alpha": 0.0},
+        "advise": {"advice_consistency": 1.5},
+        "tamer": {"initial_value": float("nan")},
+    }.items():
+        with pytest.raises(ConfigError, match=next(iter(settings))):
+            make_learner(name, **settings)

@@ -8,7 +8,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from svfb.engine import StepRecord
+from svfb.engine import STEP_COLUMNS, StepRecord
 from svfb.learners import fresh_state, make_learner
 from svfb.learners.base import argmax_random_ties
 from svfb.learners.contingency import get_contingency, update_contingency
@@ -65,19 +65,18 @@ def test_steps_to_convergence_matches_its_definition(runs):
             action += [0 if ok else 1 for ok in steps]  # the intended action is always 0
         offsets.append(len(trial))
     n = len(trial)
+    columns = {name: np.zeros(n, dtype) for name, dtype in STEP_COLUMNS.items()}
+    columns.update(
+        trial=np.array(trial, STEP_COLUMNS["trial"]),
+        action=np.array(action, STEP_COLUMNS["action"]),
+        guidance=np.full(n, -1, STEP_COLUMNS["guidance"]),
+        recalled=np.full(n, -1, STEP_COLUMNS["recalled"]),
+    )
     record = StepRecord(
         run_offsets=np.array(offsets, np.int64),
-        trial=np.array(trial, np.int32),
-        state=np.zeros(n, np.int32),
-        guidance=np.full(n, -1, np.int16),
-        recalled=np.full(n, -1, np.int16),
-        action=np.array(action, np.int8),
-        intended=np.zeros(n, np.int8),
-        feedback=np.zeros(n, np.int8),
-        reward=np.zeros(n, np.float32),
-        outcome=np.zeros(n, np.int8),
         q_values_learned=np.zeros(len(runs), np.int32),
         n_trials=n_trials,
+        **columns,
     )
     got = steps_to_convergence(record)
     for r, run in enumerate(runs):
