@@ -16,6 +16,41 @@ def test_import_svfb_loads_no_web_stack_or_plotting():
     assert done.stdout.strip() == ""
 
 
+def _loaded_after(statement: str, modules: tuple[str, ...]) -> list[str]:
+    code = f"import sys; {statement}; print(','.join(m for m in {modules!r} if m in sys.modules))"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    return [m for m in done.stdout.strip().split(",") if m]
+
+
+def test_import_svfb_loads_nothing_heavy():
+    # SciPy is installed with svfb; numba imports it as soon as numba is imported, so
+    # `import svfb` must not import numba either.
+    heavy = ("fastapi", "uvicorn", "starlette", "matplotlib", "scipy", "pyarrow", "minari")
+    assert _loaded_after("import svfb", (*heavy, "numba")) == []
+
+
+def test_the_public_names_and_the_env_are_there_after_import_svfb():
+    code = (
+        "import gymnasium, svfb; "
+        "env = gymnasium.make('svfb/Sorting-v0'); env.reset(seed=0); "
+        "print(svfb.simulate.__name__, svfb.make_learner('svfb').name)"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert done.stdout.split() == ["simulate", "svfb"]
+
+
+def test_compiled_code_is_cached_in_the_folder_keyed_by_the_source():
+    code = (
+        "import numba, svfb.engine; from svfb.compiled import _cache_root; "
+        "print(numba.config.CACHE_DIR.startswith(str(_cache_root())))"
+    )
+    env = {k: v for k, v in __import__("os").environ.items() if k != "NUMBA_CACHE_DIR"}
+    done = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, env=env
+    )
+    assert done.stdout.strip() == "True"
+
+
 def test_core_modules_never_import_the_layers_above():
     import pathlib
     import re

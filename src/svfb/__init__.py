@@ -2,18 +2,31 @@
 
 The core (tasks, teacher, learners, engine, metrics, studies) imports neither the
 command line, nor the web app, nor plotting.
+
+The public names below load on first use (PEP 562), so ``import svfb`` stays light: the
+compiled engine, and numba with it (which imports SciPy whenever SciPy is installed),
+load only when something is simulated.
 """
 
-from svfb.compiled import configure_cache
+from __future__ import annotations
 
-configure_cache()  # before any compiled function is defined, hence the imports below it
-
-from svfb.engine import Experiment, StepRecord, simulate  # noqa: E402
-from svfb.learners import LEARNERS, make_learner  # noqa: E402
-from svfb.tasks import FiniteTask, SortingConfig, make_sorting_task  # noqa: E402
-from svfb.teacher import GuidanceProtocol, TeacherConfig  # noqa: E402
+import importlib
+from typing import TYPE_CHECKING, Any
 
 __version__ = "0.1.0"
+
+_PUBLIC = {
+    "Experiment": "svfb.engine",
+    "StepRecord": "svfb.engine",
+    "simulate": "svfb.engine",
+    "LEARNERS": "svfb.learners",
+    "make_learner": "svfb.learners",
+    "FiniteTask": "svfb.tasks",
+    "SortingConfig": "svfb.tasks",
+    "make_sorting_task": "svfb.tasks",
+    "GuidanceProtocol": "svfb.teacher",
+    "TeacherConfig": "svfb.teacher",
+}
 
 __all__ = [
     "LEARNERS",
@@ -27,3 +40,39 @@ __all__ = [
     "make_sorting_task",
     "simulate",
 ]
+
+if TYPE_CHECKING:
+    from svfb.engine import Experiment, StepRecord, simulate
+    from svfb.learners import LEARNERS, make_learner
+    from svfb.tasks import FiniteTask, SortingConfig, make_sorting_task
+    from svfb.teacher import GuidanceProtocol, TeacherConfig
+
+
+def __getattr__(name: str) -> Any:
+    try:
+        module = _PUBLIC[name]
+    except KeyError:
+        raise AttributeError(f"module 'svfb' has no attribute {name!r}") from None
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_PUBLIC})
+
+
+def _register_environments() -> None:
+    # Gymnasium finds the env by its id as soon as svfb is imported; the entry point is a
+    # string, so registering loads none of the task code.
+    import gymnasium
+
+    if "svfb/Sorting-v0" not in gymnasium.registry:
+        gymnasium.register(
+            id="svfb/Sorting-v0",
+            entry_point="svfb.tasks.gym:SortingEnv",
+            kwargs={"condition": "large", "take_picture": False},
+        )
+
+
+_register_environments()

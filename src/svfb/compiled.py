@@ -36,6 +36,11 @@ def _cache_root() -> Path:
     return Path(base) / "svfb" / "numba"
 
 
+# Every module with compiled code imports this one (directly or through the learners)
+# before it defines any, so the cache is pointed at the right folder first.
+configure_cache()
+
+
 STEP_FUNCTION_OPTIONS = {"forceinline": True, "_nrt": False}
 """Options of per-step compiled code; the overloads of :mod:`svfb.learners.dispatch` use them too."""
 

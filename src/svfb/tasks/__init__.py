@@ -1,6 +1,5 @@
 """Finite tasks: the interface every teacher and learner is written against, and the tasks built on it."""
 
-from svfb.tasks import gym  # noqa: F401  (registers svfb/Sorting-v0 with Gymnasium)
 from svfb.tasks.finite import FiniteTask, TaskError
 from svfb.tasks.sorting import Action, SortingConfig, SortingTask, make_sorting_task
 from svfb.tasks.specs import TASK_KINDS, load_task_spec

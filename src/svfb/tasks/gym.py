@@ -351,16 +351,3 @@ class SortingEnv(gymnasium.Env):
         if self._last_action is not None:
             rows.append(f"({self.task.action_names[self._last_action]})")
         return "\n".join(rows) + "\n"
-
-
-def register_environments() -> None:
-    """Register ``svfb/Sorting-v0`` (idempotent)."""
-    if "svfb/Sorting-v0" not in gymnasium.registry:
-        gymnasium.register(
-            id="svfb/Sorting-v0",
-            entry_point="svfb.tasks.gym:SortingEnv",
-            kwargs={"condition": "large", "take_picture": False},
-        )
-
-
-register_environments()
