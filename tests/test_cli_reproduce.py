@@ -33,6 +33,7 @@ def test_reproduce_smoke(tmp_path):
             assert len(simulation[model][key]) == 5
     robot = json.loads((out / "robot.json").read_text())
     rows = {
+        "training_time_minutes",
         "steps",
         "feedback",
         "negative_feedback",
@@ -45,6 +46,12 @@ def test_reproduce_smoke(tmp_path):
     for condition in ("small", "large"):
         for model in ("svfb", "fb"):
             assert set(robot["conditions"][condition][model]) == rows
+            readings = robot["readings"][condition][model]
+            assert set(readings["states"]) == {"acted-in", "perceived"}
+            assert set(readings["q_values"]) == {"moved", "written"}
+            assert len(robot["minutes_to_convergence"][condition][model]) == 5
+    assert simulation["setup"]["convergence"] == "settled-path"
+    assert len(simulation["svfb"]["steps_to_convergence_by_reading"]) == 5
     report = (out / "report.md").read_text()
     for section in (
         "## Simulation",
@@ -53,6 +60,12 @@ def test_reproduce_smoke(tmp_path):
         "![Fig. 6](fig6.png)",
         "paper: max",
         "Where our numbers differ",
+        "| training time (mn) |",
+        "Every convergence reading against the paper's maxima",
+        "SVFB's reduction against FB",
+        "Q-values per state",
+        "Modelled minutes to convergence",
+        "Rows against the paper's direction",
     ):
         assert section in report
     assert "Table I" in done.stdout and "Done in" in done.stdout
@@ -73,6 +86,8 @@ def test_reproduce_is_deterministic(tmp_path):
         (["--seed", "-1"], "--seed"),
         (["--bogus"], "unrecognized arguments: --bogus"),
         (["--models", "svfb", "sarsa"], "unknown model 'sarsa'"),
+        (["--convergence", "soon"], "--convergence: invalid choice 'soon'"),
+        (["--convergence"], "--convergence"),
     ],
 )
 def test_reproduce_bad_arguments_give_one_line(args, message, tmp_path):
@@ -110,5 +125,17 @@ def test_unknown_command_and_help():
     assert top.returncode == 0 and "reproduce" in top.stdout
     sub = svfb("reproduce", "--help")
     assert sub.returncode == 0
-    for flag in ("--out", "--runs", "--seed", "--trials"):
+    for flag in ("--out", "--runs", "--seed", "--trials", "--convergence", "settled-path"):
         assert flag in sub.stdout
+
+
+def test_reproduce_convergence_flag_picks_the_reading(tmp_path):
+    out = tmp_path / "intended"
+    argv = ["reproduce", "--runs", "2", "--trials", "20", "--models", "fb", "svfb"]
+    assert main([*argv, "--convergence", "every-action-intended", "--out", str(out)]) == 0
+    simulation = json.loads((out / "simulation.json").read_text())
+    assert simulation["setup"]["convergence"] == "every-action-intended"
+    for model in ("fb", "svfb"):
+        by_reading = simulation[model]["steps_to_convergence_by_reading"]
+        assert simulation[model]["steps_to_convergence"] == by_reading["every-action-intended"]
+    assert "Convergence reading: `every-action-intended`" in (out / "report.md").read_text()

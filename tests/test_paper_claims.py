@@ -56,8 +56,13 @@ def test_feedback_learners_converge_in_every_run(simulation):
         assert simulation[name].converged.all(), name
 
 
-def test_robot_protocol_svfb_meets_fewer_states_and_undesired_states():
-    result = RobotProtocolStudy(RobotConfig(replicates=50, seed=5)).run()
+@pytest.fixture(scope="module")
+def robot():
+    return RobotProtocolStudy(RobotConfig(replicates=50, seed=5)).run()
+
+
+def test_robot_protocol_svfb_meets_fewer_states_and_undesired_states(robot):
+    result = robot
     for condition in ("small", "large"):
         svfb, fb = result.metrics[condition]["svfb"], result.metrics[condition]["fb"]
         # Paired over 200 runs (same orders, same seeds): the mean difference must exceed
@@ -68,3 +73,27 @@ def test_robot_protocol_svfb_meets_fewer_states_and_undesired_states():
             assert diff.mean() > 3 * standard_error, (
                 f"{condition} {field}: {diff.mean():.2f} vs se {standard_error:.2f}"
             )
+
+
+@pytest.mark.parametrize("row", ["states", "q_values", "training_time_minutes", "guidance"])
+def test_robot_protocol_default_readings_keep_the_papers_direction(robot, row):
+    # Paired over 200 runs: SVFB - FB has the sign of the paper's, by three standard errors.
+    from svfb.studies.paper import PAPER_TABLE_ONE
+
+    for condition in ("small", "large"):
+        cells = robot.table_runs[condition]
+        diff = (cells["svfb"].rows[row] - cells["fb"].rows[row]).astype(float)
+        paper = PAPER_TABLE_ONE[condition]["svfb"][row] - PAPER_TABLE_ONE[condition]["fb"][row]
+        standard_error = diff.std(ddof=1) / np.sqrt(len(diff))
+        assert np.sign(paper) * diff.mean() > 3 * standard_error, (
+            f"{condition} {row}: {diff.mean():.2f} vs se {standard_error:.2f}"
+        )
+
+
+def test_robot_protocol_values_per_state_come_out_seven_and_three(robot):
+    # The paper: "7 actions per state" with guidance and 3 without, in both conditions.
+    for condition in ("small", "large"):
+        row = robot.table()[condition]
+        svfb = row["svfb"]["q_values"] / row["svfb"]["states"]
+        fb = row["fb"]["q_values"] / row["fb"]["states"]
+        assert 6.5 < svfb < 8.5 and 2.5 < fb < 4.5, (condition, svfb, fb)

@@ -200,3 +200,74 @@ def test_defaults_are_readings():
     assert readings.DEFAULT_STATE_READING in readings.STATE_READINGS
     assert readings.DEFAULT_Q_VALUE_READING in readings.Q_VALUE_READINGS
     assert readings.DEFAULT_CONVERGENCE_READING in readings.CONVERGENCE_READINGS
+
+
+def test_table_one_rows_on_the_sorting_trace(small_picture):
+    from svfb.studies.paper import table_one_runs
+    from svfb.teacher_time import PAPER_TIME_MODEL
+
+    record = sorting_trace(small_picture)
+    record = StepRecord(**{**record.__dict__, "q_values_learned": np.array([9], np.int32)})
+    runs = table_one_runs(record, small_picture, "svfb")
+    # 11 steps, 2 of them guided; 10 got feedback (one step had none), 1 of them -1.
+    seconds = 11 * PAPER_TIME_MODEL.seconds_per_step + 2 * PAPER_TIME_MODEL.seconds_per_guidance
+    assert runs.rows["training_time_minutes"].tolist() == pytest.approx([seconds / 60])
+    assert runs.rows["steps"].tolist() == [11]
+    assert runs.rows["feedback"].tolist() == [10]
+    assert runs.rows["negative_feedback"].tolist() == [1]
+    assert runs.rows["guidance"].tolist() == [2]
+    # The object was identified before the pick: no undesired state was met.
+    assert runs.rows["undesired_states"].tolist() == [0]
+    assert runs.rows["steps_in_undesired_states"].tolist() == [0]
+    # The default readings: 5 states acted in and the one after the placement; 22 entries
+    # written (test_q_values_written); the engine's own count is the `moved` reading.
+    assert runs.rows["states"].tolist() == [6]
+    assert runs.rows["q_values"].tolist() == [22]
+    assert {k: v.tolist() for k, v in runs.states.items()} == {"acted-in": [5], "perceived": [6]}
+    assert {k: v.tolist() for k, v in runs.q_values.items()} == {"moved": [9], "written": [22]}
+    # Trial 0 has the wrong pick; trial 1 is the intended path: converged after step 6
+    # under every reading but correct-placement (both trials placed correctly: 0) and
+    # first-intended-trial (the steps before trial 1: 6).
+    expected = {
+        "every-action-intended": 6,
+        "correct-placement": 0,
+        "shortest-placement": 6,
+        "first-intended-trial": 6,
+        "settled-path": 6,
+    }
+    assert {k: v.tolist() for k, v in runs.steps_to_convergence.items()} == {
+        k: [v] for k, v in expected.items()
+    }
+    six_steps = 6 * PAPER_TIME_MODEL.seconds_per_step + 2 * PAPER_TIME_MODEL.seconds_per_guidance
+    assert runs.minutes_to_convergence["every-action-intended"].tolist() == pytest.approx(
+        [six_steps / 60]
+    )
+    assert runs.minutes_to_convergence["correct-placement"].tolist() == [0.0]
+
+
+@pytest.mark.parametrize(
+    "reading,steps,feedback,negative,guidance",
+    [
+        # Through the end of trial 0: steps 1-6, one without feedback, the wrong pick's -1.
+        ("every-action-intended", 6, 5, 1, 2),
+        ("correct-placement", 0, 0, 0, 0),
+    ],
+)
+def test_signals_up_to_convergence_follow_the_reading(
+    small_picture, reading, steps, feedback, negative, guidance
+):
+    metrics = readings.metrics_under_reading(sorting_trace(small_picture), small_picture, reading)
+    assert metrics.steps_to_convergence.tolist() == [steps]
+    assert metrics.feedback.tolist() == [feedback]
+    assert metrics.negative_feedback.tolist() == [negative]
+    assert metrics.guidance.tolist() == [guidance]
+    assert metrics.teaching_signals.tolist() == [feedback + guidance]
+    assert metrics.total_steps.tolist() == [11]  # whole-run totals do not depend on it
+
+
+def test_a_run_that_never_converges_stays_null_under_every_reading(small_picture):
+    record = convergence_trace(small_picture)
+    for reading in readings.CONVERGENCE_READINGS:
+        metrics = readings.metrics_under_reading(record, small_picture, reading)
+        assert np.isnan(metrics.steps_to_convergence[1]), reading
+        assert np.isnan(metrics.feedback[1]) and not metrics.converged[1], reading

@@ -9,7 +9,9 @@ from svfb.engine import CONTINUES, SUCCEEDED, StepRecord
 from svfb.teacher_time import (
     PAPER_TIME_MODEL,
     TeacherTimeModel,
+    cumulative_by_minute,
     fit_teacher_time,
+    minutes_to_convergence,
     paper_time_fit,
 )
 
@@ -37,8 +39,9 @@ def test_paper_fit_solves_the_normal_equations():
     assert PAPER_TIME_MODEL == fit.model
 
 
-def test_step_clock_restarts_every_run():
-    record = StepRecord(
+def two_runs() -> StepRecord:
+    """Run 0: three steps, the first guided; run 1: two steps, the second guided."""
+    return StepRecord(
         run_offsets=np.array([0, 3, 5], np.int64),
         trial=np.zeros(5, np.int32),
         state=np.zeros(5, np.int32),
@@ -52,6 +55,10 @@ def test_step_clock_restarts_every_run():
         q_values_learned=np.zeros(2, np.int32),
         n_trials=1,
     )
+
+
+def test_step_clock_restarts_every_run():
+    record = two_runs()
     model = TeacherTimeModel(seconds_per_step=10, seconds_per_guidance=5)
     np.testing.assert_allclose(model.step_seconds(record), [15, 10, 10, 10, 15])
     np.testing.assert_allclose(model.step_clock(record), [15, 25, 35, 10, 25])
@@ -61,3 +68,23 @@ def test_step_clock_restarts_every_run():
 def test_mismatched_data_is_refused():
     with pytest.raises(ValueError, match="one length"):
         fit_teacher_time([1.0, 2.0], [1.0], [0.0, 0.0])
+
+
+def test_minutes_to_convergence_end_with_the_convergence_step():
+    model = TeacherTimeModel(seconds_per_step=10, seconds_per_guidance=5)
+    # Run 0 converged after 2 steps (15 + 10 s); run 1 after none; NaN stays NaN.
+    minutes = minutes_to_convergence(model, two_runs(), np.array([2.0, 0.0]))
+    np.testing.assert_allclose(minutes, [25 / 60, 0.0])
+    minutes = minutes_to_convergence(model, two_runs(), np.array([np.nan, 2.0]))
+    assert np.isnan(minutes[0]) and minutes[1] == pytest.approx(25 / 60)
+
+
+def test_cumulative_by_minute_counts_a_step_from_its_end():
+    model = TeacherTimeModel(seconds_per_step=60, seconds_per_guidance=60)
+    record = two_runs()  # clocks: run 0 ends its steps at 2, 3, 4 min; run 1 at 1, 3 min
+    guided = record.guidance >= 0
+    grid = np.array([0.0, 1.0, 2.0, 2.5, 3.0, 10.0])
+    # Run 0's guidance counts from minute 2, run 1's from minute 3; the mean of the two.
+    np.testing.assert_allclose(
+        cumulative_by_minute(model, record, guided, grid), [0, 0, 0.5, 0.5, 1, 1]
+    )

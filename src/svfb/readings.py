@@ -7,10 +7,13 @@ definition; ``docs/decisions.md`` says which one is the default for each row, an
 
 from __future__ import annotations
 
+from dataclasses import replace
+from typing import Literal, get_args
+
 import numpy as np
 
 from svfb.engine import FAILED, SUCCEEDED, StepRecord
-from svfb.metrics import trial_correctness
+from svfb.metrics import RunMetrics, run_metrics, trial_correctness
 from svfb.tasks.finite import FiniteTask
 from svfb.teacher import plan_intended_actions
 
@@ -21,6 +24,12 @@ STATE_READINGS = ("acted-in", "perceived")
 perceived: those, and the state each trial ends in after its final placement."""
 DEFAULT_STATE_READING = "perceived"
 """Table I's #states (docs/decisions.md: its values per state come out 7 vs 3)."""
+STATE_DEFINITIONS = {
+    "acted-in": "distinct perceived states the robot chose an action in",
+    "perceived": (
+        "distinct perceived states, counting the state each trial ends in after its final placement"
+    ),
+}
 
 
 def states_acted_in(record: StepRecord) -> np.ndarray:
@@ -86,6 +95,13 @@ Q_VALUE_READINGS = ("moved", "written")
 written: Task Model entries any update wrote, Algorithm 1's line-8 transfer included."""
 DEFAULT_Q_VALUE_READING = "written"
 """Table I's #Q-values (docs/decisions.md: the only reading with SVFB above FB in both conditions)."""
+Q_VALUE_DEFINITIONS = {
+    "moved": "Task Model entries whose value differs from the initial 0.5 at the end of the run",
+    "written": (
+        "Task Model entries any update wrote, Algorithm 1's line-8 transfer (all actions of a"
+        " state with a recalled signal) included"
+    ),
+}
 
 # Learners whose Task Model takes Algorithm 1's line-8 transfer of a recalled signal's
 # values (every action of the state), and learners whose every step writes one entry
@@ -145,13 +161,14 @@ def q_value_reading(name: str, record: StepRecord, learner: str, n_actions: int)
 
 # --- convergence -----------------------------------------------------------------------
 
-CONVERGENCE_READINGS = (
+ConvergenceReading = Literal[
     "every-action-intended",
     "correct-placement",
     "shortest-placement",
     "first-intended-trial",
     "settled-path",
-)
+]
+CONVERGENCE_READINGS: tuple[ConvergenceReading, ...] = get_args(ConvergenceReading)
 """When a trial counts as done right, and so when a run has converged:
 every-action-intended: every action was the teacher's intended one (docs/sorting-task.md);
 correct-placement: the trial ended with a correct placement, however long it took;
@@ -160,8 +177,21 @@ first-intended-trial: the steps before the run's first trial of intended actions
 (learning "converges" once it has done the task right once);
 settled-path: a correct placement in as many steps as the run's last trial from the same
 first state takes (behaviour has stopped changing, on whatever path it settled)."""
-DEFAULT_CONVERGENCE_READING = "settled-path"
+DEFAULT_CONVERGENCE_READING: ConvergenceReading = "settled-path"
 """The simulation study's reading (docs/decisions.md: every run converges, maxima closest to the paper's)."""
+ROBOT_CONVERGENCE_READING: ConvergenceReading = "every-action-intended"
+"""The reading whose minutes to convergence match Section V's "did not completely converge
+after an hour" for large FB (docs/decisions.md)."""
+CONVERGENCE_DEFINITIONS: dict[str, str] = {
+    "every-action-intended": "every action of the trial was the teacher's intended one",
+    "correct-placement": "the trial ended with a correct placement, however long it took",
+    "shortest-placement": "a correct placement within the teacher's shortest path's length",
+    "first-intended-trial": "converged at the run's first trial of intended actions only",
+    "settled-path": (
+        "a correct placement in as many steps as the run's last trial from the same first state"
+    ),
+}
+"""One line per convergence reading: when a trial counts as done right."""
 
 
 def shortest_steps(task: FiniteTask, intended: np.ndarray | None = None) -> np.ndarray:
@@ -296,3 +326,41 @@ def _n_codes(values: np.ndarray) -> int:
 def _distinct_pairs(record: StepRecord, values: np.ndarray) -> np.ndarray:
     n_codes = _n_codes(values)
     return np.unique(_run_of_step(record).astype(np.int64) * n_codes + values.astype(np.int64))
+
+
+# --- a whole run's metrics under a convergence reading ---------------------------------
+
+
+def metrics_under_reading(
+    record: StepRecord,
+    task: FiniteTask,
+    reading: str = DEFAULT_CONVERGENCE_READING,
+) -> RunMetrics:
+    """:func:`svfb.metrics.run_metrics`, with its "up to convergence" counts under ``reading``.
+
+    Whole-run totals are the same under every reading; steps to convergence and the
+    feedback, negative feedback and guidance counted up to it follow the reading, and
+    stay NaN for a run that never converged under it.
+    """
+    base = run_metrics(record, task.undesired)
+    converged_steps = steps_to_convergence(record, reading, task)
+    converged = ~np.isnan(converged_steps)
+    run_of_step = _run_of_step(record)
+    position = np.arange(record.n_steps) - record.run_offsets[run_of_step]
+    before = position < np.where(converged, converged_steps, np.inf)[run_of_step]
+
+    def up_to(flags: np.ndarray) -> np.ndarray:
+        values = np.bincount(run_of_step, weights=flags & before, minlength=record.n_runs)
+        values[~converged] = np.nan
+        return values
+
+    feedback, guidance = up_to(record.feedback != 0), up_to(record.guidance >= 0)
+    return replace(
+        base,
+        converged=converged,
+        steps_to_convergence=converged_steps,
+        teaching_signals=feedback + guidance,
+        feedback=feedback,
+        negative_feedback=up_to(record.feedback < 0),
+        guidance=guidance,
+    )

@@ -110,3 +110,43 @@ def paper_time_fit() -> TimeModelFit:
 
 PAPER_TIME_MODEL = paper_time_fit().model
 """The default model: Table I's fit."""
+
+
+def minutes_to_convergence(
+    model: TeacherTimeModel, record: StepRecord, steps_to_convergence: np.ndarray
+) -> np.ndarray:
+    """``float [R]``: modelled minutes to the end of each run's convergence step; NaN where it never converged.
+
+    Args:
+        model: the time model.
+        record: the step record.
+        steps_to_convergence: each run's steps to convergence (NaN: never converged).
+    """
+    clock = model.step_clock(record)
+    steps = np.asarray(steps_to_convergence, float)
+    result = np.full(len(steps), np.nan)
+    converged = ~np.isnan(steps)
+    count = np.where(converged, steps, 0).astype(np.int64)
+    last = record.run_offsets[:-1] + count - 1
+    result[converged] = np.where(count[converged] > 0, clock[np.maximum(last[converged], 0)], 0.0)
+    return result / 60.0
+
+
+def cumulative_by_minute(
+    model: TeacherTimeModel, record: StepRecord, flags: np.ndarray, grid: np.ndarray
+) -> np.ndarray:
+    """Mean over runs of the running count of ``flags`` at each modelled minute of ``grid``.
+
+    A step counts from the minute it ends; a run that has ended keeps its final count.
+    Fig. 6 drawn against minutes, as the paper draws it. Returns float ``[len(grid)]``.
+    """
+    minutes = model.step_clock(record) / 60.0
+    grid = np.asarray(grid, float)
+    total = np.zeros(len(grid))
+    offsets = record.run_offsets
+    for run in range(record.n_runs):
+        begin, end = offsets[run], offsets[run + 1]
+        running = np.cumsum(np.asarray(flags[begin:end], float))
+        done = np.searchsorted(minutes[begin:end], grid, side="right")
+        total += np.where(done > 0, running[np.maximum(done - 1, 0)], 0.0) if end > begin else 0.0
+    return total / max(record.n_runs, 1)

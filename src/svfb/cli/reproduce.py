@@ -13,6 +13,7 @@ from svfb.cli.args import (
     require_seed,
     writing_into,
 )
+from svfb.readings import DEFAULT_CONVERGENCE_READING, ConvergenceReading
 
 DESCRIPTION = (
     "Reproduce the paper's results: the simulation of its Section IV (Fig. 5 and the"
@@ -36,6 +37,14 @@ class ReproduceFlags:
     """Trials per run in the simulation."""
     models: tuple[str, ...] = ("q-learning", "svrl", "fb", "svfb")
     """Learners of the simulation study (Fig. 5): the paper's four, or any others of svfb's (e.g. coach). The robot protocol always compares svfb and fb."""
+    convergence: ConvergenceReading = DEFAULT_CONVERGENCE_READING
+    """When a simulation run has converged (Fig. 5 and its tables): after its last trial not done right, where a trial is done right under
+    every-action-intended: when every action was the teacher's intended one;
+    correct-placement: when it ended with a correct placement, however long it took;
+    shortest-placement: when it placed correctly within the teacher's shortest path's length;
+    first-intended-trial: converged at the run's first trial of intended actions only (the steps before it count);
+    settled-path (default): when it placed correctly in as many steps as the run's last trial from the same first state.
+    The default is the only reading under which every run of every model converges at the paper's setting, with the maxima closest to the paper's. Every reading is reported either way, for the robot protocol's minutes to convergence too; runs that never converge stay null under each."""
 
 
 def main(argv: list[str]) -> int:
@@ -50,6 +59,7 @@ def main(argv: list[str]) -> int:
             trials=flags.trials,
             seed=flags.seed,
             models=tuple(dict.fromkeys(flags.models)),
+            convergence=flags.convergence,
         )
     )
     robot = RobotProtocolStudy.from_budget(flags.runs, flags.trials, flags.seed)
@@ -59,11 +69,12 @@ def main(argv: list[str]) -> int:
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
     from rich.table import Table as RichTable
 
-    from svfb.report.paper_report import write_reproduction
+    from svfb.report.paper_report import robot_tables, write_reproduction
     from svfb.report.paper_tables import (
+        convergence_readings_table,
         direction_checks,
         ordering_checks,
-        robot_table,
+        reversals,
         simulation_tables,
     )
 
@@ -88,7 +99,12 @@ def main(argv: list[str]) -> int:
     with writing_into(flags.out):
         paths = write_reproduction(sim_result, robot_result, flags.out, seconds)
 
-    for table in [*simulation_tables(sim_result), robot_table(robot_result)]:
+    tables = [
+        *simulation_tables(sim_result),
+        convergence_readings_table(sim_result),
+        *robot_tables(robot_result),
+    ]
+    for table in tables:
         rich_table = RichTable(title=table.title, title_justify="left")
         for column in table.header:
             rich_table.add_column(column)
@@ -104,5 +120,7 @@ def main(argv: list[str]) -> int:
         f"Table I rows with the paper's SVFB-vs-FB direction: "
         f"{len(direction_checks(robot_result)) - len(mismatched)} of {len(direction_checks(robot_result))}"
     )
+    for line in reversals(robot_result):
+        console.print(f"[red]against the paper[/] {line.removeprefix('- ')}", highlight=False)
     console.print(f"Done in {seconds:.1f} s. Wrote " + ", ".join(str(p) for p in paths))
     return 0

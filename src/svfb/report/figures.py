@@ -13,13 +13,16 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+Curve = tuple[np.ndarray, np.ndarray, np.ndarray]
+"""x values, cumulative guidance, cumulative negative feedback (means over runs)."""
+
 
 def plot_fig6(
     panels: Mapping[str, Mapping[str, tuple[np.ndarray, np.ndarray]]],
     path: Path,
     x_label: str = "step",
 ) -> Path:
-    """Cumulative guidance (blue) and negative feedback (red) over time, one panel per condition.
+    """Cumulative guidance (blue) and negative feedback (red) by step, one panel per condition.
 
     Args:
         panels: condition -> model -> (cumulative guidance, cumulative negative feedback),
@@ -27,23 +30,49 @@ def plot_fig6(
         path: where to write the PNG.
         x_label: what the x axis counts.
     """
+    by_step = {
+        condition: {
+            model: (np.arange(1, len(guidance) + 1), guidance, negative)
+            for model, (guidance, negative) in models.items()
+        }
+        for condition, models in panels.items()
+    }
+    return plot_fig6_rows({x_label: by_step}, path)
+
+
+def plot_fig6_rows(
+    rows: Mapping[str, Mapping[str, Mapping[str, Curve]]],
+    path: Path,
+) -> Path:
+    """Fig. 6 with one row of panels per x axis (e.g. modelled minutes, then steps).
+
+    Args:
+        rows: x-axis label -> condition -> model -> (x, cumulative guidance, cumulative
+            negative feedback). Solid lines are SVFB, dashed lines any other model.
+        path: where to write the PNG.
+    """
+    n_columns = max(len(panels) for panels in rows.values())
     fig, axes = plt.subplots(
-        1, len(panels), figsize=(5.2 * len(panels), 3.8), dpi=120, squeeze=False
+        len(rows),
+        n_columns,
+        figsize=(5.2 * n_columns, 3.8 * len(rows)),
+        dpi=120,
+        squeeze=False,
     )
-    for ax, (condition, models) in zip(axes[0], panels.items(), strict=True):
-        for model, (guidance, negative) in models.items():
-            style = "-" if model == "svfb" else "--"
-            steps = np.arange(1, len(guidance) + 1)
-            if np.any(guidance):  # a feedback-only learner gets none: no flat line at zero
-                ax.plot(steps, guidance, style, color="#1f77b4", lw=2, label=f"{model}: guidance")
-            ax.plot(
-                steps, negative, style, color="#d62728", lw=2, label=f"{model}: negative feedback"
-            )
-        ax.set_title(f"{condition} state space")
-        ax.set_xlabel(x_label)
-        ax.set_ylabel("cumulative count (mean over runs)")
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8, loc="upper left")
+    for axes_row, (x_label, panels) in zip(axes, rows.items(), strict=True):
+        for ax, (condition, models) in zip(axes_row, panels.items(), strict=False):
+            for model, (x, guidance, negative) in models.items():
+                style = "-" if model == "svfb" else "--"
+                if np.any(guidance):  # a feedback-only learner gets none: no flat line at zero
+                    ax.plot(x, guidance, style, color="#1f77b4", lw=2, label=f"{model}: guidance")
+                ax.plot(
+                    x, negative, style, color="#d62728", lw=2, label=f"{model}: negative feedback"
+                )
+            ax.set_title(f"{condition} state space")
+            ax.set_xlabel(x_label)
+            ax.set_ylabel("cumulative count (mean over runs)")
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=8, loc="upper left")
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)

@@ -6,18 +6,27 @@ from pathlib import Path
 
 import numpy as np
 
+from svfb import readings
 from svfb.metrics import summarize
 from svfb.report.convergence import plot_convergence
-from svfb.report.figures import plot_fig6
+from svfb.report.figures import plot_fig6_rows
 from svfb.report.output import write_json, write_text
 from svfb.report.paper_tables import (
+    Table,
+    convergence_readings_table,
+    definitions_table,
     direction_checks,
     number,
     ordering_checks,
+    reductions_table,
+    reversals,
+    robot_convergence_table,
     robot_table,
     simulation_tables,
+    values_per_state_table,
 )
 from svfb.studies.paper import PAPER_MAX_STEPS, TABLE_ONE_LABELS, RobotResult, SimulationResult
+from svfb.teacher_time import PAPER_TIME_MODEL
 
 
 def simulation_figure(sim: SimulationResult, out: Path) -> Path:
@@ -25,24 +34,32 @@ def simulation_figure(sim: SimulationResult, out: Path) -> Path:
     return plot_convergence(
         {m: v.steps_to_convergence for m, v in sim.metrics.items()},
         out / "fig5.png",
-        title="Probability to converge before n steps (large, no TakePicture)",
+        title="Probability to converge before n steps (large, no TakePicture;"
+        f" convergence reading `{sim.config.convergence}`)",
         paper_max=PAPER_MAX_STEPS,
     )
 
 
 def robot_figure(robot: RobotResult, out: Path) -> Path:
-    """Fig. 6: cumulative guidance and negative feedback over the protocol's steps."""
-    panels = {
-        condition: {
-            model: (
-                robot.guidance_curves[condition][model],
-                robot.negative_feedback_curves[condition][model],
-            )
-            for model in models
+    """Fig. 6: cumulative guidance and negative feedback against modelled minutes (as the
+    paper draws it), and below against the protocol's steps."""
+    by_minute, by_step = {}, {}
+    for condition, models in robot.curves.items():
+        by_minute[condition] = {
+            m: (c.minutes, c.guidance_by_minute, c.negative_feedback_by_minute)
+            for m, c in models.items()
         }
-        for condition, models in robot.metrics.items()
-    }
-    return plot_fig6(panels, out / "fig6.png")
+        by_step[condition] = {
+            m: (
+                np.arange(1, len(c.guidance_by_step) + 1),
+                c.guidance_by_step,
+                c.negative_feedback_by_step,
+            )
+            for m, c in models.items()
+        }
+    return plot_fig6_rows(
+        {"time (mn, teacher time model)": by_minute, "step": by_step}, out / "fig6.png"
+    )
 
 
 def write_reproduction(
@@ -69,8 +86,34 @@ def simulation_section(sim: SimulationResult) -> list[str]:
         "![Fig. 5](fig5.png)",
         "",
     ]
+    parts += [
+        f"Convergence reading: `{sim.config.convergence}` (`--convergence`). A trial is done"
+        " right under it when: "
+        + readings.CONVERGENCE_DEFINITIONS[sim.config.convergence]
+        + ". A run has converged after its last trial not done right; a run whose last trial is not done right never converged (null in"
+        " simulation.json, +inf in the medians).",
+        "",
+    ]
     for table in simulation_tables(sim):
         parts += [f"### {table.title}", "", table.markdown(), ""]
+    parts += [
+        "### Every convergence reading against the paper's maxima",
+        "",
+        "What each reading counts as a trial done right:",
+        "",
+        *[
+            f"- `{name}`: {definition}"
+            for name, definition in readings.CONVERGENCE_DEFINITIONS.items()
+        ],
+        "",
+        convergence_readings_table(sim).markdown(),
+        "",
+        f"Default `{readings.DEFAULT_CONVERGENCE_READING}`: at the paper's setting (100 runs,"
+        " seed 0) it is the only reading under which every run of every model converges, as"
+        " the paper reports, and its maxima are the closest to the paper's"
+        " (`docs/decisions.md`).",
+        "",
+    ]
     parts += ["### The paper's orderings", ""]
     for claim, held, numbers in ordering_checks(sim):
         parts.append(f"- {'held' if held else 'did NOT hold'}: {claim} ({numbers})")
@@ -90,7 +133,33 @@ def robot_section(robot: RobotResult) -> list[str]:
         "",
         "![Fig. 6](fig6.png)",
         "",
+        "Fig. 6 is drawn against minutes as the paper draws it (top row): the simulated robot"
+        " has no clock, so each step takes the teacher time model's"
+        f" {PAPER_TIME_MODEL.seconds_per_step:.2f} s, and"
+        f" {PAPER_TIME_MODEL.seconds_per_guidance:.2f} s more with a guidance signal, fitted to"
+        " the paper's Table I (`docs/reproduction-notes.md`). The bottom row is the same"
+        " curves against steps.",
+        "",
+        f"### {robot_table(robot).title}",
+        "",
         robot_table(robot).markdown(),
+        "",
+    ]
+    for table in (definitions_table(robot), reductions_table(robot), values_per_state_table(robot)):
+        parts += [f"### {table.title}", "", table.markdown(), ""]
+    convergence = robot_convergence_table(robot)
+    parts += [
+        f"### {convergence.title}",
+        "",
+        'Section V: "the feedback-only model converged after at most 36 minutes, while the'
+        " model with guidance converged within 17 minutes. In the large state space however,"
+        " the feedback-only model did not completely converge after an hour of training, while"
+        ' the model with guidance converged after at most 24 minutes." With at most three'
+        " presentations of each object, a run whose last trial placed correctly is its own"
+        f" reference under `settled-path`; `{readings.ROBOT_CONVERGENCE_READING}` is the"
+        " reading that leaves large-FB runs unconverged as the paper describes.",
+        "",
+        convergence.markdown(),
         "",
         "### Does SVFB vs FB go the paper's way in every row?",
         "",
@@ -100,7 +169,20 @@ def robot_section(robot: RobotResult) -> list[str]:
         parts.append(
             f"- {condition}, {TABLE_ONE_LABELS[row]}: {verdict} (SVFB - FB: ours {mine:+.1f}, paper {paper:+.0f})"
         )
+    against = reversals(robot)
+    parts += ["", "Rows against the paper's direction, under every reading, and why:", ""]
+    parts += against or ["- none, under any reading"]
     return parts
+
+
+def robot_tables(robot: RobotResult) -> list[Table]:
+    """The robot protocol's tables, in the order the report and the terminal show them."""
+    return [
+        robot_table(robot),
+        reductions_table(robot),
+        values_per_state_table(robot),
+        robot_convergence_table(robot),
+    ]
 
 
 def render_report(sim: SimulationResult, robot: RobotResult, seconds: float) -> str:
@@ -140,8 +222,12 @@ def differences(sim: SimulationResult, robot: RobotResult) -> list[str]:
         if summary.n_converged < summary.n:
             lines.append(
                 f"- **{model}**: {summary.n - summary.n_converged} of {summary.n} runs had not converged"
-                f" after {sim.config.trials} trials (the paper reports a maximum of {paper} steps)."
-                f" Its median is {number(summary.median)} steps."
+                f" (reading `{sim.config.convergence}`) after {sim.config.trials} trials (the paper reports a maximum of {paper} steps)."
+                + (
+                    f" Its median is {number(summary.median)} steps."
+                    if np.isfinite(summary.median)
+                    else " Its median is infinite: fewer than half its runs converged."
+                )
             )
         elif not 0.75 * paper <= summary.maximum <= 1.25 * paper:
             side = "below" if summary.maximum < paper else "above"
@@ -150,9 +236,9 @@ def differences(sim: SimulationResult, robot: RobotResult) -> list[str]:
                 f" (median {number(summary.median)})."
             )
     per_state = {
-        (condition, model): float(np.mean(m.q_values / np.maximum(m.states, 1)))
-        for condition, models in robot.metrics.items()
-        for model, m in models.items()
+        (condition, model): row["q_values"] / max(row["states"], 1e-9)
+        for condition, models in robot.table().items()
+        for model, row in models.items()
     }
     lines += [
         "",
@@ -166,11 +252,12 @@ def differences(sim: SimulationResult, robot: RobotResult) -> list[str]:
         " of every path) make them explore. A run that undervalued the intended action in some"
         " state early on keeps a path one step longer (typically an idle hand moved on the way)"
         " and never tries the intended action again, so its trials through that state stay"
-        " incorrect. Such runs do not converge however many trials they get: see"
-        " `docs/reproduction-notes.md`.",
+        " incorrect. Under `every-action-intended` such runs do not converge however many"
+        " trials they get; `settled-path` counts them converged once that longer path has"
+        " stopped changing: see `docs/reproduction-notes.md`.",
         "- The paper gives SVRL only its settings. We implement the reading of the task"
         " specification (Algorithm 1 with the goal-based reward and bootstrapped updates).",
-        "- Table I's #Q-values: per state met, "
+        "- Table I's #Q-values per #state (default readings): "
         + (
             "SVFB learns more values than FB, as the paper says"
             if all(

@@ -12,13 +12,29 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from svfb.engine import Experiment, simulate
+from svfb import readings
+from svfb.engine import Experiment, StepRecord, simulate
 from svfb.errors import ConfigError
 from svfb.learners import LEARNERS, make_learner
 from svfb.metrics import RunMetrics, cumulative_by_step, run_metrics
+from svfb.readings import (
+    CONVERGENCE_READINGS,
+    DEFAULT_CONVERGENCE_READING,
+    DEFAULT_Q_VALUE_READING,
+    DEFAULT_STATE_READING,
+    Q_VALUE_READINGS,
+    STATE_READINGS,
+)
 from svfb.studies.base import Progress, Study
+from svfb.tasks.finite import FiniteTask
 from svfb.tasks.sorting import make_sorting_task
 from svfb.teacher import GuidanceProtocol, TeacherConfig
+from svfb.teacher_time import (
+    PAPER_TIME_MODEL,
+    TeacherTimeModel,
+    cumulative_by_minute,
+    minutes_to_convergence,
+)
 
 SIMULATION_MODELS = ("q-learning", "svrl", "fb", "svfb")
 ROBOT_MODELS = ("svfb", "fb")
@@ -101,6 +117,42 @@ PAPER_TABLE_ONE = {
         ),
     },
 }
+TABLE_ONE_DEFINITIONS = {
+    "training_time_minutes": (
+        "the teacher time model's minutes for the run's steps and guidance signals"
+        " (svfb.teacher_time, fitted to the paper's own training times)"
+    ),
+    "steps": "steps of the whole run (every action the robot took)",
+    "feedback": "steps on which the teacher gave feedback (+1 or -1)",
+    "negative_feedback": "steps on which the teacher gave feedback -1",
+    "guidance": "steps on which the teacher gave a guidance signal",
+    "states": f"reading `{DEFAULT_STATE_READING}`: "
+    + readings.STATE_DEFINITIONS[DEFAULT_STATE_READING],
+    "undesired_states": "distinct undesired perceived states the robot chose an action in",
+    "steps_in_undesired_states": "steps taken in an undesired perceived state",
+    "q_values": f"reading `{DEFAULT_Q_VALUE_READING}`: "
+    + readings.Q_VALUE_DEFINITIONS[DEFAULT_Q_VALUE_READING],
+}
+"""Each Table I row, as svfb counts it over a whole run; the paper defines none of them."""
+# Section V's relative reductions of SVFB against FB, in percent (small, large), as the
+# paper states them; "signals" is feedback plus guidance.
+PAPER_REDUCTIONS = {
+    "steps": (42, 64),
+    "signals": (30, 53),
+    "states": (29, 43),
+    "undesired_states": (42, 65),
+    "steps_in_undesired_states": (65, 85),
+}
+# Section V: "the feedback-only model converged after at most 36 minutes, while the model
+# with guidance converged within 17 minutes. In the large state space however, the
+# feedback-only model did not completely converge after an hour of training, while the
+# model with guidance converged after at most 24 minutes."
+PAPER_CONVERGED_MINUTES = {
+    ("small", "svfb"): "at most 17",
+    ("small", "fb"): "at most 36",
+    ("large", "svfb"): "at most 24",
+    ("large", "fb"): "not all after 60",
+}
 PRESENTATIONS = {"small": 2, "large": 3}
 N_ORDERS = 4
 
@@ -120,6 +172,63 @@ def table_one(metrics: RunMetrics) -> dict[str, float]:
     return {row: float(np.mean(totals[row])) for row in TABLE_ONE_ROWS}
 
 
+@dataclass(frozen=True)
+class TableOneRuns:
+    """Table I's rows for one condition and model, per run, with every reading.
+
+    ``rows`` holds each row under its default reading (and the training time);
+    ``states`` and ``q_values`` every reading of those two rows; ``minutes_to_convergence``
+    and ``steps_to_convergence`` every convergence reading (NaN: the run never converged).
+    """
+
+    rows: dict[str, np.ndarray]
+    states: dict[str, np.ndarray]
+    q_values: dict[str, np.ndarray]
+    steps_to_convergence: dict[str, np.ndarray]
+    minutes_to_convergence: dict[str, np.ndarray]
+
+    def means(self) -> dict[str, float]:
+        return {row: float(np.mean(values)) for row, values in self.rows.items()}
+
+
+def table_one_runs(
+    record: StepRecord,
+    task: FiniteTask,
+    learner: str,
+    time_model: TeacherTimeModel = PAPER_TIME_MODEL,
+) -> TableOneRuns:
+    """Every Table I row of a record, per run, under every reading of the paper's undefined rows."""
+    metrics = run_metrics(record, task.undesired)
+    states = {name: readings.state_reading(name, record, task) for name in STATE_READINGS}
+    q_values = {
+        name: readings.q_value_reading(name, record, learner, task.n_actions)
+        for name in Q_VALUE_READINGS
+    }
+    steps: dict[str, np.ndarray] = {
+        name: readings.steps_to_convergence(record, name, task) for name in CONVERGENCE_READINGS
+    }
+    rows = {
+        "training_time_minutes": time_model.training_minutes(record),
+        "steps": metrics.total_steps,
+        "feedback": metrics.total_feedback,
+        "negative_feedback": metrics.total_negative_feedback,
+        "guidance": metrics.total_guidance,
+        "states": states[DEFAULT_STATE_READING],
+        "undesired_states": metrics.undesired_states,
+        "steps_in_undesired_states": metrics.steps_in_undesired_states,
+        "q_values": q_values[DEFAULT_Q_VALUE_READING],
+    }
+    return TableOneRuns(
+        rows=rows,
+        states=states,
+        q_values=q_values,
+        steps_to_convergence=steps,
+        minutes_to_convergence={
+            name: minutes_to_convergence(time_model, record, value) for name, value in steps.items()
+        },
+    )
+
+
 # --- Section IV: simulation ------------------------------------------------------------
 
 
@@ -131,8 +240,14 @@ class SimulationConfig:
     trials: int = 200
     seed: int = 0
     models: tuple[str, ...] = SIMULATION_MODELS
+    convergence: str = DEFAULT_CONVERGENCE_READING
 
     def validate(self) -> None:
+        if self.convergence not in CONVERGENCE_READINGS:
+            raise ConfigError(
+                f"unknown convergence reading {self.convergence!r};"
+                f" choose from {', '.join(CONVERGENCE_READINGS)}"
+            )
         if self.runs < 1:
             raise ConfigError(f"--runs must be at least 1, got {self.runs}")
         if self.trials < 1:
@@ -146,8 +261,12 @@ class SimulationConfig:
 
 @dataclass
 class SimulationResult:
+    """Per model: the metrics under the config's convergence reading, and steps to
+    convergence under every reading (``convergence[model][reading]``)."""
+
     config: SimulationConfig
     metrics: dict[str, RunMetrics] = field(default_factory=dict)
+    convergence: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
 
     def to_json(self) -> dict[str, object]:
         """``simulation.json``: per model, per-run lists (null where a run did not converge)."""
@@ -158,6 +277,10 @@ class SimulationResult:
                 "teaching_signals": _nullable(m.teaching_signals),
                 "feedback": _nullable(m.feedback),
                 "guidance": _nullable(m.guidance),
+                "steps_to_convergence_by_reading": {
+                    reading: _nullable(values)
+                    for reading, values in self.convergence.get(model, {}).items()
+                },
             }
         return {
             "study": "simulation",
@@ -167,6 +290,7 @@ class SimulationResult:
                 "runs": self.config.runs,
                 "trials": self.config.trials,
                 "seed": self.config.seed,
+                "convergence": self.config.convergence,
             },
             **models,
         }
@@ -197,7 +321,11 @@ class SimulationStudy(Study[SimulationConfig, SimulationResult]):
         for model in config.models:
             experiment = Experiment(task, make_learner(model), teacher, n_trials=config.trials)
             record = simulate(experiment, config.runs, seed=config.seed, progress=progress)
-            result.metrics[model] = run_metrics(record, task.undesired)
+            result.metrics[model] = readings.metrics_under_reading(record, task, config.convergence)
+            result.convergence[model] = {
+                reading: readings.steps_to_convergence(record, reading, task)
+                for reading in CONVERGENCE_READINGS
+            }
         return result
 
 
@@ -222,20 +350,67 @@ class RobotConfig:
 
 
 @dataclass
+class Fig6Curves:
+    """Mean cumulative guidance and negative feedback, by step and by modelled minute."""
+
+    guidance_by_step: np.ndarray
+    negative_feedback_by_step: np.ndarray
+    minutes: np.ndarray
+    guidance_by_minute: np.ndarray
+    negative_feedback_by_minute: np.ndarray
+
+
+@dataclass
 class RobotResult:
+    """Per condition and model: the run metrics, Table I's rows under every reading, Fig. 6's curves."""
+
     config: RobotConfig
     orders: list[list[int]]
     metrics: dict[str, dict[str, RunMetrics]] = field(default_factory=dict)
-    guidance_curves: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
-    negative_feedback_curves: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
+    table_runs: dict[str, dict[str, TableOneRuns]] = field(default_factory=dict)
+    curves: dict[str, dict[str, Fig6Curves]] = field(default_factory=dict)
 
     def table(self) -> dict[str, dict[str, dict[str, float]]]:
+        """Table I: condition -> model -> row -> the mean over runs (default readings)."""
         return {
-            c: {m: table_one(v) for m, v in models.items()} for c, models in self.metrics.items()
+            c: {m: runs.means() for m, runs in models.items()}
+            for c, models in self.table_runs.items()
         }
 
+    def alternatives(self) -> dict[str, dict[str, dict[str, dict[str, float]]]]:
+        """condition -> model -> row -> reading -> the mean over runs, for the rows the paper leaves undefined."""
+        return {
+            c: {
+                m: {
+                    "states": {k: float(np.mean(v)) for k, v in runs.states.items()},
+                    "q_values": {k: float(np.mean(v)) for k, v in runs.q_values.items()},
+                }
+                for m, runs in models.items()
+            }
+            for c, models in self.table_runs.items()
+        }
+
+    def minutes_to_convergence(self) -> dict[str, dict[str, dict[str, dict[str, float | None]]]]:
+        """condition -> model -> reading -> max modelled minutes over converged runs, and their count."""
+        result: dict[str, dict[str, dict[str, dict[str, float | None]]]] = {}
+        for c, models in self.table_runs.items():
+            result[c] = {}
+            for m, runs in models.items():
+                result[c][m] = {}
+                for reading, minutes in runs.minutes_to_convergence.items():
+                    converged = ~np.isnan(minutes)
+                    result[c][m][reading] = {
+                        "max_minutes": round(float(np.max(minutes[converged])), 6)
+                        if converged.any()
+                        else None,
+                        "converged_runs": int(converged.sum()),
+                        "runs": len(minutes),
+                    }
+        return result
+
     def to_json(self) -> dict[str, object]:
-        """``robot.json``: Table I's rows per condition and model, averaged over the runs."""
+        """``robot.json``: Table I's rows per condition and model, averaged over the runs,
+        with the other readings of #states and #Q-values and the minutes to convergence."""
         return {
             "study": "robot-protocol",
             "setup": {
@@ -244,8 +419,18 @@ class RobotResult:
                 "presentations": PRESENTATIONS,
                 "seed": self.config.seed,
                 "take_picture": True,
+                "readings": {
+                    "states": DEFAULT_STATE_READING,
+                    "q_values": DEFAULT_Q_VALUE_READING,
+                },
+                "time_model": {
+                    "seconds_per_step": PAPER_TIME_MODEL.seconds_per_step,
+                    "seconds_per_guidance": PAPER_TIME_MODEL.seconds_per_guidance,
+                },
             },
             "conditions": self.table(),
+            "readings": self.alternatives(),
+            "minutes_to_convergence": self.minutes_to_convergence(),
         }
 
 
@@ -287,8 +472,8 @@ class RobotProtocolStudy(Study[RobotConfig, RobotResult]):
                 schedules += [schedule] * config.replicates
             starts = np.array(schedules, np.int32)
             result.metrics[condition] = {}
-            result.guidance_curves[condition] = {}
-            result.negative_feedback_curves[condition] = {}
+            result.table_runs[condition] = {}
+            result.curves[condition] = {}
             for model in config.models:
                 experiment = Experiment(
                     task, make_learner(model), teacher, n_trials=starts.shape[1]
@@ -297,13 +482,25 @@ class RobotProtocolStudy(Study[RobotConfig, RobotResult]):
                     experiment, len(starts), seed=config.seed, starts=starts, progress=progress
                 )
                 result.metrics[condition][model] = run_metrics(record, task.undesired)
-                result.guidance_curves[condition][model] = cumulative_by_step(
-                    record, record.guidance >= 0
-                )
-                result.negative_feedback_curves[condition][model] = cumulative_by_step(
-                    record, record.feedback < 0
-                )
+                result.table_runs[condition][model] = table_one_runs(record, task, model)
+                result.curves[condition][model] = fig6_curves(record)
         return result
+
+
+def fig6_curves(
+    record: StepRecord, time_model: TeacherTimeModel = PAPER_TIME_MODEL, points: int = 400
+) -> Fig6Curves:
+    """Fig. 6's curves of a record, against steps and against the time model's minutes."""
+    guided, negative = record.guidance >= 0, record.feedback < 0
+    longest = float(time_model.training_minutes(record).max()) if record.n_runs else 0.0
+    minutes = np.linspace(0.0, longest, points)
+    return Fig6Curves(
+        guidance_by_step=cumulative_by_step(record, guided),
+        negative_feedback_by_step=cumulative_by_step(record, negative),
+        minutes=minutes,
+        guidance_by_minute=cumulative_by_minute(time_model, record, guided, minutes),
+        negative_feedback_by_minute=cumulative_by_minute(time_model, record, negative, minutes),
+    )
 
 
 def robot_replicates(runs: int) -> int:
