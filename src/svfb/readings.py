@@ -335,15 +335,18 @@ def metrics_under_reading(
     record: StepRecord,
     task: FiniteTask,
     reading: str = DEFAULT_CONVERGENCE_READING,
+    converged_steps: np.ndarray | None = None,
 ) -> RunMetrics:
     """:func:`svfb.metrics.run_metrics`, with its "up to convergence" counts under ``reading``.
 
     Whole-run totals are the same under every reading; steps to convergence and the
     feedback, negative feedback and guidance counted up to it follow the reading, and
-    stay NaN for a run that never converged under it.
+    stay NaN for a run that never converged under it. ``converged_steps``, if given, is
+    :func:`steps_to_convergence` under ``reading``, already computed.
     """
     base = run_metrics(record, task.undesired)
-    converged_steps = steps_to_convergence(record, reading, task)
+    if converged_steps is None:
+        converged_steps = steps_to_convergence(record, reading, task)
     converged = ~np.isnan(converged_steps)
     run_of_step = _run_of_step(record)
     position = np.arange(record.n_steps) - record.run_offsets[run_of_step]

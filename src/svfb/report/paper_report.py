@@ -240,6 +240,20 @@ def differences(sim: SimulationResult, robot: RobotResult) -> list[str]:
         for condition, models in robot.table().items()
         for model, row in models.items()
     }
+    short = [
+        f"{row[0]} ({condition}: {ours} against {paper})"
+        for row in reductions_table(robot).rows
+        for condition, ours, paper in (("small", row[1], row[2]), ("large", row[3], row[4]))
+        if ours.endswith("%") and float(ours[:-1]) < float(paper[:-1]) - 5
+    ]
+    if short:
+        lines.append(
+            "- **Table I, sizes rather than directions**: SVFB's reduction against FB falls more"
+            " than 5 points short of the paper's in "
+            + "; ".join(short)
+            + ". Our simulated teacher never errs and every count is below the paper's; the"
+            " direction holds (`docs/reproduction-notes.md`)."
+        )
     lines += [
         "",
         "Causes we identified:",

@@ -321,11 +321,13 @@ class SimulationStudy(Study[SimulationConfig, SimulationResult]):
         for model in config.models:
             experiment = Experiment(task, make_learner(model), teacher, n_trials=config.trials)
             record = simulate(experiment, config.runs, seed=config.seed, progress=progress)
-            result.metrics[model] = readings.metrics_under_reading(record, task, config.convergence)
             result.convergence[model] = {
                 reading: readings.steps_to_convergence(record, reading, task)
                 for reading in CONVERGENCE_READINGS
             }
+            result.metrics[model] = readings.metrics_under_reading(
+                record, task, config.convergence, result.convergence[model][config.convergence]
+            )
         return result
 
 
