@@ -102,12 +102,13 @@ def main(argv: list[str]) -> int:
     tables = [
         *simulation_tables(sim_result),
         convergence_readings_table(sim_result),
-        *robot_tables(robot_result),
+        *robot_tables(robot_result, compact=True),
     ]
     for table in tables:
         rich_table = RichTable(title=table.title, title_justify="left")
         for column in table.header:
-            rich_table.add_column(column)
+            # Fold a long cell rather than cut it short: every number stays whole.
+            rich_table.add_column(column, overflow="fold")
         for row in table.rows:
             rich_table.add_row(*row)
         console.print(rich_table)

@@ -175,10 +175,11 @@ def robot_section(robot: RobotResult) -> list[str]:
     return parts
 
 
-def robot_tables(robot: RobotResult) -> list[Table]:
-    """The robot protocol's tables, in the order the report and the terminal show them."""
+def robot_tables(robot: RobotResult, compact: bool = False) -> list[Table]:
+    """The robot protocol's tables, in the order the terminal shows them (``compact``: Table I
+    with ours and the paper's in one cell)."""
     return [
-        robot_table(robot),
+        robot_table(robot, compact=compact),
         reductions_table(robot),
         values_per_state_table(robot),
         robot_convergence_table(robot),

@@ -127,29 +127,29 @@ def simulation_tables(result: SimulationResult) -> list[Table]:
 
 
 def robot_table(
-    result: RobotResult, human: dict[str, dict[str, dict[str, float]]] | None = None
+    result: RobotResult,
+    human: dict[str, dict[str, dict[str, float]]] | None = None,
+    compact: bool = False,
 ) -> Table:
-    """Table I: for each condition and model, ours beside the paper's."""
+    """Table I: for each condition and model, ours beside the paper's.
+
+    ``compact`` puts both in one cell, "ours (paper)", for a terminal's width.
+    """
     ours = result.table()
-    header = [
-        "",
-        *[
-            f"{c} {m.upper()} {who}"
-            for c in CONDITIONS
-            for m in ("svfb", "fb")
-            for who in ("ours", "paper")
-        ],
-    ]
+    if compact:
+        header = ["", *[f"{c} {m.upper()}" for c, m in CELLS]]
+    else:
+        header = ["", *[f"{c} {m.upper()} {who}" for c, m in CELLS for who in ("ours", "paper")]]
     rows = []
     for row in ALL_ROWS:
         cells = [TABLE_ONE_LABELS[row]]
-        for condition in CONDITIONS:
-            for model in ("svfb", "fb"):
-                value = ours.get(condition, {}).get(model, {}).get(row)
-                cells.append(number(value, 1))
-                cells.append(number(PAPER_TABLE_ONE[condition][model][row]))
+        for condition, model in CELLS:
+            value = number(ours.get(condition, {}).get(model, {}).get(row), 1)
+            paper = number(PAPER_TABLE_ONE[condition][model][row])
+            cells += [f"{value} ({paper})"] if compact else [value, paper]
         rows.append(cells)
-    return Table("Table I: experiment statistics, averaged over runs", header, rows)
+    title = "Table I: experiment statistics, averaged over runs"
+    return Table(title + (": ours (paper)" if compact else ""), header, rows)
 
 
 def _alternative_cells(result: RobotResult, row: str) -> list[str]:
