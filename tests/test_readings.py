@@ -271,3 +271,45 @@ def test_a_run_that_never_converges_stays_null_under_every_reading(small_picture
         metrics = readings.metrics_under_reading(record, small_picture, reading)
         assert np.isnan(metrics.steps_to_convergence[1]), reading
         assert np.isnan(metrics.feedback[1]) and not metrics.converged[1], reading
+
+
+def test_table_one_undesired_rows_on_a_trace_holding_an_unidentified_object(small_picture):
+    from svfb.studies.paper import table_one_runs
+    from svfb.teacher_time import PAPER_TIME_MODEL
+
+    # An FB learner picks the object before photographing it, carries it to z1 still
+    # unidentified and places it there: two undesired states (held, D unknown), each met
+    # once, and every step gets feedback -1.
+    A = Action
+    steps = [
+        dict(state=named(small_picture, "lh=z3 rh=z1 object=unknown D=Unknown"),
+             action=A.RightHandMoveLeft, intended=A.TakePicture),
+        dict(state=named(small_picture, "lh=z3 rh=z2 object=unknown D=Unknown"),
+             action=A.RightHandPick, intended=A.TakePicture),
+        dict(state=named(small_picture, "lh=z3 rh=z2 object=rh D=Unknown"),
+             action=A.RightHandMoveRight, intended=A.RightHandPlace),
+        dict(state=named(small_picture, "lh=z3 rh=z1 object=rh D=Unknown"),
+             action=A.RightHandPlace, intended=A.RightHandMoveLeft, outcome=FAILED),
+    ]  # fmt: skip
+    for s in steps:
+        s.update(action=int(s["action"]), intended=int(s["intended"]), feedback=-1)
+    runs = table_one_runs(record_of([steps], n_trials=1, learned=[4]), small_picture, "fb")
+    expected = {
+        "training_time_minutes": 4 * PAPER_TIME_MODEL.seconds_per_step / 60,
+        "steps": 4,
+        "feedback": 4,
+        "negative_feedback": 4,
+        "guidance": 0,
+        "states": 5,  # 4 acted in, and the unidentified object lying in z1
+        "undesired_states": 2,
+        "steps_in_undesired_states": 2,
+        "q_values": 4,  # one entry per state, each written by its feedback
+    }
+    assert set(runs.rows) == set(expected)
+    for row, value in expected.items():
+        assert runs.rows[row].tolist() == [pytest.approx(value)], row
+    assert runs.states["acted-in"].tolist() == [4]
+    # The only trial placed wrongly: no reading counts the run converged.
+    for reading, values in runs.steps_to_convergence.items():
+        assert np.isnan(values).all(), reading
+        assert np.isnan(runs.minutes_to_convergence[reading]).all(), reading
