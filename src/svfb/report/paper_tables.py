@@ -284,7 +284,8 @@ def robot_convergence_table(result: RobotResult) -> Table:
 
 def convergence_readings_table(result: SimulationResult) -> Table:
     """The simulation's maximum steps to convergence under every reading, beside the paper's."""
-    models = [m for m in PAPER_MAX_STEPS if m in result.convergence]
+    models = list(result.convergence)
+    compared = [m for m in models if m in PAPER_MAX_STEPS]
     rows = []
     for reading in readings.CONVERGENCE_READINGS:
         mark = " (chosen)" if reading == result.config.convergence else ""
@@ -295,15 +296,16 @@ def convergence_readings_table(result: SimulationResult) -> Table:
             converged = ~np.isnan(values)
             top = float(np.max(values[converged])) if converged.any() else float("nan")
             cells.append(f"{number(top)} ({int(converged.sum())}/{len(values)})")
-            if top > 0:
+            if model in PAPER_MAX_STEPS and top > 0:
                 errors.append(abs(np.log(top / PAPER_MAX_STEPS[model])))
-        cells.append(f"{np.mean(errors):.2f}" if len(errors) == len(models) else "—")
+        # Only where every model the paper measured has a maximum to compare.
+        cells.append(f"{np.mean(errors):.2f}" if compared and len(errors) == len(compared) else "—")
         rows.append(cells)
     return Table(
         "Maximum steps to convergence under every reading (converged/runs)",
         [
             "reading",
-            *[f"{m} (paper {PAPER_MAX_STEPS[m]})" for m in models],
+            *[f"{m} (paper {PAPER_MAX_STEPS[m]})" if m in PAPER_MAX_STEPS else m for m in models],
             "mean abs log ratio to the paper's maxima",
         ],
         rows,
