@@ -412,7 +412,8 @@ class RobotResult:
 
     def to_json(self) -> dict[str, object]:
         """``robot.json``: Table I's rows per condition and model, averaged over the runs,
-        with the other readings of #states and #Q-values and the minutes to convergence."""
+        with the other readings of #states and #Q-values, the minutes to convergence, each
+        row's definition and the paper's figures beside them."""
         return {
             "study": "robot-protocol",
             "setup": {
@@ -433,6 +434,18 @@ class RobotResult:
             "conditions": self.table(),
             "readings": self.alternatives(),
             "minutes_to_convergence": self.minutes_to_convergence(),
+            "definitions": TABLE_ONE_DEFINITIONS,
+            "paper": {
+                "conditions": PAPER_TABLE_ONE,
+                "reductions_percent": {
+                    row: dict(zip(CONDITIONS, values, strict=True))
+                    for row, values in PAPER_REDUCTIONS.items()
+                },
+                "minutes_to_convergence": {
+                    c: {m: PAPER_CONVERGED_MINUTES[(c, m)] for m in ROBOT_MODELS}
+                    for c in CONDITIONS
+                },
+            },
         }
 
 
