@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 
 import svfb.cli
-from svfb.engine import Experiment, simulate
+from svfb.engine import STEP_FIELDS, Experiment, simulate
 from svfb.learners import LEARNERS, make_learner
 from svfb.tasks.sorting import make_sorting_task
 from svfb.teacher import GuidanceProtocol, TeacherConfig
@@ -38,17 +38,7 @@ TEACHERS = {
     "synonyms-late": TeacherConfig(synonyms=2, late_feedback=1, feedback_decay=0.98),
 }
 SEEDS = (0, 1)
-COLUMNS = (
-    "trial",
-    "state",
-    "guidance",
-    "recalled",
-    "action",
-    "intended",
-    "feedback",
-    "reward",
-    "outcome",
-)
+COLUMNS = STEP_FIELDS
 
 
 def _digest(values: np.ndarray) -> str:
