@@ -48,15 +48,25 @@ def main(argv: list[str]) -> int:
         print(f"no sessions in {flags.db}")
         return 0
     print(
-        f"{'session':>7}  {'started':<16}  {'last event':<16}  {'learner':<7}  {'condition':<9}  {'picture':<7}  {'trials':>6}  {'steps':>6}"
+        f"{'session':>7}  {'started':<16}  {'last event':<16}  {'learner':<7}  {'trials':>6}  {'steps':>6}  task"
     )
     for s in sessions:
         print(
             f"{s.id:>7}  {_when(s.created):<16}  {_when(s.last_time):<16}  {s.settings.get('learner', '?'):<7}  "
-            f"{s.settings.get('condition', '?'):<9}  {'yes' if s.settings.get('picture') else 'no':<7}  {s.trials:>6}  {s.steps:>6}"
+            f"{s.trials:>6}  {s.steps:>6}  {_task(s.settings)}"
         )
     store.close()
     return 0
+
+
+def _task(settings: dict) -> str:
+    """The session's task as ``svfb teach --task`` names it (older sessions: the sorting task)."""
+    spec = settings.get("task")
+    if spec:
+        kwargs = " ".join(f"{k}={v}" for k, v in sorted(settings.get("task_kwargs", {}).items()))
+        return f"{spec} {kwargs}".strip()
+    picture = "-picture" if settings.get("picture") else ""
+    return f"sorting:{settings.get('condition', '?')}{picture}"
 
 
 def _when(seconds: float) -> str:

@@ -22,10 +22,14 @@ class TeachFlags:
 
     learner: str = "svfb"
     """The learner to teach: svfb learns from feedback and unlabeled guidance, fb from feedback only; any learner a person can teach (tamer, advise, coach) works too."""
+    task: str | None = None
+    """The task to teach, as for svfb run: sorting:VARIANT (small, large, small-picture, large-picture), gymnasium:ENV_ID (e.g. gymnasium:FrozenLake-v1), python:MODULE:FUNCTION or module:PATH.py:NAME; default the sorting task that --condition and --picture describe."""
+    task_kwargs: tuple[str, ...] = ()
+    """The task's keyword arguments as NAME=VALUE, e.g. is_slippery=false (true/false, none, numbers or text)."""
     condition: Literal["small", "large"] = "large"
-    """small: the robot perceives only the object's type; large: type, colour and size."""
+    """Sorting task (without --task): small: the robot perceives only the object's type; large: type, colour and size."""
     picture: bool = True
-    """Trials start with the object unseen; the robot has a TakePicture action (the paper's robot)."""
+    """Sorting task (without --task): trials start with the object unseen; the robot has a TakePicture action (the paper's robot)."""
     port: int = 8765
     """Port to serve on (0 picks a free one)."""
     host: str = "127.0.0.1"
@@ -63,6 +67,7 @@ def main(argv: list[str]) -> int:
     import uvicorn
 
     from svfb.errors import ConfigError
+    from svfb.tasks.specs import parse_task_kwargs
     from svfb.teach.access import AccessPolicy, is_loopback, new_token
     from svfb.teach.live import LiveSession
     from svfb.teach.replay import ReplayError, SessionSettings
@@ -70,7 +75,13 @@ def main(argv: list[str]) -> int:
     from svfb.teach.store import EventStore, StoreError
 
     # Everything a flag can get wrong is refused before any file is created.
+    if flags.task is None and flags.task_kwargs:
+        raise CommandError(
+            "--task-kwargs needs --task (the sorting task's flags are --condition, --picture)"
+        )
     settings = SessionSettings(
+        task=flags.task or "",
+        task_kwargs=parse_task_kwargs(flags.task_kwargs),
         learner=flags.learner,
         condition=flags.condition,
         picture=flags.picture,
@@ -194,8 +205,7 @@ def _has_sessions(db: Path) -> bool:
 
 
 def _describe(settings) -> str:
-    picture = "with TakePicture" if settings.picture else "without TakePicture"
-    return f"learner {settings.learner}, {settings.condition} condition, {picture}, {settings.gestures} gestures, seed {settings.seed}"
+    return settings.describe()
 
 
 def _ask_to_resume(store, session: int) -> bool:

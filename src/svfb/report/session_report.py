@@ -13,7 +13,7 @@ from typing import Any
 from svfb.errors import ConfigError, StoreError
 from svfb.report.output import write_json, write_text
 from svfb.studies.paper import PAPER_TABLE_ONE, TABLE_ONE_LABELS
-from svfb.teach.summary import SessionTable
+from svfb.teach.summary import SessionTable, condition_of
 
 
 def session_table(events: Sequence[Any]) -> SessionTable:
@@ -40,7 +40,8 @@ def write_session_report(session: int, table: SessionTable, out: Path) -> list[P
     from svfb.report.figures import plot_fig6
 
     settings = table.settings
-    condition, learner, row = settings.condition, settings.learner, table.row
+    condition = condition_of(settings) or settings.make_task().name
+    learner, row = settings.learner, table.row
     out.mkdir(parents=True, exist_ok=True)
     robot = out / "robot.json"
     payload = {
@@ -58,26 +59,26 @@ def write_session_report(session: int, table: SessionTable, out: Path) -> list[P
 def session_markdown(session: int, table: SessionTable) -> str:
     """The session's report.md: its Table I column beside the paper's, and Fig. 6."""
     settings = table.settings
-    condition, learner, row = settings.condition, settings.learner, table.row
-    # The paper's own numbers as it printed them; a learner it did not test has none.
-    cell = PAPER_TABLE_ONE.get(condition, {}).get(learner)
+    condition, learner, row = condition_of(settings), settings.learner, table.row
+    # The paper's own numbers as it printed them; a learner or task it did not test has none.
+    cell = PAPER_TABLE_ONE.get(condition, {}).get(learner) if condition else None
     paper: dict[str, object] = dict(cell) if cell else dict.fromkeys(TABLE_ONE_LABELS, "—")
     lines = [
         f"# Teaching session {session}",
         "",
-        f"Learner {learner}, {condition} condition, {'with' if settings.picture else 'without'} TakePicture, "
-        f"{table.trials} trials, taught by a person.",
+        f"{settings.describe().capitalize()}; {table.trials} trials, taught by a person.",
         "",
         "## Table I",
         "",
-        f"| | this session | paper ({condition} {learner}, mean of 4) |",
-        "|---|---|---|",
     ]
-    for key in (
-        "training_time_minutes",
-        *[k for k in TABLE_ONE_LABELS if k != "training_time_minutes"],
-    ):
+    if condition is not None:
+        lines += [f"| | this session | paper ({condition} {learner}, mean of 4) |", "|---|---|---|"]
+    else:
+        lines += ["| | this session |", "|---|---|"]
+    for key in ("training_time_minutes", *table.row_keys):
         digits = 1 if key == "training_time_minutes" else 0
-        lines.append(f"| {TABLE_ONE_LABELS[key]} | {row[key]:.{digits}f} | {paper[key]} |")
+        value = f"{row[key]:.{digits}f}"
+        paper_cell = f" {paper[key]} |" if condition is not None else ""
+        lines.append(f"| {TABLE_ONE_LABELS[key]} | {value} |{paper_cell}")
     lines += ["", "## Fig. 6", "", "![cumulative guidance and negative feedback](fig6.png)", ""]
     return "\n".join(lines)

@@ -28,6 +28,7 @@ def build_task(
     undesired: Callable[[Any], bool] | None = None,
     time_limit: int = 100,
     state_name: Callable[[Any], str] = str,
+    render: Callable[[Any], Any] | None = None,
 ) -> FiniteTask:
     """A finite task from plain Python: the robot perceives each state exactly.
 
@@ -49,6 +50,9 @@ def build_task(
         undesired: states a teacher would rather avoid (counted in reports only).
         time_limit: steps after which a trial is cut short.
         state_name: how each state is shown.
+        render: how the teaching console draws a state, ``render(state)``: an SVG string,
+            or a mapping ``{"state": name, "actions": [names]}``; without it the console
+            shows a panel of the state's and actions' names.
 
     Raises:
         TaskError: naming the first state, action or probability that is wrong.
@@ -126,6 +130,7 @@ def build_task(
         start_probability=start / start.sum(),
         undesired=flagged,
         time_limit=time_limit,
+        render_hook=None if render is None else (lambda world: render(state_list[world])),
     )
 
 

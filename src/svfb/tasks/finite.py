@@ -7,7 +7,9 @@ sorting task, the identity of an object it has not photographed yet).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -36,6 +38,9 @@ class FiniteTask:
         time_limit: steps after which a trial is cut short (truncated).
         world_names: a readable name for every world state (defaults to the
             perceived state's name when the world is fully observed).
+        render_hook: how the teaching console draws a world state, ``hook(world)``: an
+            SVG string, or a mapping with ``"state"`` and ``"actions"`` names
+            (:mod:`svfb.tasks.views`); None for the task's default view.
     """
 
     name: str
@@ -51,6 +56,7 @@ class FiniteTask:
     undesired: np.ndarray
     time_limit: int = 100
     world_names: tuple[str, ...] = field(default=())
+    render_hook: Callable[[int], Any] | None = field(default=None, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "next_world", np.ascontiguousarray(self.next_world, np.int32))

@@ -1,5 +1,6 @@
 """Task specs: the ``KIND:NAME`` strings that name a finite task (``sorting:large``,
-``gymnasium:Taxi-v4``, ``python:my_tasks:gridworld``), and the registry of their kinds.
+``gymnasium:Taxi-v4``, ``python:my_tasks:gridworld``, ``module:path/to/my_task.py:build``),
+and the registry of their kinds.
 
 ``svfb run --task SPEC`` and the teaching console both call :func:`load_task_spec`, so
 it imports nothing from the command line. Every mistake in a spec is a one-line
@@ -9,7 +10,10 @@ it imports nothing from the command line. Every mistake in a spec is a one-line
 from __future__ import annotations
 
 import importlib
+import importlib.util
+import sys
 from collections.abc import Callable, Mapping
+from pathlib import Path
 from typing import Any
 
 from svfb.errors import TaskError
@@ -82,17 +86,59 @@ def load_python(name: str, kwargs: dict[str, Any], time_limit: int | None) -> Fi
         module = importlib.import_module(module_name)
     except ImportError as error:
         raise TaskError(f"python:{name}: cannot import {module_name!r}: {error}") from None
-    make = getattr(module, function_name, None)
+    return _task_from(f"python:{name}", module, function_name, kwargs, time_limit)
+
+
+def load_module_file(name: str, kwargs: dict[str, Any], time_limit: int | None) -> FiniteTask:
+    """``module:PATH.py:NAME``: a task in a Python file, by its path (no package needed).
+
+    NAME is a function that returns a :class:`FiniteTask` (called as for ``python:``), or
+    a module-level :class:`FiniteTask` itself (then no keyword arguments apply).
+    """
+    path_text, sep, attribute = name.rpartition(":")
+    spec_text = f"module:{name}"
+    if not sep or not path_text or not attribute:
+        raise TaskError(f"module: expected module:PATH.py:NAME, got {spec_text}")
+    path = Path(path_text)
+    if path.suffix != ".py" or not path.is_file():
+        raise TaskError(f"{spec_text}: {path} is not a Python file")
+    module_name = f"svfb_task_file_{abs(hash(str(path.resolve())))}"
+    loader_spec = importlib.util.spec_from_file_location(module_name, path)
+    if loader_spec is None or loader_spec.loader is None:
+        raise TaskError(f"{spec_text}: cannot load {path}")
+    module = importlib.util.module_from_spec(loader_spec)
+    sys.modules[module_name] = module
+    try:
+        loader_spec.loader.exec_module(module)
+    except Exception as error:  # the user's file: whatever it raises is theirs to fix
+        sys.modules.pop(module_name, None)
+        raise TaskError(
+            f"{spec_text}: {path} fails to load: {type(error).__name__}: {error}"
+        ) from None
+    return _task_from(spec_text, module, attribute, kwargs, time_limit)
+
+
+def _task_from(
+    spec_text: str, module: Any, attribute: str, kwargs: dict[str, Any], time_limit: int | None
+) -> FiniteTask:
+    """The task ``module.attribute`` gives: a FiniteTask, or a function's result."""
+    make = getattr(module, attribute, None)
+    if isinstance(make, FiniteTask):
+        if kwargs or time_limit is not None:
+            raise TaskError(f"{spec_text} is a task, not a function: it takes no task arguments")
+        return make
     if not callable(make):
-        raise TaskError(f"python:{name}: {module_name} has no function {function_name!r}")
+        raise TaskError(
+            f"{spec_text}: {module.__name__} has no function {attribute!r} (nor a task of that name)"
+        )
     arguments = dict(kwargs) if time_limit is None else {**kwargs, "time_limit": time_limit}
     try:
         task = make(**arguments)
     except TypeError as error:
-        raise TaskError(f"python:{name}: bad task arguments {arguments}: {error}") from None
+        raise TaskError(f"{spec_text}: bad task arguments {arguments}: {error}") from None
     if not isinstance(task, FiniteTask):
         raise TaskError(
-            f"python:{name} returned {type(task).__name__}, not a FiniteTask (see build_task)"
+            f"{spec_text} returned {type(task).__name__}, not a FiniteTask (see build_task)"
         )
     return task
 
@@ -101,10 +147,11 @@ TASK_KINDS: dict[str, TaskLoader] = {
     "sorting": load_sorting,
     "gymnasium": load_gymnasium,
     "python": load_python,
+    "module": load_module_file,
 }
 """Every spec kind, by the prefix before its first colon. A new kind is one line here."""
 
-SPEC_FORMS = "sorting:VARIANT, gymnasium:ENV_ID or python:MODULE:FUNCTION"
+SPEC_FORMS = "sorting:VARIANT, gymnasium:ENV_ID or python:MODULE:FUNCTION (or module:PATH.py:NAME)"
 
 
 def load_task_spec(

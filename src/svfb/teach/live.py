@@ -15,28 +15,23 @@ from typing import Any
 
 import numpy as np
 
-from svfb.engine import CONTINUES, FAILED, SUCCEEDED, TRUNCATED
+from svfb.engine import CONTINUES, SUCCEEDED
 from svfb.errors import ConfigError, SessionError
 from svfb.session import ActResult, Phase
+from svfb.tasks.finite import FiniteTask
 from svfb.tasks.sorting import SortingTask
 from svfb.teach.replay import (
     LoggedStep,
     SessionSettings,
     act_payload,
     check_pace,
+    drawn_start,
     effective_events,
     learner_digest,
     replay,
     undo_target,
 )
 from svfb.teach.store import ACT, CLOSE, FEEDBACK, OBJECT, OPEN, PACE, UNDO, Event, EventStore
-
-OUTCOME_NAMES = {
-    CONTINUES: "continues",
-    SUCCEEDED: "sorted",
-    FAILED: "wrong zone",
-    TRUNCATED: "time limit",
-}
 
 
 class CommandError(SessionError):
@@ -64,7 +59,9 @@ class LiveSession:
         rebuilt = replay(events)
         self.settings = rebuilt.settings
         self.run = rebuilt.run
-        self.task: SortingTask = self.run.task  # type: ignore[assignment]
+        self.task: FiniteTask = self.run.task
+        self.task_view = self.settings.make_view()
+        self.outcome_names = self.task_view.outcome_names
         self.steps: list[LoggedStep] = rebuilt.steps
         self.trial_objects = rebuilt.trial_objects
         self.closed = rebuilt.closed
@@ -110,27 +107,41 @@ class LiveSession:
         if self.closed:
             raise CommandError("this session has ended; start a new session to teach again")
 
-    def place_object(self, choice: Any) -> Event:
-        """Put object ``choice`` (0..5) on z2, or a random one for ``"random"``."""
+    def start_trial(self, choice: Any) -> Event:
+        """Start a trial at named start ``choice`` (an index; the sorting task's objects),
+        or at one the task's start distribution draws for ``"random"`` (its seed is stored)."""
         self._check_open()
-        n_objects = len(self.task.config.objects)
+        starts = self.task_view.named_starts
+        word = self.task_view.start_word
+        draw_seed = None
         if choice == "random":
-            index = self._random.randrange(n_objects)
-        elif _is_int(choice) and 0 <= choice < n_objects:
-            index = choice
+            draw_seed = self._random.randrange(2**31)
+            world = drawn_start(self.task, draw_seed)
+            index = next((i for i, s in enumerate(starts) if s.world == world), -1)
+        elif _is_int(choice) and 0 <= choice < len(starts):
+            index, world = choice, starts[choice].world
         else:
-            raise CommandError(f"object must be 0..{n_objects - 1} or 'random', got {choice!r}")
+            choices = f"0..{len(starts) - 1} or 'random'" if starts else "'random'"
+            raise CommandError(f"{word} must be {choices}, got {choice!r}")
         if self.run.phase is not Phase.OBJECT:
-            raise CommandError(
-                f"an object is already on the table; the robot waits for {self.run.phase.value}"
+            under_way = (
+                "an object is already on the table" if word == "object" else "a trial is under way"
             )
-        world = self.task.start_world(index)
+            raise CommandError(f"{under_way}; the robot waits for {self.run.phase.value}")
         self.run.start_trial(world)
         trial = self.run.trial
         self.trial_objects.append(index)
-        return self._log(
-            OBJECT, {"object": index, "world": world, "trial": trial, "random": choice == "random"}
-        )
+        payload: dict[str, Any] = {
+            "object": index,
+            "world": world,
+            "trial": trial,
+            "random": choice == "random",
+        }
+        if draw_seed is not None:
+            payload["draw_seed"] = draw_seed
+        return self._log(OBJECT, payload)
+
+    place_object = start_trial  # the sorting task's words for it
 
     def act(self, gesture: Any, window_closed: bool = False) -> Event:
         """The robot acts, after guidance ``gesture`` (an int) or none (``None``).
@@ -144,7 +155,11 @@ class LiveSession:
                 f"a gesture is a number 0..{self.settings.gestures - 1}, got {gesture!r}"
             )
         if self.run.phase is Phase.OBJECT:
-            raise CommandError("no object is on the table: place one first")
+            raise CommandError(
+                "no object is on the table: place one first"
+                if self.task_view.start_word == "object"
+                else "no trial is under way: start one first"
+            )
         if self.run.phase is Phase.FEEDBACK:
             raise CommandError("the robot has acted and waits for feedback (nod or shake)")
         trial = self.run.trial
@@ -196,7 +211,9 @@ class LiveSession:
         effective = effective_events(self._events)
         target = undo_target(effective)
         if target is None:
-            raise CommandError("nothing to undo: the robot has had no signal since the object")
+            raise CommandError(
+                f"nothing to undo: the robot has had no signal since the {self.task_view.start_word}"
+            )
         if target.kind == ACT and target.payload["guidance"] < 0:
             raise CommandError(
                 "nothing to undo: the robot acted unguided; give feedback, or undo the feedback"
@@ -251,13 +268,14 @@ class LiveSession:
         return [int(b) if values[g, b] > initial else -1 for g, b in enumerate(best)]
 
     def progress(self) -> list[dict[str, Any]]:
-        """Per object: its trials, how many were sorted, and whether its latest trial was
-        done by the robot alone (sorted, no shake, no guidance)."""
+        """Per named start (the sorting task's objects): its trials, how many reached the
+        goal, and whether its latest trial was done by the robot alone (goal reached, no
+        shake, no guidance)."""
         by_trial: dict[int, list[LoggedStep]] = {}
         for step in self.steps:
             by_trial.setdefault(step.trial, []).append(step)
         rows = []
-        for index, obj in enumerate(self.task.config.objects):
+        for index, start in enumerate(self.task_view.named_starts):
             trials = [t for t, o in enumerate(self.trial_objects) if o == index]
             finished = [
                 t for t in trials if by_trial.get(t) and by_trial[t][-1].outcome != CONTINUES
@@ -271,7 +289,7 @@ class LiveSession:
             rows.append(
                 {
                     "object": index,
-                    "label": obj.label,
+                    "label": start.name,
                     "trials": len(finished),
                     "sorted": len(sorted_),
                     "alone": alone,
@@ -289,9 +307,15 @@ class LiveSession:
         return self._summary
 
     def _perceived(self, state: int) -> dict[str, Any]:
-        return asdict(self.task.describe_state(state))
+        fields = [list(f) for f in self.task_view.perceived_fields(state)]
+        named = {"index": state, "name": self.task.state_names[state], "fields": fields}
+        if isinstance(self.task, SortingTask):
+            return {**asdict(self.task.describe_state(state)), **named}
+        return named
 
     def _world(self, world: int) -> dict[str, Any]:
+        if not isinstance(self.task, SortingTask):
+            return {"index": world, "name": self.task.world_names[world]}
         w = self.task.decode_world(world)
         obj = self.task.config.objects[w.object_index]
         return {
@@ -309,16 +333,17 @@ class LiveSession:
         }
 
     def view(self) -> dict[str, Any]:
-        run, task = self.run, self.task
-        config = task.config
-        world = world_before = perceived = None
+        run, task, task_view = self.run, self.task, self.task_view
+        world = world_before = perceived = frame = None
         pending = self._pending_result if run.phase is Phase.FEEDBACK else None
         if run.world >= 0:
             # While the robot waits for feedback, the table already shows what its action
             # did: the teacher judges an action they can see.
-            world = self._world(pending.world_after if pending else run.world)
+            shown = pending.world_after if pending else run.world
+            world = self._world(shown)
             world_before = self._world(run.world)
             perceived = self._perceived(pending.state if pending else run.state)
+            frame = task_view.frame(shown, pending.action if pending else None)
         last = None
         if pending is not None or self.steps:
             a: ActResult | LoggedStep
@@ -337,7 +362,8 @@ class LiveSession:
                 "action": a.action,
                 "action_name": task.action_names[a.action],
                 "changed": a.world_after != a.world_before,
-                "outcome": OUTCOME_NAMES[a.outcome],
+                "outcome": self.outcome_names[a.outcome],
+                "task_reward": a.reward,
                 "reward": feedback if self.run.learner.uses_feedback else None,
             }
         steps = self.steps
@@ -364,10 +390,20 @@ class LiveSession:
             "gestures": self.settings.gestures,
             "uses_guidance": self.run.learner.uses_guidance,
             "action_names": list(task.action_names),
+            "task": {
+                "name": task.name,
+                "kind": task_view.kind,
+                "spec": self.settings.task,
+                "help": task_view.help(),
+                "start_word": task_view.start_word,
+            },
+            "starts": [{"index": i, "name": s.name} for i, s in enumerate(task_view.named_starts)],
             "objects": [
                 {"index": i, "type": o.type, "colour": o.colour, "size": o.size, "label": o.label}
-                for i, o in enumerate(config.objects)
-            ],
+                for i, o in enumerate(task.config.objects)
+            ]
+            if isinstance(task, SortingTask)
+            else [],
             "pace": {
                 "pace": self.pace,
                 "guidance_window": self.guidance_window,
@@ -376,10 +412,11 @@ class LiveSession:
             "phase": "ended" if self.closed else run.phase.value,
             "world": world,
             "world_before": world_before,
+            "frame": frame,
             "perceived": perceived,
             "recalled": run.recalled_signal() if run.phase is Phase.GUIDANCE else None,
             "last": last,
-            "last_outcome": None if last_outcome is None else OUTCOME_NAMES[last_outcome],
+            "last_outcome": None if last_outcome is None else self.outcome_names[last_outcome],
             "undoable": undoable,
             "counters": {
                 "trial": run.trial + 1,
@@ -395,7 +432,7 @@ class LiveSession:
                 "meanings": self.gesture_meanings(),
             },
             "progress": progress,
-            "learned": all(p["alone"] for p in progress),
+            "learned": bool(progress) and all(p["alone"] for p in progress),
             "ended": self.closed,
             "summary": self.summary() if self.closed else None,
             "digest": self.digest(),

@@ -8,16 +8,19 @@ learner the session had; every replayed action is checked against the logged one
 from __future__ import annotations
 
 import hashlib
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, field, fields
 from typing import Any, Literal
 
 import numpy as np
 
 from svfb.engine import STEP_FIELDS, StepRecord
-from svfb.errors import ConfigError, StoreError
+from svfb.errors import ConfigError, StoreError, TaskError
 from svfb.learners import LEARNERS, make_learner
 from svfb.session import ActResult, InteractiveRun, SessionError
-from svfb.tasks.sorting import SortingTask, make_sorting_task
+from svfb.tasks.finite import FiniteTask
+from svfb.tasks.sorting import make_sorting_task
+from svfb.tasks.specs import load_task_spec
+from svfb.tasks.views import TaskView, task_view
 from svfb.teach.store import ACT, CLOSE, FEEDBACK, OBJECT, OPEN, PACE, SETTINGS, UNDO, Event
 
 Pace = Literal["teacher", "timed"]
@@ -37,7 +40,11 @@ def teachable_learners() -> tuple[str, ...]:
 
 @dataclass(frozen=True)
 class SessionSettings:
-    """Everything that fixes a session's learner and task; stored as its first event."""
+    """Everything that fixes a session's learner and task; stored as its first event.
+
+    ``task`` is a task spec (:mod:`svfb.tasks.specs`) with its ``task_kwargs``; empty, the
+    task is the sorting task of ``condition`` and ``picture``.
+    """
 
     learner: str = "svfb"
     condition: str = "large"
@@ -47,6 +54,8 @@ class SessionSettings:
     pace: Pace = "teacher"
     guidance_window: float = 3.0
     feedback_window: float = 3.0
+    task: str = ""
+    task_kwargs: dict[str, Any] = field(default_factory=dict)
 
     def validate(self) -> None:
         teachable = teachable_learners()
@@ -65,6 +74,17 @@ class SessionSettings:
                 f"gestures must be between 1 and {MAX_GESTURES} (the page's symbols), got {self.gestures!r}"
             )
         check_pace(self.pace, self.guidance_window, self.feedback_window)
+        if not isinstance(self.task, str) or not isinstance(self.task_kwargs, dict):
+            raise ConfigError("task must be a task spec and task_kwargs a mapping")
+        try:
+            self.make_view().check()
+        except TaskError as error:
+            raise ConfigError(str(error)) from None
+
+    @property
+    def is_sorting(self) -> bool:
+        """Whether the session teaches the sorting task (the paper's; it has a paper column)."""
+        return not self.task or self.task.startswith("sorting:")
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -74,12 +94,39 @@ class SessionSettings:
         known = {f.name for f in fields(cls)}
         return cls(**{k: v for k, v in data.items() if k in known})
 
-    def make_task(self) -> SortingTask:
-        return make_sorting_task(condition=self.condition, take_picture=self.picture)
+    def make_task(self) -> FiniteTask:
+        return self.make_view().task
 
-    def make_run(self, task: SortingTask | None = None) -> InteractiveRun:
+    def make_view(self) -> TaskView:
+        """The session's task and what the page draws of it (built once per settings)."""
+        key = (self.task, self.condition, self.picture, tuple(sorted(self.task_kwargs.items())))
+        view = _VIEWS.get(key)
+        if view is None:
+            if self.task:
+                task = load_task_spec(self.task, self.task_kwargs)
+            else:
+                task = make_sorting_task(condition=self.condition, take_picture=self.picture)
+            view = _VIEWS[key] = task_view(task, self.task, self.task_kwargs)
+        return view
+
+    def describe(self) -> str:
+        """The session's task and learner in words, for the command line and reports."""
+        if self.task:
+            kwargs = " ".join(f"{k}={v}" for k, v in sorted(self.task_kwargs.items()))
+            task = f"task {self.task}" + (f" ({kwargs})" if kwargs else "")
+        else:
+            task = (
+                f"{self.condition} condition, {'with' if self.picture else 'without'} TakePicture"
+            )
+        return f"learner {self.learner}, {task}, {self.gestures} gestures, seed {self.seed}"
+
+    def make_run(self, task: FiniteTask | None = None) -> InteractiveRun:
         task = self.make_task() if task is None else task
         return InteractiveRun(task, make_learner(self.learner), self.gestures, self.seed)
+
+
+_VIEWS: dict[tuple, TaskView] = {}
+"""Task views by the settings that fix them: a task spec is loaded once per process."""
 
 
 def check_pace(pace: object, guidance_window: object, feedback_window: object) -> None:
@@ -216,6 +263,10 @@ def replay(events: list[Event]) -> Replayed:
             if closed and event.kind != OPEN:
                 raise ReplayError(f"event {event.seq} ({event.kind}) comes after the session ended")
             if event.kind == OBJECT:
+                if "draw_seed" in p and drawn_start(run.task, int(p["draw_seed"])) != p["world"]:
+                    raise ReplayError(
+                        f"event {event.seq}: the start drawn from seed {p['draw_seed']} is not world {p['world']}"
+                    )
                 run.start_trial(int(p["world"]))
                 trial_objects.append(int(p["object"]))
             elif event.kind == ACT:
@@ -254,6 +305,12 @@ def replay(events: list[Event]) -> Replayed:
     return Replayed(settings, run, steps, pending, result, events, trial_objects, closed)
 
 
+def drawn_start(task: FiniteTask, draw_seed: int) -> int:
+    """The world a trial starts in when the task's start distribution draws it with this seed."""
+    uniform = np.random.default_rng(draw_seed).random(1)
+    return int(task.starts_from_uniforms(uniform)[0])
+
+
 def learner_digest(run: InteractiveRun) -> str:
     """A short fingerprint of the learner's tables and random stream."""
     digest = hashlib.sha256()
@@ -276,7 +333,7 @@ def training_minutes(events: list[Event]) -> float:
 
 
 def step_record(
-    steps: list[LoggedStep], task: SortingTask, intended: np.ndarray, q_values_learned: int
+    steps: list[LoggedStep], task: FiniteTask, intended: np.ndarray, q_values_learned: int
 ) -> StepRecord:
     """The session as a one-run :class:`StepRecord`, for the simulation's metrics code.
 

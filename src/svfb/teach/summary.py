@@ -13,7 +13,6 @@ import numpy as np
 
 from svfb.metrics import cumulative_by_step, run_metrics
 from svfb.studies.paper import PAPER_TABLE_ONE, TABLE_ONE_LABELS, TABLE_ONE_ROWS, table_one
-from svfb.tasks.sorting import SortingTask
 from svfb.teach.replay import (
     Replayed,
     SessionSettings,
@@ -32,13 +31,16 @@ class SessionTable:
 
     settings: SessionSettings
     row: dict[str, float]
-    paper: dict[str, float] | None  # None for a learner the paper did not test with people
+    paper: dict[str, float] | None  # None for a learner or task the paper did not test with people
+    row_keys: tuple[
+        str, ...
+    ]  # Table I's rows that apply: the undesired ones only where the task has such states
     curves: tuple[np.ndarray, np.ndarray]  # cumulative guidance, cumulative negative feedback
     trials: int
 
     def rows(self) -> list[dict[str, Any]]:
         """Table I as label, this session's value and the paper's, training time first."""
-        keys = ("training_time_minutes", *TABLE_ONE_ROWS)
+        keys = ("training_time_minutes", *self.row_keys)
         return [
             {
                 "key": key,
@@ -54,7 +56,6 @@ def session_table(events: list[Event], rebuilt: Replayed | None = None) -> Sessi
     """Measure a stored session (``rebuilt`` saves replaying it again)."""
     rebuilt = replay(events) if rebuilt is None else rebuilt
     task = rebuilt.run.task
-    assert isinstance(task, SortingTask)
     record = step_record(
         rebuilt.steps, task, plan_intended_actions(task), q_values_learned(rebuilt.run)
     )
@@ -70,6 +71,25 @@ def session_table(events: list[Event], rebuilt: Replayed | None = None) -> Sessi
         curves = (np.zeros(0), np.zeros(0))
     row["training_time_minutes"] = training_minutes(events)
     settings = rebuilt.settings
-    cell = PAPER_TABLE_ONE.get(settings.condition, {}).get(settings.learner)
+    condition = condition_of(settings)
+    cell = PAPER_TABLE_ONE.get(condition, {}).get(settings.learner) if condition else None
     paper = None if cell is None else {k: float(v) for k, v in cell.items()}
-    return SessionTable(settings, row, paper, curves, record.n_trials)
+    keys = tuple(k for k in TABLE_ONE_ROWS if task.undesired.any() or k not in UNDESIRED_ROWS)
+    return SessionTable(settings, row, paper, keys, curves, record.n_trials)
+
+
+UNDESIRED_ROWS = ("undesired_states", "steps_in_undesired_states")
+"""Table I's rows about undesired states: only a task that marks some has them."""
+
+
+def condition_of(settings: SessionSettings) -> str | None:
+    """The paper's condition a session teaches, or None when it is not the paper's task
+    (a session on any other task, or on a changed sorting task, has no paper column)."""
+    if not settings.task:
+        return settings.condition
+    from svfb.tasks.sorting import SortingTask
+
+    task = settings.make_task()
+    if not isinstance(task, SortingTask) or task.config.swapped_rule:
+        return None
+    return task.config.condition
