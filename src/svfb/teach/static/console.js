@@ -176,23 +176,57 @@ function firstRun() {
 
 let builtFor = null;  // the session the static parts were built for
 
+function isSorting(view) { return view.task.kind === "sorting"; }
+
 function build(view) {
+  const sorting = isSorting(view);
   const objects = $("objects");
   objects.replaceChildren();
-  view.objects.forEach((o) => {
-    const button = document.createElement("button");
-    button.className = "object";
-    button.dataset.object = o.index;
-    button.title = o.label;
-    button.innerHTML = `<svg viewBox="0 0 40 40" width="28" height="28">${objectShape(o, 20, 20, 0.6)}</svg><span>${o.label}</span>`;
-    button.onclick = () => placeObject(o.index);
-    objects.append(button);
-  });
+  if (sorting) {
+    view.objects.forEach((o) => {
+      const button = document.createElement("button");
+      button.className = "object";
+      button.dataset.object = o.index;
+      button.title = o.label;
+      button.innerHTML = `<svg viewBox="0 0 40 40" width="28" height="28">${objectShape(o, 20, 20, 0.6)}</svg><span>${o.label}</span>`;
+      button.onclick = () => placeObject(o.index);
+      objects.append(button);
+    });
+  } else {
+    // The task's named starts; a task with many starts offers only the draw.
+    view.starts.forEach((start) => {
+      const button = document.createElement("button");
+      button.className = "start";
+      button.dataset.object = start.index;
+      button.textContent = start.name;
+      button.onclick = () => placeObject(start.index);
+      objects.append(button);
+    });
+  }
   const random = document.createElement("button");
   random.id = "random-object";
-  random.innerHTML = "random <kbd>r</kbd>";
+  random.innerHTML = sorting ? "random <kbd>r</kbd>" : "let the task draw a start <kbd>r</kbd>";
   random.onclick = () => placeObject("random");
   objects.append(random);
+
+  // The words of the page follow the task: the sorting task keeps its table's.
+  $("start-title").textContent = sorting ? "Place an object on z2" : "Start a trial";
+  $("progress-title").textContent = sorting ? "Progress per object" : "Progress per start";
+  $("scene-title").innerHTML = sorting ? "The table <small>(seen from behind the robot)</small>"
+    : `The world <small>(${escapeText(view.task.name)})</small>`;
+  $("table").style.display = sorting ? "" : "none";
+  $("task-frame").hidden = sorting;
+  $("p-task-fields").hidden = sorting;
+  document.querySelectorAll(".sorting-field").forEach((e) => { e.hidden = !sorting; });
+  $("guide-sorting").hidden = !sorting;
+  $("guide-other").hidden = sorting;
+  $("guide-other").innerHTML = `<strong>The task.</strong> ${escapeText(view.task.help)}`;
+  if (!sorting) {
+    $("guide-start").innerHTML = "<strong>Start</strong> a trial: pick one of the task's starts, or <kbd>r</kbd> to let the task draw one.";
+    $("guide-end").textContent = "When the robot reaches the goal from every start on its own, end the session to see its Table I.";
+    $("key-r").textContent = "start a trial the task draws";
+  }
+  $("new-condition-label").hidden = !sorting;
 
   const palette = $("palette");
   palette.replaceChildren();
@@ -216,6 +250,12 @@ function build(view) {
   builtFor = view.session;
 }
 
+function escapeText(text) {
+  const span = document.createElement("span");
+  span.textContent = String(text);
+  return span.innerHTML;
+}
+
 function objectShape(o, x, y, scale = 1) {
   const r = (o.size === "Large" ? 30 : 18) * scale;
   const colour = COLOURS[o.colour] || "#888";
@@ -225,10 +265,13 @@ function objectShape(o, x, y, scale = 1) {
 
 function draw(view) {
   if (builtFor !== view.session) build(view);
+  const task = view.task.spec ? view.task.name
+    : `${view.condition} condition · ${view.picture ? "with" : "without"} TakePicture`;
   $("session-info").textContent =
-    `session ${view.session} · ${view.learner.toUpperCase()} · ${view.condition} condition · ` +
-    `${view.picture ? "with" : "without"} TakePicture · ${consoleState.role === "teacher" ? "you teach" : "read-only view"}`;
-  drawTable(view);
+    `session ${view.session} · ${view.learner.toUpperCase()} · ${task} · ` +
+    `${consoleState.role === "teacher" ? "you teach" : "read-only view"}`;
+  if (isSorting(view)) drawTable(view);
+  else drawFrame(view);
   drawTransparency(view);
   drawCounters(view);
   drawControls(view);
@@ -258,10 +301,14 @@ function drawEnd(view) {
     return;
   }
   const rows = view.summary.rows;
-  $("summary-title").textContent = `Session ${view.session} summary: Table I (${view.learner}, ${view.condition} condition)`;
+  const sorting = isSorting(view);
+  $("summary-title").textContent = `Session ${view.session} summary: Table I (${view.learner}, ` +
+    `${sorting && !view.task.spec ? `${view.condition} condition` : view.task.name})`;
+  // The paper's column only where the paper has one (the sorting task, a learner it tested).
+  const paper = rows.some((r) => r.paper !== null);
   $("summary-table").innerHTML =
-    `<tr><th scope="col"></th><th scope="col">this session</th><th scope="col">paper (mean of 4)</th></tr>` +
-    rows.map((r) => `<tr data-key="${r.key}"><th scope="row">${r.label}</th><td>${r.session}</td><td>${r.paper === null ? "—" : r.paper}</td></tr>`).join("");
+    `<tr><th scope="col"></th><th scope="col">this session</th>${paper ? `<th scope="col">paper (mean of 4)</th>` : ""}</tr>` +
+    rows.map((r) => `<tr data-key="${r.key}"><th scope="row">${r.label}</th><td>${r.session}</td>${paper ? `<td>${r.paper === null ? "—" : r.paper}</td>` : ""}</tr>`).join("");
   $("new-learner").value = view.learner === "fb" ? "fb" : "svfb";
   $("new-condition").value = view.condition;
   $("new-session").disabled = consoleState.role !== "teacher";
@@ -270,6 +317,33 @@ function drawEnd(view) {
 }
 
 let summaryShownFor = null;  // the summary opens by itself once; the button reopens it
+
+function drawFrame(view) {
+  // Any task but sorting: its own picture (an image, its text render) or the generic panel.
+  const box = $("task-frame");
+  const f = view.frame;
+  if (!f) {
+    box.innerHTML = `<p class="state-name">No trial under way.</p><p>Start one: pick a start, or let the task draw one.</p>`;
+    $("table-text").textContent = "No trial under way.";
+    return;
+  }
+  const state = view.world.name;
+  const last = view.phase === "feedback" ? view.last : null;
+  if (f.kind === "image") {
+    box.innerHTML = `<img alt="" src="${f.src}">`;
+  } else if (f.kind === "text") {
+    box.innerHTML = `<pre class="ansi">${f.html}</pre>`;  // escaped by the server
+  } else {
+    const names = f.actions || view.action_names;
+    const outcome = view.last ? view.last.outcome : null;
+    box.innerHTML = `<p class="state-name">state: ${escapeText(f.state)}</p>` +
+      `<p>actions:</p><ul class="actions">` +
+      names.map((n, a) => `<li data-last="${last !== null && last.action === a}">${escapeText(n)}</li>`).join("") + `</ul>` +
+      (view.last ? `<p>last outcome: <strong>${escapeText(outcome)}</strong> · the task's reward: <strong>${view.last.task_reward}</strong></p>` : "");
+  }
+  const did = last ? ` The robot did ${last.action_name}.` : "";
+  $("table-text").textContent = `The world is in state ${state}.${did}`;
+}
 
 function handX(label, zone) { return ZONE_X[zone] + (label === "L" ? -22 : 22); }
 
@@ -324,12 +398,24 @@ function gestureLabel(g) {
 
 function drawTransparency(view) {
   const p = view.perceived;
+  $("p-task-fields").innerHTML = p && p.fields
+    ? p.fields.map(([k, v]) => `<dt>${escapeText(k)}</dt><dd>${escapeText(v)}</dd>`).join("") : "";
+  if (!isSorting(view)) {
+    drawRobot(view);
+    return;
+  }
   $("p-lh").textContent = p ? p.left_hand : "–";
   $("p-rh").textContent = p ? p.right_hand : "–";
   $("p-location").innerHTML = p ? known(p.location) : "–";
   $("p-type").innerHTML = p ? known(p.type) : "–";
   $("p-colour").innerHTML = p ? (p.colour === null ? "<span class=unknown>not perceived</span>" : known(p.colour)) : "–";
   $("p-size").innerHTML = p ? (p.size === null ? "<span class=unknown>not perceived</span>" : known(p.size)) : "–";
+  drawRobot(view);
+}
+
+function drawRobot(view) {
+  const p = view.perceived;
+  const sorting = isSorting(view);
   const perceived = $("perceived");
   perceived.dataset.state = p ? p.index : -1;
   perceived.textContent = p ? `#${p.index}` : "–";
@@ -343,20 +429,22 @@ function drawTransparency(view) {
     chosen.dataset.action = view.last.action;
     chosen.textContent = view.last.action_name;
     action.dataset.action = view.phase === "feedback" ? view.last.action : -1;
+    const shown = sorting ? "the table shows the result" : "the world shows the result";
     const did = view.last.changed
-      ? `The robot did ${view.last.action_name}: the table shows the result.`
+      ? `The robot did ${view.last.action_name}: ${shown}.`
       : `The robot did ${view.last.action_name}: nothing changed (it could not do that here).`;
     action.textContent = view.phase === "feedback" ? `${did} Nod or shake?`
       : view.phase === "guidance" ? "The robot is about to act: guide it, or let it act."
       : view.phase === "ended" ? "This session has ended."
-      : "Place an object on z2.";
+      : sorting ? "Place an object on z2." : "Start a trial.";
     $("reward").textContent = view.phase === "feedback" ? "(waiting)" :
       view.last.reward === 1 ? "+1 (nod)" : view.last.reward === -1 ? "−1 (shake)" : "none";
   } else {
     chosen.dataset.action = -1;
     chosen.textContent = "–";
     action.dataset.action = -1;
-    action.textContent = view.phase === "object" ? "Place an object on z2 to start a trial." : "The robot is about to act.";
+    action.textContent = view.phase === "object"
+      ? (sorting ? "Place an object on z2 to start a trial." : "Start a trial.") : "The robot is about to act.";
     $("reward").textContent = "–";
   }
   const acting = view.phase === "feedback";
@@ -374,7 +462,7 @@ function drawCounters(view) {
   $("c-negative").textContent = c.negative_feedback;
   $("c-guidance").textContent = c.guidance;
   $("phase").dataset.phase = view.phase;
-  $("phase").textContent = { object: "place an object", guidance: "guidance", feedback: "feedback", ended: "ended" }[view.phase];
+  $("phase").textContent = { object: isSorting(view) ? "place an object" : "start a trial", guidance: "guidance", feedback: "feedback", ended: "ended" }[view.phase];
 }
 
 let countdownTimer = null;
