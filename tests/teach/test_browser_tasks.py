@@ -15,8 +15,8 @@ from teacher_script import PlannedTeacher, random_gesture_mapping
 from test_browser import CHROMIUM_ARGS, READ_PAGE, TIMEOUT_MS, api_view, as_view, audit, send
 
 from svfb.tasks.specs import load_task_spec
-from svfb.teacher import plan_intended_actions
 from svfb.teach.store import ACT, OBJECT, EventStore
+from svfb.teacher import plan_intended_actions
 
 pytestmark = [
     pytest.mark.browser,
