@@ -1,9 +1,10 @@
-"""Draw docs/images/console.png: the teaching console mid-session, in Debian's Chromium.
+"""Draw the teaching console's screenshots in Debian's Chromium: docs/images/console.png
+(the sorting task mid-session) and docs/images/console-frozenlake.png (FrozenLake taught).
 
 Run from the repository root: ``.venv/bin/python docs/make_screenshots.py``. A scripted
 teacher (one gesture per action, always consistent) teaches a session on a temporary
-database until the robot sorts most objects, then the page is photographed while the
-robot waits for feedback on an action it has just done.
+database, then the page is photographed while the robot waits for feedback on an action
+it has just done.
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ from svfb.teach.server import create_app
 from svfb.teach.store import EventStore
 from svfb.teacher import plan_intended_actions
 
-OUT = Path(__file__).resolve().parent / "images" / "console.png"
+IMAGES = Path(__file__).resolve().parent / "images"
 CHROMIUM = "/usr/bin/chromium"
 GESTURE_OF_ACTION = {0: 4, 1: 2, 2: 3, 3: 0, 4: 1, 5: 6, 6: 7, 7: 5, 8: 8}
 
@@ -35,7 +36,7 @@ def teach(live: LiveSession, steps: int) -> None:
     placed = 0
     while True:
         if live.phase is Phase.OBJECT:
-            live.place_object(placed % len(live.task.config.objects))
+            live.start_trial(placed % len(live.task_view.named_starts))
             placed += 1
         elif live.phase is Phase.GUIDANCE:
             wanted = GESTURE_OF_ACTION[int(intended[live.run.state])]
@@ -48,15 +49,22 @@ def teach(live: LiveSession, steps: int) -> None:
 
 
 def main() -> int:
+    sorting = SessionSettings(learner="svfb", condition="small", gestures=12, seed=5)
+    photograph(sorting, 60, IMAGES / "console.png")
+    lake = SessionSettings(
+        task="gymnasium:FrozenLake-v1", task_kwargs={"is_slippery": False}, gestures=12, seed=5
+    )
+    photograph(lake, 9, IMAGES / "console-frozenlake.png")
+    return 0
+
+
+def photograph(settings: SessionSettings, steps: int, out: Path) -> None:
     from playwright.sync_api import sync_playwright
 
     with tempfile.TemporaryDirectory() as folder:
         store = EventStore(Path(folder) / "teaching.db")
-        live = LiveSession.start(
-            store,
-            SessionSettings(learner="svfb", condition="small", gestures=12, seed=5),
-        )
-        teach(live, 60)
+        live = LiveSession.start(store, settings)
+        teach(live, steps)
         listener = socket.socket()
         listener.bind(("127.0.0.1", 0))
         listener.listen(16)
@@ -78,14 +86,13 @@ def main() -> int:
             page.wait_for_selector("body[data-role=teacher][data-busy=false]", timeout=15000)
             page.click("#close-guide")
             page.wait_for_timeout(700)  # the hands' short animation
-            OUT.parent.mkdir(parents=True, exist_ok=True)
-            page.screenshot(path=str(OUT), full_page=True)
+            out.parent.mkdir(parents=True, exist_ok=True)
+            page.screenshot(path=str(out), full_page=True)
             browser.close()
         server.should_exit = True
         thread.join(timeout=10)
         store.close()
-    print(f"wrote {OUT}")
-    return 0
+    print(f"wrote {out}")
 
 
 if __name__ == "__main__":

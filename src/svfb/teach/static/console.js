@@ -227,6 +227,9 @@ function build(view) {
     $("key-r").textContent = "start a trial the task draws";
   }
   $("new-condition-label").hidden = !sorting;
+  $("learned").textContent = sorting
+    ? "The robot has learned: it sorted all six objects on its own, every action right."
+    : "The robot has learned: it reached the goal from every start on its own, every action right.";
 
   const palette = $("palette");
   palette.replaceChildren();
@@ -286,7 +289,7 @@ function draw(view) {
 function drawProgress(view) {
   $("progress").innerHTML = view.progress.map((p) =>
     `<li data-object="${p.object}" data-alone="${p.alone}">${p.alone ? "✓" : "·"} ${p.label}: ` +
-    `${p.sorted} of ${p.trials} trial${p.trials === 1 ? "" : "s"} sorted${p.alone ? ", last one on its own" : ""}</li>`
+    `${p.sorted} of ${p.trials} trial${p.trials === 1 ? "" : "s"} ${isSorting(view) ? "sorted" : "reached the goal"}${p.alone ? ", last one on its own" : ""}</li>`
   ).join("");
   const learned = $("learned");
   const was = !learned.hidden;
