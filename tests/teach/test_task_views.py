@@ -10,7 +10,7 @@ import signal
 from pathlib import Path
 
 import pytest
-from conftest import Server, svfb
+from conftest import Server, Tab, make_client, svfb
 from test_kill_and_resume import exchange, opening
 
 from svfb.errors import TaskError
@@ -194,3 +194,14 @@ def test_a_killed_server_resumes_a_slippery_lake_exactly(tmp_path):
         assert resumed["frame"] == view["frame"]
     finally:
         server.stop()
+
+
+def test_the_start_command_starts_a_trial_at_a_named_start_over_the_socket(store):
+    client, live = make_client(store, task=LAKE[0], task_kwargs=LAKE[1])
+    with client, client.websocket_connect("/ws") as ws:
+        tab = Tab(ws)
+        assert tab.view["starts"] == [{"index": 0, "name": "row 0, column 0, tile S (start)"}]
+        assert tab.send({"type": "start", "start": 1})["type"] == "error"
+        assert tab.send({"type": "start", "start": 0})["type"] == "ack"
+        assert tab.view["phase"] == "guidance" and tab.view["frame"]["kind"] in ("text", "image")
+        assert tab.view["perceived"]["fields"][2] == ["tile", "S (start)"]

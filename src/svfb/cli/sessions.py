@@ -48,12 +48,16 @@ def main(argv: list[str]) -> int:
         print(f"no sessions in {flags.db}")
         return 0
     print(
-        f"{'session':>7}  {'started':<16}  {'last event':<16}  {'learner':<7}  {'trials':>6}  {'steps':>6}  task"
+        f"{'session':>7}  {'started':<16}  {'last event':<16}  {'learner':<7}  {'condition':<9}  {'picture':<7}  {'trials':>6}  {'steps':>6}  task"
     )
     for s in sessions:
+        # The sorting task's columns; a session on another task names it in the last one.
+        sorting = not s.settings.get("task")
+        condition = s.settings.get("condition", "?") if sorting else "-"
+        picture = ("yes" if s.settings.get("picture") else "no") if sorting else "-"
         print(
             f"{s.id:>7}  {_when(s.created):<16}  {_when(s.last_time):<16}  {s.settings.get('learner', '?'):<7}  "
-            f"{s.trials:>6}  {s.steps:>6}  {_task(s.settings)}"
+            f"{condition:<9}  {picture:<7}  {s.trials:>6}  {s.steps:>6}  {_task(s.settings)}"
         )
     store.close()
     return 0

@@ -32,6 +32,7 @@ MAX_MESSAGE_CHARS = 4096
 READ_ONLY = "This session is being taught in another tab: this tab is a read-only view."
 NOW_TEACHER = "The teaching tab closed: you teach now."
 COMMANDS = (
+    "start",
     "place",
     "guide",
     "act",
@@ -63,8 +64,9 @@ class TeachingConsole:
         """Carry out one teacher command; returns the reply's extra fields, or None."""
         kind = message["type"]
         live = self.live
-        if kind == "place":
-            event = live.place_object(message.get("object"))
+        if kind in ("start", "place"):
+            # "place" is the sorting task's word for starting a trial at a named start.
+            event = live.start_trial(message.get("start", message.get("object")))
         elif kind == "guide":
             if message.get("gesture") is None:
                 raise CommandError(
