@@ -4,11 +4,13 @@ after SIGKILL on a stochastic task (slippery FrozenLake)."""
 
 from __future__ import annotations
 
+import base64
 import dataclasses
 import json
 import signal
 from pathlib import Path
 
+import numpy as np
 import pytest
 from conftest import Server, Tab, make_client, svfb
 from test_kill_and_resume import exchange, opening
@@ -205,3 +207,28 @@ def test_the_start_command_starts_a_trial_at_a_named_start_over_the_socket(store
         assert tab.send({"type": "start", "start": 0})["type"] == "ack"
         assert tab.view["phase"] == "guidance" and tab.view["frame"]["kind"] in ("text", "image")
         assert tab.view["perceived"]["fields"][2] == ["tile", "S (start)"]
+
+
+def test_the_example_with_a_picture_draws_its_room_as_an_svg_image():
+    view = task_view(load_task_spec(f"module:{GRIDWORLD.with_name('gridworld_picture.py')}:build"))
+    assert isinstance(view, HookView)
+    view.check()
+    src = view.frame(0, None)["src"]
+    assert src.startswith("data:image/svg+xml;base64,")
+    assert b"<circle" in base64.b64decode(src.split(",", 1)[1])
+
+
+def test_an_rgb_array_frame_is_sent_as_a_png_image():
+    lake = task_view(load_task_spec(*LAKE), *LAKE)
+    assert isinstance(lake, GymnasiumView)
+
+    class Frames:  # what an environment in rgb_array mode returns, without pygame
+        unwrapped = lake.env.unwrapped
+
+        def render(self):
+            return np.full((8, 8, 3), 200, np.uint8)
+
+    lake.env, lake.mode = Frames(), "rgb_array"
+    src = lake.frame(0, None)["src"]
+    assert src.startswith("data:image/png;base64,")
+    assert base64.b64decode(src.split(",", 1)[1])[:8] == b"\x89PNG\r\n\x1a\n"

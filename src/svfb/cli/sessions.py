@@ -55,22 +55,19 @@ def main(argv: list[str]) -> int:
         sorting = not s.settings.get("task")
         condition = s.settings.get("condition", "?") if sorting else "-"
         picture = ("yes" if s.settings.get("picture") else "no") if sorting else "-"
-        print(
+        line = (
             f"{s.id:>7}  {_when(s.created):<16}  {_when(s.last_time):<16}  {s.settings.get('learner', '?'):<7}  "
-            f"{condition:<9}  {picture:<7}  {s.trials:>6}  {s.steps:>6}  {_task(s.settings)}"
+            f"{condition:<9}  {picture:<7}  {s.trials:>6}  {s.steps:>6}  {'' if sorting else _task(s.settings)}"
         )
+        print(line.rstrip())
     store.close()
     return 0
 
 
 def _task(settings: dict) -> str:
-    """The session's task as ``svfb teach --task`` names it (older sessions: the sorting task)."""
-    spec = settings.get("task")
-    if spec:
-        kwargs = " ".join(f"{k}={v}" for k, v in sorted(settings.get("task_kwargs", {}).items()))
-        return f"{spec} {kwargs}".strip()
-    picture = "-picture" if settings.get("picture") else ""
-    return f"sorting:{settings.get('condition', '?')}{picture}"
+    """The session's task spec and arguments, as ``svfb teach --task`` was given them."""
+    kwargs = " ".join(f"{k}={v}" for k, v in sorted(settings.get("task_kwargs", {}).items()))
+    return f"{settings.get('task')} {kwargs}".strip()
 
 
 def _when(seconds: float) -> str:
