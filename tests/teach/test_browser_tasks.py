@@ -143,3 +143,26 @@ def test_the_example_gridworld_is_taught_through_the_page(tmp_path):
             browser.close()
     finally:
         server.stop()
+
+
+def test_a_render_hook_s_svg_is_drawn_on_the_page(tmp_path):
+    from playwright.sync_api import sync_playwright
+
+    example = GRIDWORLD.with_name("gridworld_picture.py")
+    server = Server("--db", str(tmp_path / "t.db"), "--task", f"module:{example}:build")
+    try:
+        with sync_playwright() as playwright:
+            browser = launch(playwright)
+            page = browser.new_page(viewport={"width": 1200, "height": 900})
+            page.goto(f"http://127.0.0.1:{server.port}/")
+            page.wait_for_selector("body[data-role=teacher][data-busy=false]")
+            page.click("#close-guide")
+            send(page, {"type": "place", "object": 0})
+            page.wait_for_function(
+                "document.querySelector('#task-frame img').naturalWidth === 200",
+                timeout=TIMEOUT_MS,
+            )
+            assert page.inner_text("#table-text") == "The world is in state (0, 0)."
+            browser.close()
+    finally:
+        server.stop()

@@ -17,7 +17,7 @@ from test_kill_and_resume import exchange, opening
 
 from svfb.errors import TaskError
 from svfb.tasks.custom import build_task
-from svfb.tasks.specs import load_task_spec
+from svfb.tasks.specs import absolute_spec, load_task_spec
 from svfb.tasks.views import GymnasiumView, HookView, SortingView, TaskView, ansi_to_html, task_view
 from svfb.teach.live import CommandError, LiveSession
 from svfb.teach.replay import ReplayError, SessionSettings, drawn_start, replay
@@ -232,3 +232,9 @@ def test_an_rgb_array_frame_is_sent_as_a_png_image():
     src = lake.frame(0, None)["src"]
     assert src.startswith("data:image/png;base64,")
     assert base64.b64decode(src.split(",", 1)[1])[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_a_module_spec_is_stored_with_its_absolute_path(monkeypatch, tmp_path):
+    monkeypatch.chdir(GRIDWORLD.parents[1])
+    assert absolute_spec("module:examples/teach_a_gridworld.py:task") == f"module:{GRIDWORLD}:task"
+    assert absolute_spec("gymnasium:FrozenLake-v1") == "gymnasium:FrozenLake-v1"

@@ -67,7 +67,7 @@ def main(argv: list[str]) -> int:
     import uvicorn
 
     from svfb.errors import ConfigError
-    from svfb.tasks.specs import parse_task_kwargs
+    from svfb.tasks.specs import absolute_spec, parse_task_kwargs
     from svfb.teach.access import AccessPolicy, is_loopback, new_token
     from svfb.teach.live import LiveSession
     from svfb.teach.replay import ReplayError, SessionSettings
@@ -80,7 +80,7 @@ def main(argv: list[str]) -> int:
             "--task-kwargs needs --task (the sorting task's flags are --condition, --picture)"
         )
     settings = SessionSettings(
-        task=flags.task or "",
+        task=absolute_spec(flags.task) if flags.task else "",
         task_kwargs=parse_task_kwargs(flags.task_kwargs),
         learner=flags.learner,
         condition=flags.condition,

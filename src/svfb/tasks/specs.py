@@ -171,6 +171,16 @@ def load_task_spec(
     return loader(name, dict(kwargs or {}), time_limit)
 
 
+def absolute_spec(spec: str) -> str:
+    """``spec`` with a ``module:`` file's path made absolute, so that a stored spec loads
+    the same file from any working folder (every other spec is returned as it is)."""
+    kind, _, name = spec.partition(":")
+    path_text, sep, attribute = name.rpartition(":")
+    if kind != "module" or not sep or not path_text:
+        return spec
+    return f"module:{Path(path_text).resolve()}:{attribute}"
+
+
 def parse_task_kwargs(pairs: tuple[str, ...] | list[str]) -> dict[str, Any]:
     """``("is_slippery=false", "map_name=8x8")`` -> ``{"is_slippery": False, "map_name": "8x8"}``.
 
