@@ -59,8 +59,14 @@ def test_the_lake_is_drawn_by_its_own_ansi_render_escaped():
         pytest.skip("pygame is installed: the lake is drawn as rgb_array frames")
     frame = lake.frame(6, 2)
     assert frame["kind"] == "text"
-    assert frame["html"] == "  (Right)\nSFFF\nFH<mark>F</mark>H\nFFFH\nHFFG\n"
-    assert ansi_to_html("<b>\x1b[41mx\x1b[0m&") == "&lt;b&gt;<mark>x</mark>&amp;"
+    assert frame["html"] == '  (Right)\nSFFF\nFH<mark class="red">F</mark>H\nFFFH\nHFFG\n'
+    assert ansi_to_html("<b>\x1b[41mx\x1b[0m&") == '&lt;b&gt;<mark class="red">x</mark>&amp;'
+    assert ansi_to_html("\x1b[34;1mR\x1b[0m\x1b[1mB\x1b[0m") == (
+        '<mark class="blue">R</mark><mark>B</mark>'
+    )
+    # Taxi colours its taxi again where it stands on the passenger's stand: marks nest.
+    taxi = "\x1b[34;1m\x1b[43mR\x1b[0m\x1b[0m:"
+    assert ansi_to_html(taxi) == '<mark class="blue"><mark class="yellow">R</mark></mark>:'
 
 
 def test_a_render_hook_draws_an_svg_image_or_names_the_state_and_actions():

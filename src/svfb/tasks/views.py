@@ -148,24 +148,30 @@ class HookView(TaskView):
 _ANSI = re.compile(r"\x1b\[([0-9;]*)m")
 
 
+_ANSI_COLOURS = {1: "red", 2: "green", 3: "yellow", 4: "blue", 5: "magenta", 6: "cyan"}
+
+
 def ansi_to_html(text: str) -> str:
-    """A toy-text render (gymnasium's ``colorize``: one colour code, then a reset) as
-    escaped HTML with the highlighted parts in ``<mark>``."""
-    parts, opened = [], False
+    """A toy-text render as escaped HTML, each coloured part in a ``<mark>`` classed by its
+    colour. Gymnasium's ``colorize`` wraps text in one code and one reset, and may wrap
+    coloured text again (Taxi's taxi on the passenger's stand), so marks nest."""
+    parts, depth = [], 0
     position = 0
     for match in _ANSI.finditer(text):
         parts.append(html.escape(text[position : match.start()]))
         position = match.end()
         if match.group(1) in ("0", ""):
-            if opened:
+            if depth:
                 parts.append("</mark>")
-                opened = False
-        elif not opened:
-            parts.append("<mark>")
-            opened = True
+                depth -= 1
+        else:
+            # 31..36 a foreground colour, 41..46 the same as a highlight; 1 is bold.
+            codes = [int(c) for c in match.group(1).split(";") if c.isdigit()]
+            colour = next((_ANSI_COLOURS.get(c % 10) for c in codes if c >= 30), None)
+            parts.append(f'<mark class="{colour}">' if colour else "<mark>")
+            depth += 1
     parts.append(html.escape(text[position:]))
-    if opened:
-        parts.append("</mark>")
+    parts.append("</mark>" * depth)
     return "".join(parts)
 
 
@@ -209,7 +215,11 @@ class GymnasiumView(TaskView):
                 "Teach the robot to walk from the start to the goal without stepping off the cliff."
             )
         if "Taxi" in self.env_id:
-            return "Teach the taxi to pick the passenger up and drop them at their destination."
+            return (
+                "Teach the taxi to pick the passenger up and drop them at their destination: the"
+                " taxi is highlighted in yellow (green once the passenger is aboard), the"
+                " passenger's stand is blue and the destination magenta."
+            )
         return super().help()
 
     def frame(self, world: int, action: int | None) -> dict[str, Any]:
