@@ -244,3 +244,21 @@ def test_a_module_spec_is_stored_with_its_absolute_path(monkeypatch, tmp_path):
     monkeypatch.chdir(GRIDWORLD.parents[1])
     assert absolute_spec("module:examples/teach_a_gridworld.py:task") == f"module:{GRIDWORLD}:task"
     assert absolute_spec("gymnasium:FrozenLake-v1") == "gymnasium:FrozenLake-v1"
+
+
+def test_a_task_with_too_many_starts_to_name_draws_them_and_counts_them_in_one_row(store):
+    live = LiveSession.start(store, SessionSettings(task="gymnasium:Taxi-v4", pace="teacher"))
+    assert live.view()["starts"] == []
+    with pytest.raises(CommandError, match="start must be 'random'"):
+        live.start_trial(0)
+    live.start_trial("random")
+    live.act(None)
+    view = live.view()
+    assert view["frame"]["kind"] in ("text", "image")
+    assert [f[0] for f in view["perceived"]["fields"]] == [
+        "taxi row",
+        "taxi column",
+        "passenger",
+        "destination",
+    ]
+    assert [p["label"] for p in view["progress"]] == ["drawn starts"] and not view["learned"]

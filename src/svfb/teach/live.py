@@ -275,7 +275,11 @@ class LiveSession:
         for step in self.steps:
             by_trial.setdefault(step.trial, []).append(step)
         rows = []
-        for index, start in enumerate(self.task_view.named_starts):
+        # A task with too many starts to name (Taxi) has one row: its drawn starts.
+        groups = [(i, s.name) for i, s in enumerate(self.task_view.named_starts)] or [
+            (-1, "drawn starts")
+        ]
+        for index, name in groups:
             trials = [t for t, o in enumerate(self.trial_objects) if o == index]
             finished = [
                 t for t in trials if by_trial.get(t) and by_trial[t][-1].outcome != CONTINUES
@@ -289,7 +293,7 @@ class LiveSession:
             rows.append(
                 {
                     "object": index,
-                    "label": start.name,
+                    "label": name,
                     "trials": len(finished),
                     "sorted": len(sorted_),
                     "alone": alone,
@@ -432,7 +436,8 @@ class LiveSession:
                 "meanings": self.gesture_meanings(),
             },
             "progress": progress,
-            "learned": bool(progress) and all(p["alone"] for p in progress),
+            # Learned: the robot alone from every named start (drawn starts prove less).
+            "learned": bool(task_view.named_starts) and all(p["alone"] for p in progress),
             "ended": self.closed,
             "summary": self.summary() if self.closed else None,
             "digest": self.digest(),
