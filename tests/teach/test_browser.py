@@ -118,6 +118,9 @@ def test_a_whole_session_through_the_page_with_undo_a_kill_and_the_summary(tmp_p
             assert page.is_visible("#guide")
             guide = page.inner_text("#guide")
             assert "Plain" in guide and "z1" in guide and "one gesture per action" in guide
+            # The sorting task's own fields, not the panel other tasks get.
+            assert page.is_visible("#p-type") and not page.is_visible("#p-task-fields")
+            assert not page.is_visible("#task-frame")
             assert audit(page) == []
             page.click("#close-guide")
             assert not page.is_visible("#guide")
