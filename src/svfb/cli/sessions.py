@@ -48,15 +48,26 @@ def main(argv: list[str]) -> int:
         print(f"no sessions in {flags.db}")
         return 0
     print(
-        f"{'session':>7}  {'started':<16}  {'last event':<16}  {'learner':<7}  {'condition':<9}  {'picture':<7}  {'trials':>6}  {'steps':>6}"
+        f"{'session':>7}  {'started':<16}  {'last event':<16}  {'learner':<7}  {'condition':<9}  {'picture':<7}  {'trials':>6}  {'steps':>6}  task"
     )
     for s in sessions:
-        print(
+        # The sorting task's columns; a session on another task names it in the last one.
+        sorting = not s.settings.get("task")
+        condition = s.settings.get("condition", "?") if sorting else "-"
+        picture = ("yes" if s.settings.get("picture") else "no") if sorting else "-"
+        line = (
             f"{s.id:>7}  {_when(s.created):<16}  {_when(s.last_time):<16}  {s.settings.get('learner', '?'):<7}  "
-            f"{s.settings.get('condition', '?'):<9}  {'yes' if s.settings.get('picture') else 'no':<7}  {s.trials:>6}  {s.steps:>6}"
+            f"{condition:<9}  {picture:<7}  {s.trials:>6}  {s.steps:>6}  {'' if sorting else _task(s.settings)}"
         )
+        print(line.rstrip())
     store.close()
     return 0
+
+
+def _task(settings: dict) -> str:
+    """The session's task spec and arguments, as ``svfb teach --task`` was given them."""
+    kwargs = " ".join(f"{k}={v}" for k, v in sorted(settings.get("task_kwargs", {}).items()))
+    return f"{settings.get('task')} {kwargs}".strip()
 
 
 def _when(seconds: float) -> str:

@@ -15,10 +15,9 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-from svfb.engine import FAILED, SUCCEEDED, TRUNCATED
+from svfb.engine import FAILED, SUCCEEDED, TRUNCATED, Outcome
 from svfb.lab.database import AT_END, StudyDatabase
 from svfb.lab.outcomes import TaughtCondition, taught_conditions
-from svfb.teach.live import OUTCOME_NAMES
 
 Columns = dict[str, list[Any]]
 
@@ -118,7 +117,7 @@ def study_tables(
             steps["action"].append(s.action)
             steps["action_name"].append(t.task.action_names[s.action])
             steps["feedback"].append(s.feedback)
-            steps["outcome"].append(OUTCOME_NAMES[s.outcome])
+            steps["outcome"].append(Outcome(s.outcome).name.lower())
             steps["acted_at"].append(s.acted_at)
             steps["feedback_at"].append(s.feedback_at)
             steps["teaching_minutes"].append(float(t.minutes_at_step[i]))
