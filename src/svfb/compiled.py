@@ -28,12 +28,17 @@ def configure_cache() -> None:
         return  # numba falls back to __pycache__ beside the sources
     import numba
 
-    numba.config.CACHE_DIR = str(folder)
+    numba.config.CACHE_DIR = str(folder)  # type: ignore[attr-defined]
 
 
 def _cache_root() -> Path:
     base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
     return Path(base) / "svfb" / "numba"
+
+
+# Every module with compiled code imports this one (directly or through the learners)
+# before it defines any, so the cache is pointed at the right folder first.
+configure_cache()
 
 
 STEP_FUNCTION_OPTIONS = {"forceinline": True, "_nrt": False}

@@ -18,6 +18,7 @@ from gymnasium import spaces
 
 from svfb.tasks.finite import FiniteTask, TaskError
 from svfb.tasks.sorting import SortingTask, make_sorting_task
+from svfb.world import Outcome, task_tables, world_step
 
 DEFAULT_TIME_LIMIT = 200
 """Steps per trial for an environment registered without ``max_episode_steps`` (CliffWalking)."""
@@ -141,7 +142,13 @@ def _default_kwargs(env_id: str) -> dict[str, Any]:
     """The keyword arguments an environment takes by default: its constructor's and its spec's."""
     try:
         spec = gymnasium.spec(env_id)
-        creator = gymnasium.envs.registration.load_env_creator(spec.entry_point)
+        entry = spec.entry_point
+        if entry is None:
+            return {}
+        # An entry point is a "module:Class" string or the creator itself.
+        creator = (
+            gymnasium.envs.registration.load_env_creator(entry) if isinstance(entry, str) else entry
+        )
         signature = inspect.signature(creator)
     except (gymnasium.error.Error, ImportError, AttributeError, TypeError, ValueError):
         return {}
@@ -271,7 +278,7 @@ class SortingEnv(gymnasium.Env):
         self.render_mode = render_mode
         self.observation_space = spaces.Discrete(self.task.n_states)
         self.action_space = spaces.Discrete(self.task.n_actions)
-        self._cumulative = self.task.cumulative_probability
+        self._tables = task_tables([self.task])
         self._world = int(self.task.start_world(0))
         self._steps = 0
         self._last_action: int | None = None
@@ -296,20 +303,20 @@ class SortingEnv(gymnasium.Env):
         a, w = int(action), self._world
         # One uniform draw picks the outcome (the sorting task has one; the draw keeps
         # the environment right for any stochastic variant).
-        k = int(np.searchsorted(self._cumulative[w, a], self.np_random.random(), side="right"))
-        k = min(k, self._cumulative.shape[2] - 1)
-        self._world = int(self.task.next_world[w, a, k])
+        moved = world_step(
+            self._tables, 0, w, a, self.np_random.random(), self._steps, self.task.time_limit
+        )
+        self._world = int(moved.next_world)
         self._steps += 1
         self._last_action = a
-        terminated = bool(self.task.terminal[w, a, k])
-        truncated = not terminated and self._steps >= self.task.time_limit
-        reward = float(self.task.reward[w, a, k])
+        terminated = bool(moved.ends)
+        truncated = int(moved.outcome) == Outcome.TRUNCATED
         return (
             self._observation(),
-            reward,
+            float(moved.reward),
             terminated,
             truncated,
-            self._info(bool(self.task.success[w, a, k])),
+            self._info(int(moved.outcome) == Outcome.SUCCEEDED),
         )
 
     def render(self) -> str | None:
@@ -344,16 +351,3 @@ class SortingEnv(gymnasium.Env):
         if self._last_action is not None:
             rows.append(f"({self.task.action_names[self._last_action]})")
         return "\n".join(rows) + "\n"
-
-
-def register_environments() -> None:
-    """Register ``svfb/Sorting-v0`` (idempotent)."""
-    if "svfb/Sorting-v0" not in gymnasium.registry:
-        gymnasium.register(
-            id="svfb/Sorting-v0",
-            entry_point="svfb.tasks.gym:SortingEnv",
-            kwargs={"condition": "large", "take_picture": False},
-        )
-
-
-register_environments()

@@ -159,10 +159,12 @@ class StrokeSession(LiveSession):
                 f"a stroke's pointer must be one of {', '.join(POINTER_TYPES)}, got {pointer!r}"
             )
         if self.run.phase is not Phase.GUIDANCE:
+            if self.run.phase is Phase.FEEDBACK:
+                raise CommandError("the robot has acted and waits for feedback (nod or shake)")
             raise CommandError(
                 "no object is on the table: place one first"
-                if self.run.phase is Phase.OBJECT
-                else "the robot has acted and waits for feedback (nod or shake)"
+                if self.task_view.start_word == "object"
+                else "no trial is under way: start one first"
             )
         if not self.run.learner.uses_guidance:
             raise CommandError(
