@@ -21,7 +21,7 @@ from svfb.tasks.finite import FiniteTask
 from svfb.tasks.sorting import make_sorting_task
 from svfb.tasks.specs import load_task_spec
 from svfb.tasks.views import TaskView, task_view
-from svfb.teach.store import ACT, CLOSE, FEEDBACK, OBJECT, OPEN, PACE, SETTINGS, UNDO, Event
+from svfb.teach.store import ACT, CLOSE, FEEDBACK, OBJECT, OPEN, PACE, SETTINGS, STROKE, UNDO, Event
 
 Pace = Literal["teacher", "timed"]
 
@@ -56,6 +56,10 @@ class SessionSettings:
     feedback_window: float = 3.0
     task: str = ""
     task_kwargs: dict[str, Any] = field(default_factory=dict)
+    # --- drawn guidance (issue 11, svfb.teach.strokes) ---
+    signals: Literal["palette", "strokes"] = "palette"
+    grounding: Literal["feedback", "clustering"] = "feedback"
+    # --- end drawn guidance ---
 
     def validate(self) -> None:
         teachable = teachable_learners()
@@ -74,6 +78,14 @@ class SessionSettings:
                 f"gestures must be between 1 and {MAX_GESTURES} (the page's symbols), got {self.gestures!r}"
             )
         check_pace(self.pace, self.guidance_window, self.feedback_window)
+        # --- drawn guidance (issue 11, svfb.teach.strokes) ---
+        if self.signals not in ("palette", "strokes"):
+            raise ConfigError(f"signals must be 'palette' or 'strokes', got {self.signals!r}")
+        if self.grounding not in ("feedback", "clustering"):
+            raise ConfigError(
+                f"grounding must be 'feedback' or 'clustering', got {self.grounding!r}"
+            )
+        # --- end drawn guidance ---
         if not isinstance(self.task, str) or not isinstance(self.task_kwargs, dict):
             raise ConfigError("task must be a task spec and task_kwargs a mapping")
         try:
@@ -118,7 +130,12 @@ class SessionSettings:
             task = (
                 f"{self.condition} condition, {'with' if self.picture else 'without'} TakePicture"
             )
-        return f"learner {self.learner}, {task}, {self.gestures} gestures, seed {self.seed}"
+        signals = f"{self.gestures} gestures"
+        # --- drawn guidance (issue 11, svfb.teach.strokes) ---
+        if self.signals == "strokes":
+            signals = f"drawn strokes, {self.grounding} grounding"
+        # --- end drawn guidance ---
+        return f"learner {self.learner}, {task}, {signals}, seed {self.seed}"
 
     def make_run(self, task: FiniteTask | None = None) -> InteractiveRun:
         task = self.make_task() if task is None else task
@@ -292,7 +309,7 @@ def replay(events: list[Event]) -> Replayed:
                 pending, result = None, None
             elif event.kind == CLOSE:
                 closed = True
-            elif event.kind not in (OPEN, PACE):
+            elif event.kind not in (OPEN, PACE, STROKE):  # a stroke: svfb.teach.strokes
                 raise ReplayError(f"event {event.seq} has unknown kind {event.kind!r}")
         except (KeyError, TypeError, ValueError) as error:
             if isinstance(error, ReplayError):
