@@ -17,7 +17,7 @@ from collections import namedtuple
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, fields
-from typing import NamedTuple
+from typing import Literal, NamedTuple, overload
 
 import numpy as np
 from numba import njit
@@ -66,6 +66,83 @@ StepBuffers = namedtuple("StepBuffers", STEP_FIELDS)  # type: ignore[misc]
 def new_step_buffers(size: int) -> tuple:
     """Uninitialised buffers for ``size`` steps: the engine writes every step it records."""
     return StepBuffers(*(np.empty(size, dtype) for dtype in STEP_COLUMNS.values()))
+
+
+SUMMARY_COUNTS = (
+    "feedback",  # feedback given, whole run
+    "negative_feedback",
+    "guidance",
+    "feedback_before",  # the same three up to convergence
+    "negative_feedback_before",
+    "guidance_before",
+    "states",  # distinct perceived states met
+    "undesired_states",  # distinct undesired states met
+    "undesired_steps",  # steps in undesired states
+    "correct_trials",  # trials whose every action was the intended one
+)
+"""The per-run counts the engine keeps when it does not record steps (``RunSummary.counts``)."""
+
+(
+    _FEEDBACK,
+    _NEGATIVE,
+    _GUIDANCE,
+    _FEEDBACK_BEFORE,
+    _NEGATIVE_BEFORE,
+    _GUIDANCE_BEFORE,
+    _STATES,
+    _UNDESIRED_STATES,
+    _UNDESIRED_STEPS,
+    _CORRECT_TRIALS,
+) = range(len(SUMMARY_COUNTS))
+
+
+@dataclass(frozen=True)
+class RunSummary:
+    """What :func:`simulate` keeps of each run without its steps: everything metrics need.
+
+    ``steps_to_convergence`` counts steps through the end of the run's last incorrect
+    trial (0 if none, NaN if its last trial is incorrect); ``counts[:, i]`` is the
+    count ``SUMMARY_COUNTS[i]``, "before" ones up to convergence (the whole run where it
+    did not converge). :func:`svfb.metrics.summary_metrics` turns it into ``RunMetrics``.
+    """
+
+    steps: np.ndarray  # int64 [R]: steps of each run
+    values_learned: np.ndarray  # int32 [R]
+    steps_to_convergence: np.ndarray  # float64 [R]
+    counts: np.ndarray  # int64 [R, len(SUMMARY_COUNTS)]
+    n_trials: int
+
+    @property
+    def n_runs(self) -> int:
+        return len(self.steps)
+
+    @classmethod
+    def empty(cls, n_runs: int, n_trials: int) -> RunSummary:
+        return cls(
+            np.zeros(n_runs, np.int64),
+            np.zeros(n_runs, np.int32),
+            np.zeros(n_runs),
+            np.zeros((n_runs, len(SUMMARY_COUNTS)), np.int64),
+            n_trials,
+        )
+
+    def rows(self, first: int, last: int) -> RunOutputs:
+        """Views of runs ``first..last-1``, for the compiled engine to fill."""
+        return RunOutputs(
+            self.steps[first:last],
+            self.values_learned[first:last],
+            self.steps_to_convergence[first:last],
+            self.counts[first:last],
+        )
+
+
+class RunOutputs(NamedTuple):
+    """The per-run arrays of a chunk of runs the compiled engine writes (views of a RunSummary)."""
+
+    steps: np.ndarray
+    values_learned: np.ndarray
+    steps_to_convergence: np.ndarray
+    counts: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -138,15 +215,19 @@ def deal_runs(
     n_trials: int,
     seed: int,
     starts: np.ndarray | None = None,
+    first: int = 0,
 ) -> RunSetup:
-    """Draw every run's start states, signal meanings and stream from ``seed``.
+    """Draw the start states, signal meanings and stream of runs ``first..first+n_runs-1``.
 
     Args:
         starts: an optional ``[R, T]`` (or ``[T]``, shared by all runs) schedule of start
-            world states that replaces the task's start distribution.
+            world states that replaces the task's start distribution; ``R`` rows are
+            those of the runs dealt.
+        first: the index of the first run dealt (a chunk of runs is dealt on its own).
     """
     # Counter-based draws: every table below is a function of (seed, run index) only.
-    stream_keys, start_keys, signal_keys, action_keys = run_keys(seed, n_runs, _SETUP_DRAWS)
+    keys = run_keys(seed, n_runs, _SETUP_DRAWS, first)
+    stream_keys, start_keys, signal_keys, action_keys = keys
     streams = mix64(stream_keys)
     n_signals = teacher.n_signals(task.n_actions)
     permutations = np.argsort(counter_words(signal_keys, n_signals), axis=1, kind="stable")
@@ -163,9 +244,9 @@ def deal_runs(
 
 
 class RunPlan(NamedTuple):
-    """Everything the compiled engine needs of the runs besides the task and the learner."""
+    """Everything the compiled engine needs of a chunk of runs besides the task and the learner."""
 
-    streams: np.ndarray  # uint64 [R]
+    streams: np.ndarray  # uint64 [R]: the chunk's runs, from its first
     starts: np.ndarray  # int32 [R, T]
     signal_tables: np.ndarray  # int32 [R, A, synonyms]
     n_signals: int  # guidance signals the learner tells apart (0 without guidance)
@@ -175,31 +256,28 @@ class RunPlan(NamedTuple):
     time_limit: int
     told_meanings: bool  # the learner is told what each signal means
     uses_feedback: bool  # the learner's reward is the teacher's feedback
+    undesired: np.ndarray  # bool [S]: the task's undesired states, for the run summary
 
 
-class RunTotals(NamedTuple):
-    """Per-run results besides the steps: ``[R]`` step counts and values learned."""
+def _simulate_runs(plan, tables, learner, teacher_params, recording, out, runs):
+    """Simulate the runs of ``plan`` (row ``i`` of its tables is the chunk's run ``i``).
 
-    steps: np.ndarray  # int64
-    values_learned: np.ndarray  # int32
-
-
-def _simulate_runs(first, last, plan, tables, learner, teacher_params, out, totals):
-    """Runs ``first``.. laid end to end in the 1-D step buffers ``out``, until one does not fit.
-
-    Returns how many runs were completed; the steps of run ``first + i`` are
-    ``totals.steps[i]`` long and follow those of the runs before it.
+    With ``recording``, run ``i``'s steps go end to end into the 1-D step buffers ``out``,
+    which must hold exactly the chunk's steps; otherwise ``out`` is not touched. Either
+    way ``runs`` gets each run's steps, values learned and summary (see RunSummary).
+    Returns how many runs were completed (fewer only if ``out`` is too short).
     """
     # Arrays come out of their tuples once, not at every step.
     starts = plan.starts
     signal_tables = plan.signal_tables
     observation = plan.observation
     intended = plan.intended
+    undesired = plan.undesired
     time_limit = plan.time_limit
     n_states = intended.shape[1]
     n_actions = tables.next_world.shape[2]
     n_outcomes = tables.next_world.shape[3]
-    n_trials = starts.shape[1]
+    n_runs, n_trials = starts.shape
     out_trial = out.trial
     out_state = out.state
     out_guidance = out.guidance
@@ -209,10 +287,12 @@ def _simulate_runs(first, last, plan, tables, learner, teacher_params, out, tota
     out_feedback = out.feedback
     out_reward = out.reward
     out_outcome = out.outcome
+    capacity = out_state.shape[0] if recording else 0
+    # The run that last met each state: no table to clear between runs.
+    met_in_run = np.empty(max(n_states, undesired.shape[0]), np.int64)
+    met_in_run[:] = -1
     position = 0
-    for run in range(first, last):
-        row = run - first
-        capacity = out_state.shape[0] - position
+    for run in range(n_runs):
         stream = np.empty(1, np.uint64)
         stream[0] = plan.streams[run]
         meanings = np.empty(max(plan.n_signals, 1), np.int32)
@@ -228,15 +308,27 @@ def _simulate_runs(first, last, plan, tables, learner, teacher_params, out, tota
         punished = teacher.punished
         pending = teacher.pending
         clock = teacher.clock
+        n_feedback = 0
+        n_negative = 0
+        n_guidance = 0
+        # The counts at the end of the last incorrect trial so far: up to convergence.
+        bad_steps = 0
+        bad_feedback = 0
+        bad_negative = 0
+        bad_guidance = 0
+        last_bad = -1
+        n_undesired_steps = 0
+        n_states_met = 0
+        n_undesired_met = 0
+        n_correct = 0
         t = 0
-        overflow = False
         for trial in range(n_trials):
             phase = 1 if trial >= plan.switch_trial else 0
             w = starts[run, trial]
+            wrong = False
             for step in range(time_limit):
-                if t >= capacity:
-                    overflow = True
-                    break
+                if recording and position + t >= capacity:
+                    return run
                 s = observation[w]
                 wanted = intended[phase, s]
                 given = guidance_signal(
@@ -268,27 +360,68 @@ def _simulate_runs(first, last, plan, tables, learner, teacher_params, out, tota
                     observation[moved.next_world],
                     moved.ends,
                 )
-                out_trial[position + t] = trial
-                out_state[position + t] = s
-                out_guidance[position + t] = given
-                out_recalled[position + t] = g
-                out_action[position + t] = a
-                out_intended[position + t] = wanted
-                out_feedback[position + t] = int(fb_value) if fb_given else 0
-                out_reward[position + t] = moved.reward
-                out_outcome[position + t] = moved.outcome
+                f = int(fb_value) if fb_given else 0
+                if recording:
+                    i = position + t
+                    out_trial[i] = trial
+                    out_state[i] = s
+                    out_guidance[i] = given
+                    out_recalled[i] = g
+                    out_action[i] = a
+                    out_intended[i] = wanted
+                    out_feedback[i] = f
+                    out_reward[i] = moved.reward
+                    out_outcome[i] = moved.outcome
+                if a != wanted:
+                    wrong = True
+                if f != 0:
+                    n_feedback += 1
+                if f < 0:
+                    n_negative += 1
+                if given >= 0:
+                    n_guidance += 1
+                if undesired[s]:
+                    n_undesired_steps += 1
+                if met_in_run[s] != run:
+                    met_in_run[s] = run
+                    n_states_met += 1
+                    if undesired[s]:
+                        n_undesired_met += 1
                 t += 1
                 w = moved.next_world
                 if moved.ends:
                     break
-            if overflow:
-                break
-        if overflow:
-            return row
-        totals.steps[row] = t
-        totals.values_learned[row] = dispatch.values_learned(learner, state)
+            if wrong:
+                last_bad = trial
+                bad_steps = t
+                bad_feedback = n_feedback
+                bad_negative = n_negative
+                bad_guidance = n_guidance
+            else:
+                n_correct += 1
+        counts = runs.counts[run]
+        counts[_STATES] = n_states_met
+        counts[_UNDESIRED_STATES] = n_undesired_met
+        counts[_UNDESIRED_STEPS] = n_undesired_steps
+        counts[_CORRECT_TRIALS] = n_correct
+        counts[_FEEDBACK] = n_feedback
+        counts[_NEGATIVE] = n_negative
+        counts[_GUIDANCE] = n_guidance
+        if last_bad == n_trials - 1:
+            # Not converged: every step counts "before" (the metrics discard them as NaN).
+            runs.steps_to_convergence[run] = np.nan
+            counts[_FEEDBACK_BEFORE] = n_feedback
+            counts[_NEGATIVE_BEFORE] = n_negative
+            counts[_GUIDANCE_BEFORE] = n_guidance
+        else:
+            runs.steps_to_convergence[run] = float(bad_steps)
+            counts[_FEEDBACK_BEFORE] = bad_feedback
+            counts[_NEGATIVE_BEFORE] = bad_negative
+            counts[_GUIDANCE_BEFORE] = bad_guidance
+        runs.steps[run] = t
+        runs.values_learned[run] = dispatch.values_learned(learner, state)
         position += t
-    return last - first
+    return n_runs
 
 
 _simulate_runs_cached = njit(cache=True, nogil=True)(_simulate_runs)
@@ -357,6 +490,35 @@ class Experiment:
         return self.teacher.n_signals(self.task.n_actions) if self.learner.uses_guidance else 0
 
 
+@overload
+def simulate(
+    experiment: Experiment,
+    n_runs: int,
+    seed: int = ...,
+    starts: np.ndarray | None = ...,
+    workers: int | None = ...,
+    chunk_size: int | None = ...,
+    progress: Callable[[int], None] | None = ...,
+    record: Literal[True] = ...,
+    first_run: int = ...,
+) -> StepRecord: ...
+
+
+@overload
+def simulate(
+    experiment: Experiment,
+    n_runs: int,
+    seed: int = ...,
+    starts: np.ndarray | None = ...,
+    workers: int | None = ...,
+    chunk_size: int | None = ...,
+    progress: Callable[[int], None] | None = ...,
+    *,
+    record: Literal[False],
+    first_run: int = ...,
+) -> RunSummary: ...
+
+
 def simulate(
     experiment: Experiment,
     n_runs: int,
@@ -365,8 +527,10 @@ def simulate(
     workers: int | None = None,
     chunk_size: int | None = None,
     progress: Callable[[int], None] | None = None,
-) -> StepRecord:
-    """Simulate ``n_runs`` independent runs and return their step record.
+    record: bool = True,
+    first_run: int = 0,
+) -> StepRecord | RunSummary:
+    """Simulate ``n_runs`` independent runs: their step record, or only their summary.
 
     Args:
         experiment: the setting.
@@ -376,128 +540,170 @@ def simulate(
         workers: threads to use (default: every core).
         chunk_size: runs per unit of parallel work (default: chosen from ``n_runs``).
         progress: called with the number of runs just finished.
+        record: return the :class:`StepRecord`; with ``False``, a :class:`RunSummary`
+            computed as the runs go, in memory that grows with the runs, not the steps
+            (``svfb.metrics.summary_metrics`` gives the same metrics as ``run_metrics``).
+        first_run: the index of the first run: runs ``first_run..first_run+n_runs-1``
+            are simulated, the same runs as in one call for all of them (for a big
+            simulation taken a block of runs at a time).
     """
     if n_runs < 1:
         raise ConfigError(f"the number of runs must be at least 1, got {n_runs}")
+    if first_run < 0:
+        raise ConfigError(f"the first run's index must be non-negative, got {first_run}")
     experiment.validate()
-    task = experiment.task
-    learner = experiment.learner
-    setup = deal_runs(task, experiment.teacher, n_runs, experiment.n_trials, seed, starts)
-    plan = RunPlan(
-        streams=setup.streams,
-        starts=setup.starts,
-        signal_tables=setup.signal_tables,
-        n_signals=experiment.n_signals,
-        observation=task.observation,
-        intended=experiment.intended_actions(),
-        switch_trial=(
-            experiment.switch_trial
-            if experiment.changed_task is not None and experiment.switch_trial is not None
-            else experiment.n_trials
-        ),
-        time_limit=task.time_limit,
-        told_meanings=learner.told_signal_meanings,
-        uses_feedback=learner.uses_feedback,
-    )
-    chunker = _Chunker(
-        plan=plan,
-        tables=task_tables(experiment.phases),
-        learner=learner.params(),
-        teacher=experiment.teacher.params(learner.uses_feedback, learner.uses_guidance),
-        max_steps=experiment.n_trials * task.time_limit,
-        first_guess=experiment.n_trials * 8 + 64,
-    )
+    if starts is not None:
+        starts = np.asarray(starts, np.int32)
+        if starts.ndim == 2 and starts.shape[0] != n_runs:
+            raise ConfigError(f"start schedule has {starts.shape[0]} rows for {n_runs} runs")
+        if starts.size and (starts.min() < 0 or starts.max() >= experiment.task.n_worlds):
+            raise ConfigError("start schedule holds a world state out of range")
+    job = _Job.of(experiment, seed, starts, first_run)
     n_workers = workers or os.cpu_count() or 1
     if chunk_size is None:
         # Large enough to amortise the per-call overhead, small enough to keep every
         # worker busy and the progress display moving.
         chunk_size = max(8, min(256, -(-n_runs // (4 * n_workers))))
     bounds = [(lo, min(lo + chunk_size, n_runs)) for lo in range(0, n_runs, chunk_size)]
-    n_workers = min(n_workers, len(bounds))
-    # Each worker takes chunks from the queue in turn and keeps its own guess of the
-    # steps a run needs; the queue is all the workers share.
-    todo: queue.SimpleQueue[int] = queue.SimpleQueue()
-    for index in range(len(bounds)):
-        todo.put(index)
+    summary = RunSummary.empty(n_runs, experiment.n_trials)
+    if not record:
+        _each_chunk(
+            bounds, n_workers, lambda lo, hi: job.run(lo, hi, summary.rows(lo, hi)), progress
+        )
+        return summary
+    # Twice through the runs: first their lengths, then their steps, each run's written
+    # once where it belongs in a record allocated to its exact size. A run is a
+    # function of the seed and its index, so the second pass repeats the first exactly.
+    half = None if progress is None else _halves(progress, first=True)
+    _each_chunk(bounds, n_workers, lambda lo, hi: job.run(lo, hi, summary.rows(lo, hi)), half)
+    offsets = np.zeros(n_runs + 1, np.int64)
+    np.cumsum(summary.steps, out=offsets[1:])
+    columns = new_step_buffers(int(offsets[-1]))
 
-    def work() -> list[tuple[int, _Chunk]]:
-        done: list[tuple[int, _Chunk]] = []
-        steps_per_run = chunker.first_guess
+    def record_chunk(lo: int, hi: int) -> None:
+        buffers = StepBuffers(*(column[offsets[lo] : offsets[hi]] for column in columns))
+        job.run(lo, hi, RunSummary.empty(hi - lo, experiment.n_trials).rows(0, hi - lo), buffers)
+
+    rest = None if progress is None else _halves(progress, first=False)
+    _each_chunk(bounds, n_workers, record_chunk, rest)
+    return StepRecord(
+        run_offsets=offsets,
+        q_values_learned=summary.values_learned,
+        n_trials=experiment.n_trials,
+        **dict(zip(STEP_FIELDS, columns, strict=True)),
+    )
+
+
+def _halves(progress: Callable[[int], None], first: bool) -> Callable[[int], None]:
+    """Half of each chunk's runs to ``progress`` (the first half or the rest): two passes count once."""
+    if first:
+        return lambda n: progress(n // 2)
+    return lambda n: progress(n - n // 2)
+
+
+def _each_chunk(
+    bounds: Sequence[tuple[int, int]],
+    n_workers: int,
+    run_chunk: Callable[[int, int], None],
+    progress: Callable[[int], None] | None,
+) -> None:
+    """``run_chunk(lo, hi)`` for every chunk, on ``n_workers`` threads taking chunks in turn."""
+    todo: queue.SimpleQueue[tuple[int, int]] = queue.SimpleQueue()
+    for bound in bounds:
+        todo.put(bound)
+
+    def work() -> None:
         while True:
             try:
-                index = todo.get_nowait()
+                lo, hi = todo.get_nowait()
             except queue.Empty:
-                return done
-            chunk = chunker.run(*bounds[index], steps_per_run)
-            steps_per_run = chunk.steps_per_run
+                return
+            run_chunk(lo, hi)
             if progress is not None:
-                progress(len(chunk.steps))
-            done.append((index, chunk))
+                progress(hi - lo)
 
-    if n_workers == 1:
-        finished = work()
-    else:
-        with ThreadPoolExecutor(max_workers=n_workers) as pool:
-            futures = [pool.submit(work) for _ in range(n_workers)]
-            finished = [item for future in futures for item in future.result()]
-    chunks = [chunk for _, chunk in sorted(finished, key=lambda item: item[0])]
-    return _assemble(chunks, experiment.n_trials)
+    n_workers = min(n_workers, len(bounds))
+    if n_workers <= 1:
+        work()
+        return
+    with ThreadPoolExecutor(max_workers=n_workers) as pool:
+        for future in [pool.submit(work) for _ in range(n_workers)]:
+            future.result()
 
 
 @dataclass(frozen=True)
-class _Chunk:
-    steps: np.ndarray
-    learned: np.ndarray
-    columns: dict[str, np.ndarray]
-    steps_per_run: int  # a guess for the next chunk's buffers
+class _Job:
+    """One experiment's runs, any chunk of which the compiled engine runs (threads share it)."""
 
-
-@dataclass(frozen=True)
-class _Chunker:
-    """Runs one chunk of runs through the compiled engine (read-only: threads share it)."""
-
-    plan: RunPlan
+    experiment: Experiment
+    seed: int
+    starts: np.ndarray | None
+    first_run: int  # the index of the job's run 0
+    plan: RunPlan  # the setup fields hold no runs: each chunk deals its own
     tables: TaskTables
     learner: tuple
     teacher: TeacherParams
-    max_steps: int
-    first_guess: int
 
-    def run(self, first: int, last: int, steps_per_run: int) -> _Chunk:
-        # A chunk's steps go end to end into flat buffers sized from what runs so far
-        # needed. When a run does not fit, the chunk goes on from that run in fresh
-        # buffers: runs are seeded by their index, so running one again gives the same steps.
-        steps_per_run = min(self.max_steps, steps_per_run)
-        pieces: list[tuple] = []
-        totals = RunTotals(np.zeros(last - first, np.int64), np.zeros(last - first, np.int32))
-        lo = first
-        size = steps_per_run * (last - first)
-        while lo < last:
-            buffers = new_step_buffers(size)
-            rest = RunTotals(totals.steps[lo - first :], totals.values_learned[lo - first :])
-            done = _kernel_for(self.learner)(
-                lo, last, self.plan, self.tables, self.learner, self.teacher, buffers, rest
-            )
-            used = int(rest.steps[:done].sum())
-            pieces.append(tuple(column[:used] for column in buffers))
-            lo += done
-            remaining = last - lo
-            # The rest at the rate guessed; if not even one run fitted, four times
-            # the room, up to what the longest possible runs need.
-            size = size * 4 if done == 0 else steps_per_run * remaining
-            size = min(size, self.max_steps * remaining)
-        columns = {
-            name: np.concatenate([p[i] for p in pieces]) if len(pieces) > 1 else pieces[0][i]
-            for i, name in enumerate(STEP_FIELDS)
-        }
-        guess = min(self.max_steps, int(totals.steps.max(initial=0) * 1.25) + 64)
-        return _Chunk(totals.steps, totals.values_learned, columns, guess)
+    @classmethod
+    def of(
+        cls, experiment: Experiment, seed: int, starts: np.ndarray | None, first_run: int
+    ) -> _Job:
+        task = experiment.task
+        learner = experiment.learner
+        no_runs = np.zeros((0, experiment.n_trials), np.int32)
+        plan = RunPlan(
+            streams=np.zeros(0, np.uint64),
+            starts=no_runs,
+            signal_tables=np.zeros((0, task.n_actions, 1), np.int32),
+            n_signals=experiment.n_signals,
+            observation=task.observation,
+            intended=experiment.intended_actions(),
+            switch_trial=(
+                experiment.switch_trial
+                if experiment.changed_task is not None and experiment.switch_trial is not None
+                else experiment.n_trials
+            ),
+            time_limit=task.time_limit,
+            told_meanings=learner.told_signal_meanings,
+            uses_feedback=learner.uses_feedback,
+            undesired=task.undesired,
+        )
+        return cls(
+            experiment,
+            seed,
+            starts,
+            first_run,
+            plan,
+            task_tables(experiment.phases),
+            learner.params(),
+            experiment.teacher.params(learner.uses_feedback, learner.uses_guidance),
+        )
+
+    def run(self, first: int, last: int, runs: RunOutputs, out: tuple | None = None) -> None:
+        """Runs ``first..last-1`` into ``runs`` (and their steps into ``out``, if given)."""
+        ex = self.experiment
+        starts = self.starts
+        if starts is not None and starts.ndim == 2:
+            starts = starts[first:last]
+        setup = deal_runs(
+            ex.task,
+            ex.teacher,
+            last - first,
+            ex.n_trials,
+            self.seed,
+            starts,
+            self.first_run + first,
+        )
+        plan = self.plan._replace(
+            streams=setup.streams, starts=setup.starts, signal_tables=setup.signal_tables
+        )
+        recording = out is not None
+        buffers = out if out is not None else _NO_STEPS
+        done = _kernel_for(self.learner)(
+            plan, self.tables, self.learner, self.teacher, recording, buffers, runs
+        )
+        if done != last - first:
+            raise RuntimeError("the step record's room for a chunk did not match its runs")
 
 
-def _assemble(chunks: Sequence[_Chunk], n_trials: int) -> StepRecord:
-    lengths = np.concatenate([c.steps for c in chunks]) if chunks else np.zeros(0, np.int64)
-    offsets = np.zeros(len(lengths) + 1, np.int64)
-    np.cumsum(lengths, out=offsets[1:])
-    columns = {f: np.concatenate([c.columns[f] for c in chunks]) for f in STEP_FIELDS}
-    learned = np.concatenate([c.learned for c in chunks]).astype(np.int32)
-    return StepRecord(run_offsets=offsets, q_values_learned=learned, n_trials=n_trials, **columns)
+_NO_STEPS = new_step_buffers(0)

@@ -1,19 +1,21 @@
 """Metrics computed from a step record: convergence, teaching signals, Table I, summaries.
 
-The per-run metrics are one compiled pass over the record (two over each run's steps);
-summaries are numpy. A run that has not converged is never given a number: its
+The per-run metrics are one compiled pass over the record (two over each run's steps),
+or, without a record, the engine's own per-run summary (:func:`summary_metrics`, the
+same numbers); summaries are numpy. A run that has not converged is never given a number: its
 ``steps_to_convergence`` is NaN here and ``null`` in JSON.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, fields
 
 import numpy as np
 from numba import njit
 
-from svfb.engine import STEP_COLUMNS, StepRecord
+from svfb import engine
+from svfb.engine import STEP_COLUMNS, Experiment, RunSummary, StepRecord
 
 
 @dataclass(frozen=True)
@@ -70,8 +72,58 @@ def run_metrics(record: StepRecord, undesired: np.ndarray | None = None) -> RunM
         undesired: ``bool [S]`` the task's undesired-state flags (none if omitted).
     """
     per_run = _record_metrics(record, undesired)
-    counts = per_run.counts
-    stc = per_run.steps_to_convergence
+    return _metrics_of(
+        per_run.steps_to_convergence,
+        per_run.counts,
+        np.diff(record.run_offsets),
+        record.q_values_learned,
+    )
+
+
+def summary_metrics(summary: RunSummary) -> RunMetrics:
+    """Every per-run metric of a simulation that kept no steps (``simulate(record=False)``).
+
+    Equal to ``run_metrics`` of the same runs' record with the task's undesired states.
+    """
+    return _metrics_of(
+        summary.steps_to_convergence, summary.counts, summary.steps, summary.values_learned
+    )
+
+
+def simulate_metrics(
+    experiment: Experiment,
+    n_runs: int,
+    seed: int = 0,
+    workers: int | None = None,
+    chunk_size: int | None = None,
+    progress: Callable[[int], None] | None = None,
+) -> RunMetrics:
+    """The per-run metrics of ``n_runs`` runs, computed as they go, keeping no steps."""
+    summary = engine.simulate(
+        experiment,
+        n_runs,
+        seed=seed,
+        workers=workers,
+        chunk_size=chunk_size,
+        progress=progress,
+        record=False,
+    )
+    return summary_metrics(summary)
+
+
+def concatenate_metrics(parts: Sequence[RunMetrics]) -> RunMetrics:
+    """The metrics of consecutive blocks of runs as those of all of them, in order."""
+    return RunMetrics(
+        **{
+            field.name: np.concatenate([getattr(part, field.name) for part in parts])
+            for field in fields(RunMetrics)
+        }
+    )
+
+
+def _metrics_of(
+    stc: np.ndarray, counts: np.ndarray, total_steps: np.ndarray, q_values: np.ndarray
+) -> RunMetrics:
     converged = ~np.isnan(stc)
 
     def up_to(column: int) -> np.ndarray:
@@ -88,32 +140,30 @@ def run_metrics(record: StepRecord, undesired: np.ndarray | None = None) -> RunM
         feedback=feedback_up_to,
         negative_feedback=up_to(_NEGATIVE_BEFORE),
         guidance=guidance_up_to,
-        total_steps=np.diff(record.run_offsets),
+        total_steps=np.asarray(total_steps, np.int64),
         total_feedback=counts[:, _FEEDBACK].copy(),
         total_negative_feedback=counts[:, _NEGATIVE].copy(),
         total_guidance=counts[:, _GUIDANCE].copy(),
         states=counts[:, _STATES].copy(),
         undesired_states=counts[:, _UNDESIRED_STATES].copy(),
         steps_in_undesired_states=counts[:, _UNDESIRED_STEPS].copy(),
-        q_values=record.q_values_learned.astype(np.int64),
+        q_values=np.asarray(q_values).astype(np.int64),
         correct_trials=counts[:, _CORRECT_TRIALS].copy(),
     )
 
 
-# Columns of the per-run counts the compiled pass returns.
-(
-    _FEEDBACK,
-    _NEGATIVE,
-    _GUIDANCE,
-    _FEEDBACK_BEFORE,
-    _NEGATIVE_BEFORE,
-    _GUIDANCE_BEFORE,
-    _STATES,
-    _UNDESIRED_STATES,
-    _UNDESIRED_STEPS,
-    _CORRECT_TRIALS,
-) = range(10)
-_N_COUNTS = 10
+# Columns of the per-run counts: the engine's summary and the compiled pass share them.
+_FEEDBACK = engine.SUMMARY_COUNTS.index("feedback")
+_NEGATIVE = engine.SUMMARY_COUNTS.index("negative_feedback")
+_GUIDANCE = engine.SUMMARY_COUNTS.index("guidance")
+_FEEDBACK_BEFORE = engine.SUMMARY_COUNTS.index("feedback_before")
+_NEGATIVE_BEFORE = engine.SUMMARY_COUNTS.index("negative_feedback_before")
+_GUIDANCE_BEFORE = engine.SUMMARY_COUNTS.index("guidance_before")
+_STATES = engine.SUMMARY_COUNTS.index("states")
+_UNDESIRED_STATES = engine.SUMMARY_COUNTS.index("undesired_states")
+_UNDESIRED_STEPS = engine.SUMMARY_COUNTS.index("undesired_steps")
+_CORRECT_TRIALS = engine.SUMMARY_COUNTS.index("correct_trials")
+_N_COUNTS = len(engine.SUMMARY_COUNTS)
 
 
 @dataclass(frozen=True)

@@ -60,12 +60,17 @@ def to_unit(words: np.ndarray) -> np.ndarray:
     return (words >> _S11).astype(np.float64) * _TO_UNIT
 
 
-def run_keys(seed: int, n_runs: int, purposes: int) -> np.ndarray:
-    """``[purposes, n_runs]`` keys: one per run and purpose, a function of (seed, run) only.
+def run_keys(seed: int, n_runs: int, purposes: int, first: int = 0) -> np.ndarray:
+    """``[purposes, n_runs]`` keys of runs ``first..first+n_runs-1``, per run and purpose.
 
-    Run ``i`` gets the same keys whatever ``n_runs`` is, so a run can be simulated alone.
+    Run ``i``'s keys are a function of (seed, i) only, whatever ``n_runs`` and ``first``
+    are: a run can be simulated alone, and any range of runs set up on its own.
     """
     if seed < 0:
         raise ValueError(f"seed must be a non-negative integer, got {seed}")
+    if n_runs <= 0:
+        return np.zeros((purposes, 0), np.uint64)
     base = np.random.SeedSequence(seed).generate_state(purposes, np.uint64)
-    return counter_words(base, n_runs) if n_runs else np.zeros((purposes, 0), np.uint64)
+    counters = np.arange(first + 1, first + n_runs + 1, dtype=np.uint64) * _GOLDEN
+    with np.errstate(over="ignore"):
+        return mix64(base[:, None] + counters[None, :])

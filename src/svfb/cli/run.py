@@ -1,7 +1,9 @@
 """``svfb run``: one experiment (task x learner x runs) from the command line.
 
 Writes ``run.json`` (the config and per-run lists, shaped like ``simulation.json`` of
-``svfb reproduce``) and ``convergence.png``, and prints a summary table.
+``svfb reproduce``) and ``convergence.png``, and prints a summary table. The metrics come
+from the engine as the runs go; with ``--steps`` every step is also written to Parquet,
+a block of runs at a time, so no run count is too big for memory.
 """
 
 from __future__ import annotations
@@ -58,6 +60,8 @@ class RunFlags:
     """Steps per trial; default the task's own (a Gymnasium environment's max_episode_steps)."""
     out: Path = Path("results/run")
     """Folder run.json and convergence.png are written to (created if missing)."""
+    steps: Path | None = None
+    """Also write every step of every run to this Parquet file (one row per step, see svfb.dataframes); with several learners, one file each, named STEM-LEARNER.parquet."""
 
 
 def _nullable(values: np.ndarray) -> list[float | None]:
@@ -85,12 +89,13 @@ def main(argv: list[str]) -> int:
     started = time.perf_counter()
     task = load_task_spec(flags.task, task_kwargs, flags.time_limit)
     require_output_folder(flags.out)
+    steps_files = _steps_files(flags.steps, list(learners))
 
     from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-    from svfb.engine import Experiment, simulate
-    from svfb.metrics import run_metrics, summarize
+    from svfb.engine import Experiment
+    from svfb.metrics import simulate_metrics, summarize
     from svfb.report.convergence import plot_convergence
     from svfb.report.output import write_text
 
@@ -109,20 +114,27 @@ def main(argv: list[str]) -> int:
                 f"{name}: simulating runs (first use compiles the engine)", total=flags.runs
             )
             experiment = Experiment(task, learner, n_trials=flags.trials)
+            advance = functools.partial(progress.advance, bar)
             # Chunks of about a twentieth of the runs let the bar move; runs do not depend on them.
-            record = simulate(
-                experiment,
-                flags.runs,
-                seed=flags.seed,
-                chunk_size=min(64, max(4, -(-flags.runs // 20))),
-                progress=functools.partial(progress.advance, bar),
-            )
-            metrics[name] = run_metrics(record, task.undesired)
+            chunk_size = min(64, max(4, -(-flags.runs // 20)))
+            if name in steps_files:
+                metrics[name] = _write_steps(
+                    experiment, flags.runs, flags.seed, chunk_size, advance, steps_files[name]
+                )
+            else:
+                metrics[name] = simulate_metrics(
+                    experiment, flags.runs, seed=flags.seed, chunk_size=chunk_size, progress=advance
+                )
     seconds = time.perf_counter() - started
 
     result: dict[str, Any] = {
         "command": "run",
-        "config": {**asdict(flags), "out": str(flags.out), "task_kwargs": task_kwargs},
+        "config": {
+            **asdict(flags),
+            "out": str(flags.out),
+            "steps": None if flags.steps is None else str(flags.steps),
+            "task_kwargs": task_kwargs,
+        },
         "task": {
             "name": task.name,
             "states": task.n_states,
@@ -162,8 +174,64 @@ def main(argv: list[str]) -> int:
                 f"[yellow]{name}: {missing} of {m.n_runs} runs did not converge within {flags.trials}"
                 " trials[/] (their last trial was still incorrect); they count as infinite above."
             )
-    console.print(f"Done in {seconds:.1f} s. Wrote {run_json} and {plot}")
+    written = "".join(f", {path}" for path in steps_files.values())
+    console.print(f"Done in {seconds:.1f} s. Wrote {run_json}, {plot}{written}")
     return 0
+
+
+_BLOCK_STEPS = 1 << 22
+"""Steps of a block of runs held in memory while ``--steps`` writes them."""
+
+
+def _steps_files(steps: Path | None, learners: list[str]) -> dict[str, Path]:
+    """Where each learner's steps go: ``steps`` itself for one learner, ``STEM-NAME.parquet`` for several."""
+    if steps is None:
+        return {}
+    if steps.suffix != ".parquet":
+        raise CommandError(f"--steps must name a .parquet file, got {str(steps)!r}")
+    if steps.is_dir():
+        raise CommandError(f"--steps names a folder, not a file: {str(steps)!r}")
+    if not steps.parent.is_dir():
+        raise CommandError(f"--steps: no such folder {str(steps.parent)!r}")
+    if len(learners) == 1:
+        return {learners[0]: steps}
+    return {name: steps.with_name(f"{steps.stem}-{name}{steps.suffix}") for name in learners}
+
+
+def _write_steps(experiment, n_runs: int, seed: int, chunk_size: int, advance, path: Path):
+    """Simulate a block of runs at a time, appending its steps to ``path``; the runs' metrics.
+
+    The file appears only once every run is in it (see ``ParquetStepWriter``).
+    """
+    from svfb.dataframes import ParquetStepWriter
+    from svfb.engine import simulate
+    from svfb.metrics import concatenate_metrics, run_metrics
+
+    parts = []
+    first = 0
+    block = min(n_runs, chunk_size)
+    try:
+        writer = ParquetStepWriter(path, experiment.n_trials)
+    except OSError as error:
+        raise CommandError(f"cannot write {str(path)!r}: {error.strerror or error}") from None
+    with writer:
+        while first < n_runs:
+            runs = min(block, n_runs - first)
+            record = simulate(
+                experiment,
+                runs,
+                seed=seed,
+                chunk_size=chunk_size,
+                progress=advance,
+                first_run=first,
+            )
+            writer.write(record)
+            parts.append(run_metrics(record, experiment.task.undesired))
+            first += runs
+            # About _BLOCK_STEPS steps a block, from the runs so far.
+            mean_steps = max(1, record.n_steps // runs)
+            block = max(1, _BLOCK_STEPS // mean_steps)
+    return concatenate_metrics(parts)
 
 
 def _summary_table(summaries: dict[str, dict[str, Any]], trials: int):

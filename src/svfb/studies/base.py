@@ -20,7 +20,7 @@ import numpy as np
 
 from svfb.engine import Experiment, StepRecord, simulate
 from svfb.errors import ConfigError
-from svfb.metrics import RunMetrics, Summary, run_metrics, summarize_many
+from svfb.metrics import RunMetrics, Summary, run_metrics, simulate_metrics, summarize_many
 from svfb.teacher import TeacherConfig
 
 Progress = Callable[[int], None]
@@ -175,13 +175,20 @@ class CellStudy(Study[StudySettings, ResultT]):
     def run(self, progress: Progress | None = None) -> ResultT:
         done: dict[tuple[object, ...], Measured] = {}
         for signature, cell in self._unique.items():
-            record = simulate(
-                cell.experiment, self.config.runs, seed=self.config.seed, progress=progress
-            )
-            done[signature] = Measured(
-                run_metrics(record, cell.experiment.task.undesired),
-                record if cell.keep_record else None,
-            )
+            # Only a cell whose analysis slices the steps keeps them; the rest get their
+            # metrics from the engine as the runs go, in memory of the runs, not the steps.
+            if cell.keep_record:
+                record = simulate(
+                    cell.experiment, self.config.runs, seed=self.config.seed, progress=progress
+                )
+                done[signature] = Measured(
+                    run_metrics(record, cell.experiment.task.undesired), record
+                )
+            else:
+                metrics = simulate_metrics(
+                    cell.experiment, self.config.runs, seed=self.config.seed, progress=progress
+                )
+                done[signature] = Measured(metrics)
         measured = {cell.key: done[_cell_signature(cell)] for cell in self._cells}
         return self.analyse(measured)
 
