@@ -37,6 +37,7 @@ def test_coach_samples_its_softmax_policy():
     params = make_learner("coach").params()
     state = fresh("coach")
     state.preferences[0] = [math.log(6.0), math.log(3.0), 0.0]  # π = (0.6, 0.3, 0.1)
+    state.totals[0] = coach.softmax_terms(state.preferences[0], state.weights[0])
     stream = np.array([7], np.uint64)
     counts = np.bincount(
         [coach.choose(params, state, 0, stream) for _ in range(20000)], minlength=3

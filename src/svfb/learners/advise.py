@@ -84,6 +84,11 @@ class AdviseState(NamedTuple):
     advice_labels: ``[S, A]`` Δ from advice, one per guidance signal of known meaning.
     signal_counts, recalled_signal: the Contingency Model (see ``contingency``).
     signal_meaning: ``[G]`` the action each signal means, -1 where not told.
+    probability_table: ``[2, 2 * TABLE_REACH + 1]`` the run's constants: the probability
+        of being optimal at Δ = -TABLE_REACH..TABLE_REACH, for feedback (row 0) and
+        advice (row 1), computed once so a step needs no log or exp.
+    table_consistency: ``[2]`` the (C, C_g) the table was computed for.
+    probabilities: ``[A]`` scratch for one step's action probabilities.
     """
 
     feedback_labels: np.ndarray
@@ -91,17 +96,13 @@ class AdviseState(NamedTuple):
     signal_counts: np.ndarray
     recalled_signal: np.ndarray
     signal_meaning: np.ndarray
+    probability_table: np.ndarray
+    table_consistency: np.ndarray
+    probabilities: np.ndarray
 
 
-@state_builder
-def new_state(params, n_states, n_actions, n_signals, meanings):
-    return AdviseState(
-        value_table(n_states, n_actions, params.initial_value),
-        np.zeros((n_states, n_actions)),
-        new_signal_counts(n_states, n_signals),
-        no_signal_recalled(n_states),
-        meanings.copy(),
-    )
+TABLE_REACH = 127
+"""Label counts Δ within ±TABLE_REACH have their probability tabulated; beyond, it is computed."""
 
 
 @step_function
@@ -109,6 +110,43 @@ def optimal_probability(consistency, delta):
     """``C^Δ / (C^Δ + (1-C)^Δ)`` in logistic form, finite for C = 1 and large |Δ|."""
     c = min(max(consistency, 1e-12), 1.0 - 1e-12)
     return 1.0 / (1.0 + math.exp(-delta * math.log(c / (1.0 - c))))
+
+
+@state_builder
+def new_state(params, n_states, n_actions, n_signals, meanings):
+    table = np.empty((2, 2 * TABLE_REACH + 1))
+    table_consistency = np.empty(2)
+    fill_probability_table(params, table, table_consistency)
+    return AdviseState(
+        value_table(n_states, n_actions, params.initial_value),
+        np.zeros((n_states, n_actions)),
+        new_signal_counts(n_states, n_signals),
+        no_signal_recalled(n_states),
+        meanings.copy(),
+        table,
+        table_consistency,
+        np.zeros(n_actions),
+    )
+
+
+@step_function
+def fill_probability_table(params, table, table_consistency):
+    """The run's constants: ``table[row, i]`` is the probability of being optimal at
+    Δ = i - TABLE_REACH, under C (row 0) and C_g (row 1)."""
+    for i in range(table.shape[1]):
+        delta = float(i - TABLE_REACH)
+        table[0, i] = optimal_probability(params.consistency, delta)
+        table[1, i] = optimal_probability(params.advice_consistency, delta)
+    table_consistency[0] = params.consistency
+    table_consistency[1] = params.advice_consistency
+
+
+@step_function
+def tabulated_probability(table, row, consistency, delta):
+    """``optimal_probability(consistency, delta)`` from the run's table where Δ is in it."""
+    if -TABLE_REACH <= delta <= TABLE_REACH:
+        return table[row, int(delta) + TABLE_REACH]
+    return optimal_probability(consistency, delta)
 
 
 @step_function
@@ -134,13 +172,22 @@ def action_probability(params, state, s, a):
 def choose(params, state, s, stream):
     """The most probably optimal action, ties broken at random as ``argmax_random_ties`` does.
 
-    Written without a scratch array: per-step code must not allocate (see svfb.compiled).
+    The probabilities are those of :func:`action_probability`, read from the run's table
+    into the state's scratch row: per-step code must not allocate (see svfb.compiled).
     """
     n_actions = state.feedback_labels.shape[1]
+    table = state.probability_table
+    known = state.table_consistency
+    if known[0] != params.consistency or known[1] != params.advice_consistency:
+        fill_probability_table(params, table, known)  # settings other than the run's own
+    probabilities = state.probabilities
     best = -1.0
     count = 0
     for a in range(n_actions):
-        p = action_probability(params, state, s, a)
+        p = tabulated_probability(
+            table, 0, params.consistency, state.feedback_labels[s, a]
+        ) * tabulated_probability(table, 1, params.advice_consistency, state.advice_labels[s, a])
+        probabilities[a] = p
         if p > best:
             best = p
             count = 1
@@ -149,7 +196,7 @@ def choose(params, state, s, stream):
     k = below(stream, count) if count > 1 else 0
     choice = 0
     for a in range(n_actions):
-        if action_probability(params, state, s, a) == best:
+        if probabilities[a] == best:
             if k == 0:
                 choice = a
             k -= 1

@@ -49,29 +49,42 @@ class CoachConfig(LearnerConfig):
 
 
 class CoachState(NamedTuple):
-    """preferences: ``[S, A]`` the actor's θ; the policy is their softmax per state."""
+    """The actor of one run.
+
+    preferences: ``[S, A]`` the actor's θ; the policy is their softmax per state.
+    weights, totals: ``[S, A]`` exp(θ[s,a] - max θ[s]) and ``[S]`` their sums, the
+        policy's terms kept up to date as θ changes, so choosing needs no exp.
+    """
 
     preferences: np.ndarray
+    weights: np.ndarray
+    totals: np.ndarray
 
 
 @state_builder
 def new_state(params, n_states, n_actions, n_signals, meanings):
-    return CoachState(value_table(n_states, n_actions, params.initial_value))
+    preferences = value_table(n_states, n_actions, params.initial_value)
+    weights = np.empty((n_states, n_actions))
+    totals = np.empty(n_states)
+    for s in range(n_states):
+        totals[s] = softmax_terms(preferences[s], weights[s])
+    return CoachState(preferences, weights, totals)
 
 
 @step_function
-def softmax_normaliser(preferences):
-    """(max, sum of exp(p - max)) of ``preferences``: the policy is exp(p - max) / sum.
+def softmax_terms(preferences, weights):
+    """``weights[i] = exp(p[i] - max p)`` in place; returns their sum, the softmax's denominator.
 
-    The policy is never stored: per-step code must not allocate (see svfb.compiled).
+    Call it for a state's row whenever its preferences change (``learn`` does).
     """
     top = preferences[0]
     for i in range(1, preferences.shape[0]):
         top = max(top, preferences[i])
     total = 0.0
     for i in range(preferences.shape[0]):
-        total += math.exp(preferences[i] - top)
-    return top, total
+        weights[i] = math.exp(preferences[i] - top)
+        total += weights[i]
+    return total
 
 
 @step_function
@@ -82,14 +95,13 @@ def perceive(params, state, s, guidance):
 @step_function
 def choose(params, state, s, stream):
     """An action drawn from the softmax policy."""
-    row = state.preferences[s]
-    top, total = softmax_normaliser(row)
-    u = uniform(stream) * total
+    weights = state.weights[s]
+    u = uniform(stream) * state.totals[s]
     cumulative = 0.0
-    choice = row.shape[0] - 1
+    choice = weights.shape[0] - 1
     found = False
-    for a in range(row.shape[0] - 1):
-        cumulative += math.exp(row[a] - top)
+    for a in range(weights.shape[0] - 1):
+        cumulative += weights[a]
         if not found and u < cumulative:
             choice = a
             found = True
@@ -99,14 +111,16 @@ def choose(params, state, s, stream):
 @step_function
 def learn(params, state, s, g, a, r, has_reward, s_next, terminal):
     """θ(s,·) += α f (1[a] - π(·|s)), the feedback f standing in for the advantage."""
-    row = state.preferences[s]
-    top, total = softmax_normaliser(row)
     if has_reward:
+        row = state.preferences[s]
+        weights = state.weights[s]
+        total = state.totals[s]
         for b in range(row.shape[0]):
             # π(b|s) from the preferences before this update: row[b] changes only after.
-            probability = math.exp(row[b] - top) / total
+            probability = weights[b] / total
             indicator = 1.0 if b == a else 0.0
             row[b] += params.alpha * r * (indicator - probability)
+        state.totals[s] = softmax_terms(row, weights)
 
 
 @step_function
