@@ -2,9 +2,12 @@
 
 For SVFB taught by the paper's perfect teacher on the large condition (default 10,000
 runs x 200 trials) it prints, best of several repeats and compilation excluded, ns per
-agent-step and millions of agent-steps per second of: ``deal_runs`` (the runs' setup);
-``simulate()`` end to end on one worker and on every core; ``run_metrics`` on its
-record; and the C loop of ``benchmarks/c_loop/svfb_loop.c`` without a record, with an
+agent-step and millions of agent-steps per second of: ``deal_runs`` (the runs' setup,
+which ``simulate`` now does inside each chunk of parallel work); the summary-only path
+(``simulate(record=False)`` and ``summary_metrics``, every per-run metric) and the full
+record (``simulate()``), each on one worker and on every core, with the two-worker
+scaling; ``run_metrics`` on the record; Advise and COACH on the summary path beside
+SVFB's; and the C loop of ``benchmarks/c_loop/svfb_loop.c`` without a record, with an
 in-loop summary and with the full record. Then the ratios of ours to the C loop's
 matching path. It checks first that the C loop's runs are the engine's: the same steps
 to convergence and teaching signals per run, the same record.
@@ -33,7 +36,7 @@ from c_loop import CLoop, build, compiler  # noqa: E402
 
 from svfb.engine import STEP_FIELDS, Experiment, deal_runs, simulate  # noqa: E402
 from svfb.learners import make_learner  # noqa: E402
-from svfb.metrics import run_metrics  # noqa: E402
+from svfb.metrics import run_metrics, summary_metrics  # noqa: E402
 from svfb.tasks.sorting import make_sorting_task  # noqa: E402
 
 
@@ -75,11 +78,25 @@ def main() -> None:
         f"SVFB, perfect teacher, {task.name}: {runs:,} runs x {args.trials} trials,"
         f" {steps:,} agent-steps; best of {repeats}; {cores} cores\n"
     )
+    advise = Experiment(task, make_learner("advise"), n_trials=args.trials)
+    coach = Experiment(task, make_learner("coach"), n_trials=args.trials)
+    peer_steps = {}
+    for label, peer in (("advise", advise), ("coach", coach)):
+        peer_steps[label] = int(simulate(peer, runs, seed=seed, record=False).steps.sum())
+
+    def summary_only(ex: Experiment, workers: int | None = None) -> object:
+        return summary_metrics(simulate(ex, runs, seed=seed, workers=workers, record=False))
+
+    all_workers = f"{cores} workers"
     ours: dict[str, Callable[[], object]] = {
         "deal_runs": lambda: deal_runs(task, experiment.teacher, runs, args.trials, seed),
-        "simulate, 1 worker": lambda: simulate(experiment, runs, seed=seed, workers=1),
-        f"simulate, {cores} workers": lambda: simulate(experiment, runs, seed),
-        "run_metrics (1 core)": lambda: run_metrics(record, task.undesired),
+        "summary only, 1 worker": lambda: summary_only(experiment, 1),
+        f"summary only, {all_workers}": lambda: summary_only(experiment),
+        "full record, 1 worker": lambda: simulate(experiment, runs, seed=seed, workers=1),
+        f"full record, {all_workers}": lambda: simulate(experiment, runs, seed),
+        "run_metrics on the record (1 core)": lambda: run_metrics(record, task.undesired),
+        "advise, summary only, 1 worker": lambda: summary_only(advise, 1),
+        "coach, summary only, 1 worker": lambda: summary_only(coach, 1),
     }
     c_paths: dict[str, Callable[[], object]] = {}
     folder = tempfile.TemporaryDirectory()
@@ -97,11 +114,15 @@ def main() -> None:
     times = {label: measured[label] for label in ours}
     print(f"{'':<44}{'ns/step':>10}{'M steps/s':>12}")
     for label, seconds in times.items():
-        row(label, seconds, steps)
-    ours_1 = times["simulate, 1 worker"] + times["run_metrics (1 core)"]
-    ours_all = times[f"simulate, {cores} workers"] + times["run_metrics (1 core)"]
-    row("simulate + run_metrics, 1 worker", ours_1, steps)
-    row(f"simulate + run_metrics, {cores} workers", ours_all, steps)
+        row(label, seconds, peer_steps.get(label.split(",")[0], steps))
+    print()
+    svfb_ns = times["summary only, 1 worker"] / steps
+    for label in ("advise", "coach"):
+        peer_ns = times[f"{label}, summary only, 1 worker"] / peer_steps[label]
+        print(f"{label} / SVFB per step, summary only, 1 worker{peer_ns / svfb_ns:>19.2f}x")
+    for path in ("summary only", "full record"):
+        scaling = times[f"{path}, 1 worker"] / times[f"{path}, {all_workers}"]
+        print(f"{path}: {all_workers} / 1 worker{scaling:>31.2f}x faster")
 
     if not c_paths:
         print("\nno C compiler (cc) on this machine: the C loop is skipped")
@@ -111,13 +132,13 @@ def main() -> None:
     for label, seconds in c_times.items():
         row(label + " (1 core)", seconds, steps)
     summary, full = c_times["C loop, in-loop summary"], c_times["C loop, full record"]
-    print("\nours / C loop (above 1: ours is slower)")
+    print("\nours / C loop (above 1: ours is slower; the C loop runs on one core)")
     ratios = {
-        "simulate, 1 worker / C full record": times["simulate, 1 worker"] / full,
-        f"simulate, {cores} workers / C full record": times[f"simulate, {cores} workers"] / full,
-        "simulate + run_metrics, 1 worker / C summary": ours_1 / summary,
-        f"simulate + run_metrics, {cores} workers / C summary": ours_all / summary,
-        "run_metrics / C full record": times["run_metrics (1 core)"] / full,
+        "summary only, 1 worker / C summary": times["summary only, 1 worker"] / summary,
+        f"summary only, {all_workers} / C summary": times[f"summary only, {all_workers}"] / summary,
+        "full record, 1 worker / C full record": times["full record, 1 worker"] / full,
+        f"full record, {all_workers} / C full record": times[f"full record, {all_workers}"] / full,
+        "run_metrics / C full record": times["run_metrics on the record (1 core)"] / full,
     }
     for label, ratio in ratios.items():
         print(f"{label:<56}{ratio:>8.2f}x")

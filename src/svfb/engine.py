@@ -25,7 +25,7 @@ from numba import njit
 from svfb.errors import ConfigError
 from svfb.learners import dispatch
 from svfb.learners.base import LearnerConfig
-from svfb.seeding import counter_words, mix64, run_keys, to_unit, uniform
+from svfb.seeding import counter_uniform, counter_words, mix64, run_keys, to_unit, uniform
 from svfb.tasks.finite import FiniteTask
 from svfb.teacher import (
     TeacherConfig,
@@ -225,6 +225,34 @@ def deal_runs(
             those of the runs dealt.
         first: the index of the first run dealt (a chunk of runs is dealt on its own).
     """
+    dealt = _deal(task, teacher, n_runs, n_trials, seed, starts, first)
+    drawn = dealt.schedule
+    if starts is None:
+        drawn = task.starts_from_uniforms(to_unit(counter_words(dealt.start_keys, n_trials)))
+    return RunSetup(dealt.streams, drawn, dealt.signal_tables)
+
+
+class _Dealt(NamedTuple):
+    streams: np.ndarray  # uint64 [R]
+    start_keys: np.ndarray  # uint64 [R]: the key of each run's table of start draws
+    signal_tables: np.ndarray  # int32 [R, A, synonyms]
+    schedule: np.ndarray  # int32 [R, T] the start schedule given, or [0, T]
+
+
+def _deal(
+    task: FiniteTask,
+    teacher: TeacherConfig,
+    n_runs: int,
+    n_trials: int,
+    seed: int,
+    starts: np.ndarray | None,
+    first: int,
+) -> _Dealt:
+    """What :func:`deal_runs` deals, but the start states only as their keys.
+
+    The compiled engine draws each trial's start from its key as the trial begins
+    (``counter_uniform``), the same state ``deal_runs`` draws for it.
+    """
     # Counter-based draws: every table below is a function of (seed, run index) only.
     keys = run_keys(seed, n_runs, _SETUP_DRAWS, first)
     stream_keys, start_keys, signal_keys, action_keys = keys
@@ -234,20 +262,24 @@ def deal_runs(
     action_orders = np.argsort(counter_words(action_keys, task.n_actions), axis=1, kind="stable")
     tables = teacher.signal_tables(task.n_actions, permutations, action_orders)
     if starts is None:
-        drawn = task.starts_from_uniforms(to_unit(counter_words(start_keys, n_trials)))
+        schedule = np.zeros((0, n_trials), np.int32)
     else:
         starts = np.asarray(starts, np.int32)
-        drawn = np.broadcast_to(starts, (n_runs, n_trials)).copy()
-        if drawn.size and (drawn.min() < 0 or drawn.max() >= task.n_worlds):
+        schedule = np.broadcast_to(starts, (n_runs, n_trials)).copy()
+        if schedule.size and (schedule.min() < 0 or schedule.max() >= task.n_worlds):
             raise ConfigError("start schedule holds a world state out of range")
-    return RunSetup(streams, drawn, tables)
+    return _Dealt(streams, start_keys, tables, schedule)
 
 
 class RunPlan(NamedTuple):
     """Everything the compiled engine needs of a chunk of runs besides the task and the learner."""
 
     streams: np.ndarray  # uint64 [R]: the chunk's runs, from its first
-    starts: np.ndarray  # int32 [R, T]
+    start_keys: np.ndarray  # uint64 [R]: each run's key of its trials' start draws
+    schedule: np.ndarray  # int32 [R, T] start states given, or [0, T]: drawn
+    start_cumulative: np.ndarray  # float64 [W]: running sums of the start probabilities
+    last_start: int  # the last world state a trial can start in
+    n_trials: int
     signal_tables: np.ndarray  # int32 [R, A, synonyms]
     n_signals: int  # guidance signals the learner tells apart (0 without guidance)
     observation: np.ndarray  # int32 [W]
@@ -268,7 +300,10 @@ def _simulate_runs(plan, tables, learner, teacher_params, recording, out, runs):
     Returns how many runs were completed (fewer only if ``out`` is too short).
     """
     # Arrays come out of their tuples once, not at every step.
-    starts = plan.starts
+    schedule = plan.schedule
+    scheduled = schedule.shape[0] > 0
+    start_keys = plan.start_keys
+    start_cumulative = plan.start_cumulative
     signal_tables = plan.signal_tables
     observation = plan.observation
     intended = plan.intended
@@ -277,7 +312,8 @@ def _simulate_runs(plan, tables, learner, teacher_params, recording, out, runs):
     n_states = intended.shape[1]
     n_actions = tables.next_world.shape[2]
     n_outcomes = tables.next_world.shape[3]
-    n_runs, n_trials = starts.shape
+    n_runs = plan.streams.shape[0]
+    n_trials = plan.n_trials
     out_trial = out.trial
     out_state = out.state
     out_guidance = out.guidance
@@ -324,7 +360,20 @@ def _simulate_runs(plan, tables, learner, teacher_params, recording, out, runs):
         t = 0
         for trial in range(n_trials):
             phase = 1 if trial >= plan.switch_trial else 0
-            w = starts[run, trial]
+            if scheduled:
+                w = schedule[run, trial]
+            else:
+                # task.starts_from_uniforms of the draw: searchsorted(cumulative, u, "right").
+                u = counter_uniform(start_keys[run], trial)
+                lo = 0
+                hi = start_cumulative.shape[0]
+                while lo < hi:
+                    middle = (lo + hi) // 2
+                    if start_cumulative[middle] <= u:
+                        lo = middle + 1
+                    else:
+                        hi = middle
+                w = min(lo, plan.last_start)
             wrong = False
             for step in range(time_limit):
                 if recording and position + t >= capacity:
@@ -650,10 +699,13 @@ class _Job:
     ) -> _Job:
         task = experiment.task
         learner = experiment.learner
-        no_runs = np.zeros((0, experiment.n_trials), np.int32)
         plan = RunPlan(
             streams=np.zeros(0, np.uint64),
-            starts=no_runs,
+            start_keys=np.zeros(0, np.uint64),
+            schedule=np.zeros((0, experiment.n_trials), np.int32),
+            start_cumulative=np.cumsum(task.start_probability),
+            last_start=int(np.flatnonzero(task.start_probability > 0)[-1]),
+            n_trials=experiment.n_trials,
             signal_tables=np.zeros((0, task.n_actions, 1), np.int32),
             n_signals=experiment.n_signals,
             observation=task.observation,
@@ -685,7 +737,7 @@ class _Job:
         starts = self.starts
         if starts is not None and starts.ndim == 2:
             starts = starts[first:last]
-        setup = deal_runs(
+        dealt = _deal(
             ex.task,
             ex.teacher,
             last - first,
@@ -695,7 +747,10 @@ class _Job:
             self.first_run + first,
         )
         plan = self.plan._replace(
-            streams=setup.streams, starts=setup.starts, signal_tables=setup.signal_tables
+            streams=dealt.streams,
+            start_keys=dealt.start_keys,
+            schedule=dealt.schedule,
+            signal_tables=dealt.signal_tables,
         )
         recording = out is not None
         buffers = out if out is not None else _NO_STEPS

@@ -36,6 +36,20 @@ def below(stream: np.ndarray, n: int) -> int:
     return min(int(uniform(stream) * n), n - 1)
 
 
+@step_function
+def counter_uniform(key: np.uint64, i: int) -> float:
+    """Draw ``i`` (from 0) of a counter-based table: ``to_unit(counter_words(key, n))[i]``.
+
+    The compiled engine draws a run's trial starts this way, one as each trial begins,
+    instead of holding every run's table of them.
+    """
+    z = key + np.uint64(i + 1) * _GOLDEN
+    z = (z ^ (z >> _S30)) * _MIX1
+    z = (z ^ (z >> _S27)) * _MIX2
+    z = z ^ (z >> _S31)
+    return float(z >> _S11) * _TO_UNIT
+
+
 def mix64(x: np.ndarray) -> np.ndarray:
     """splitmix64's output function on uint64 words, vectorized (it wraps modulo 2**64)."""
     z = np.asarray(x, np.uint64)
