@@ -11,9 +11,11 @@ Most studies are grids of experiments: :class:`CellStudy` simulates each distinc
 
 from __future__ import annotations
 
+import os
 from abc import ABC, abstractmethod
-from collections.abc import Callable, Mapping
-from dataclasses import dataclass, replace
+from collections.abc import Callable, Iterable, Mapping
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field, replace
 from typing import ClassVar, Generic, Protocol, Self, TypeVar
 
 import numpy as np
@@ -94,15 +96,38 @@ class Cell:
 
 @dataclass(frozen=True)
 class Measured:
-    """What one cell's runs gave: their metrics, and the step record if the cell kept it."""
+    """What one cell's runs gave: their metrics, and the step record if the cell kept it.
+
+    Cells that are the same simulation share one ``Measured``, and so its summaries.
+    """
 
     metrics: RunMetrics
     record: StepRecord | None = None
+    _convergence: dict[int, ConvergenceSummary] = field(
+        default_factory=dict, compare=False, repr=False
+    )
+
+    def convergence(self, seed: int = 0) -> ConvergenceSummary:
+        """``ConvergenceSummary.of(self.metrics, seed)``, computed once per seed."""
+        if seed not in self._convergence:
+            self._convergence[seed] = ConvergenceSummary.of(self.metrics, seed)
+        return self._convergence[seed]
 
     def kept_record(self) -> StepRecord:
         if self.record is None:
             raise RuntimeError("this cell did not keep its step record (Cell.keep_record)")
         return self.record
+
+
+def summarise_convergence(measured: Iterable[Measured], seed: int = 0) -> None:
+    """Compute every distinct cell's :meth:`Measured.convergence` at once, on every core.
+
+    The bootstrap's compiled pass releases the GIL, so the cells' summaries run side by
+    side; each ``Measured`` is summarised by one thread only.
+    """
+    distinct = list({id(m): m for m in measured}.values())
+    with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
+        list(pool.map(lambda m: m.convergence(seed), distinct))
 
 
 def canonical_teacher(

@@ -19,6 +19,7 @@ from svfb.studies.base import (
     ConvergenceSummary,
     Measured,
     StudySettings,
+    summarise_convergence,
 )
 from svfb.tasks.sorting import make_sorting_task
 from svfb.teacher import TeacherConfig
@@ -104,8 +105,9 @@ class RobustnessStudy(CellStudy[RobustnessResult]):
             name: ImperfectionSweep(levels, DESCRIPTIONS[name], {})
             for name, levels in IMPERFECTIONS.items()
         }
+        summarise_convergence(measured.values(), self.config.seed)
         # Cells were made level by level, so each learner's rows come in the levels' order.
         for (imperfection, _level, learner), m in measured.items():
             rows = sweeps[str(imperfection)].learners.setdefault(str(learner), [])
-            rows.append(ConvergenceSummary.of(m.metrics, self.config.seed))
+            rows.append(m.convergence(self.config.seed))
         return RobustnessResult(self.config, EVERY_LEARNER, sweeps)

@@ -22,6 +22,7 @@ from svfb.studies.base import (
     Measured,
     StudySettings,
     finite_or_none,
+    summarise_convergence,
 )
 from svfb.tasks.sorting import make_sorting_task
 from svfb.teacher import TeacherConfig
@@ -84,12 +85,13 @@ class WrongFeedbackStudy(CellStudy[WrongFeedbackResult]):
 
     def analyse(self, measured: Mapping[tuple[object, ...], Measured]) -> WrongFeedbackResult:
         seed = self.config.seed
+        summarise_convergence(measured.values(), seed)
         return WrongFeedbackResult(
             self.config,
             {
                 learner: Recovery(
-                    ConvergenceSummary.of(measured[("perfect", learner)].metrics, seed),
-                    ConvergenceSummary.of(measured[("punished", learner)].metrics, seed),
+                    measured[("perfect", learner)].convergence(seed),
+                    measured[("punished", learner)].convergence(seed),
                 )
                 for learner in FEEDBACK_LEARNERS
             },
