@@ -101,3 +101,19 @@ def test_a_block_of_runs_is_those_runs_of_the_whole() -> None:
     block = simulate(experiment, 4, seed=4, record=False, first_run=6)
     np.testing.assert_array_equal(block.counts, whole.counts[6:])
     np.testing.assert_array_equal(block.steps_to_convergence, whole.steps_to_convergence[6:])
+
+
+@pytest.mark.parametrize(
+    ("steps", "message"),
+    [("steps.csv", "must name a .parquet file"), ("missing/steps.parquet", "no such folder")],
+)
+def test_svfb_run_refuses_a_bad_steps_file_before_writing_anything(
+    tmp_path, capsys, steps: str, message: str
+) -> None:
+    from svfb.cli import main
+
+    out = tmp_path / "out"
+    flags = ["--task", "sorting:small", "--runs", "2", "--trials", "2", "--out", str(out)]
+    assert main(["run", *flags, "--steps", str(tmp_path / steps)]) == 2
+    assert message in capsys.readouterr().err
+    assert not out.exists()

@@ -88,8 +88,8 @@ def main(argv: list[str]) -> int:
     task_kwargs = parse_task_kwargs(flags.task_kwargs)
     started = time.perf_counter()
     task = load_task_spec(flags.task, task_kwargs, flags.time_limit)
-    require_output_folder(flags.out)
     steps_files = _steps_files(flags.steps, list(learners))
+    require_output_folder(flags.out)
 
     from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
