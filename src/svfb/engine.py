@@ -3,10 +3,12 @@
 Each step is Algorithm 1's order: the teacher may guide, the learner recalls and
 transfers (lines 1-8), acts (line 9), the world moves, the teacher gives feedback or the
 task its reward (line 10), and the learner learns (lines 11-14). Everything that
-happened goes into a :class:`StepRecord`, from which every metric is computed.
+happened goes into a :class:`StepRecord`, from which every metric is computed, or, with
+``record=False``, only a :class:`RunSummary` per run that the same metrics come from.
 
 Runs are independent, so they are split into chunks that compiled, GIL-free code runs on
-all cores. A run's random streams depend only on the seed and its index.
+all cores, each chunk dealing its own runs. A run's random streams depend only on the
+seed and its index.
 """
 
 from __future__ import annotations
