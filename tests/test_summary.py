@@ -117,3 +117,27 @@ def test_svfb_run_refuses_a_bad_steps_file_before_writing_anything(
     assert main(["run", *flags, "--steps", str(tmp_path / steps)]) == 2
     assert message in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_compile_ahead_fills_the_cache_once_per_learner(tmp_path, monkeypatch) -> None:
+    import multiprocessing
+
+    import numba
+
+    from svfb.engine import compile_ahead
+
+    monkeypatch.setattr(numba.config, "CACHE_DIR", str(tmp_path))
+    experiments = [Experiment(TASK, make_learner(name), n_trials=5) for name in ("fb", "svfb")]
+    compile_ahead(experiments * 2)
+    markers = sorted(path.name for path in tmp_path.glob("svfb-engine-*.compiled"))
+    assert markers == [
+        "svfb-engine-FeedbackConfig._params.compiled",
+        "svfb-engine-SVFBConfig._params.compiled",
+    ]
+
+    def no_processes(*args, **kwargs):
+        raise AssertionError("compiled before: no process should start")
+
+    monkeypatch.setattr(multiprocessing, "get_context", no_processes)
+    compile_ahead(experiments)
+    assert simulate(experiments[0], 2, record=False).n_runs == 2

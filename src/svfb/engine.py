@@ -13,12 +13,14 @@ seed and its index.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import queue
 from collections import namedtuple
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
+from pathlib import Path
 from typing import Literal, NamedTuple, overload
 
 import numpy as np
@@ -480,6 +482,60 @@ _simulate_runs_cached = njit(cache=True, nogil=True)(_simulate_runs)
 # the cache: numba keeps one index of every cached signature, and a process that cannot
 # import that learner's module could not read the index any more.
 _simulate_runs_uncached = njit(cache=False, nogil=True)(_simulate_runs)
+
+
+def compile_ahead(experiments: Iterable[Experiment]) -> None:
+    """Compile the engine for every distinct learner of ``experiments`` at once, in
+    processes side by side, into numba's cache, so that the first run of many learners
+    does not compile them one after another.
+
+    A learner compiled this way before (a marker beside the cache says so), one from
+    outside the package (never cached) and a single learner (as fast here) are skipped,
+    and so is a process running other threads that are not daemons (a server's), which
+    cannot fork safely (a progress display's refresh thread is a daemon and does no harm).
+    """
+    import multiprocessing
+    import threading
+
+    import numba
+
+    folder = numba.config.CACHE_DIR  # type: ignore[attr-defined]
+    others = [t for t in threading.enumerate() if t is not threading.main_thread()]
+    if not folder or any(not t.daemon for t in others):
+        return
+    todo: dict[str, tuple[Experiment, Path]] = {}
+    for experiment in experiments:
+        params_type = type(experiment.learner.params())
+        if not params_type.__module__.startswith("svfb."):
+            continue
+        marker = Path(folder) / f"svfb-engine-{params_type.__qualname__}.compiled"
+        if params_type.__qualname__ not in todo and not marker.exists():
+            todo[params_type.__qualname__] = (experiment, marker)
+    if len(todo) < 2:
+        return
+    _AHEAD.clear()
+    _AHEAD.extend(
+        replace(experiment, n_trials=1, switch_trial=None if experiment.changed_task is None else 1)
+        for experiment, _ in todo.values()
+    )
+    # Forked children share the imported modules, so each starts compiling at once.
+    context = multiprocessing.get_context("fork")
+    try:
+        with context.Pool(min(len(todo), os.cpu_count() or 1)) as pool:
+            pool.map(_compile_one, range(len(_AHEAD)))
+    finally:
+        _AHEAD.clear()
+    for _, marker in todo.values():
+        with contextlib.suppress(OSError):
+            marker.touch()
+
+
+_AHEAD: list[Experiment] = []
+"""The experiments :func:`compile_ahead` hands its forked children, by index."""
+
+
+def _compile_one(index: int) -> None:
+    simulate(_AHEAD[index], 1, workers=1, record=False)
 
 
 def _kernel_for(learner_params: tuple):

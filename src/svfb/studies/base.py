@@ -20,7 +20,7 @@ from typing import ClassVar, Generic, Protocol, Self, TypeVar
 
 import numpy as np
 
-from svfb.engine import Experiment, StepRecord, simulate
+from svfb.engine import Experiment, StepRecord, compile_ahead, simulate
 from svfb.errors import ConfigError
 from svfb.metrics import RunMetrics, Summary, run_metrics, simulate_metrics, summarize_many
 from svfb.teacher import TeacherConfig
@@ -199,6 +199,7 @@ class CellStudy(Study[StudySettings, ResultT]):
 
     def run(self, progress: Progress | None = None) -> ResultT:
         done: dict[tuple[object, ...], Measured] = {}
+        compile_ahead(cell.experiment for cell in self._unique.values())
         for signature, cell in self._unique.items():
             # Only a cell whose analysis slices the steps keeps them; the rest get their
             # metrics from the engine as the runs go, in memory of the runs, not the steps.
