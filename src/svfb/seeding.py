@@ -36,6 +36,20 @@ def below(stream: np.ndarray, n: int) -> int:
     return min(int(uniform(stream) * n), n - 1)
 
 
+@step_function
+def counter_uniform(key: np.uint64, i: int) -> float:
+    """Draw ``i`` (from 0) of a counter-based table: ``to_unit(counter_words(key, n))[i]``.
+
+    The compiled engine draws a run's trial starts this way, one as each trial begins,
+    instead of holding every run's table of them.
+    """
+    z = key + np.uint64(i + 1) * _GOLDEN
+    z = (z ^ (z >> _S30)) * _MIX1
+    z = (z ^ (z >> _S27)) * _MIX2
+    z = z ^ (z >> _S31)
+    return float(z >> _S11) * _TO_UNIT
+
+
 def mix64(x: np.ndarray) -> np.ndarray:
     """splitmix64's output function on uint64 words, vectorized (it wraps modulo 2**64)."""
     z = np.asarray(x, np.uint64)
@@ -60,12 +74,17 @@ def to_unit(words: np.ndarray) -> np.ndarray:
     return (words >> _S11).astype(np.float64) * _TO_UNIT
 
 
-def run_keys(seed: int, n_runs: int, purposes: int) -> np.ndarray:
-    """``[purposes, n_runs]`` keys: one per run and purpose, a function of (seed, run) only.
+def run_keys(seed: int, n_runs: int, purposes: int, first: int = 0) -> np.ndarray:
+    """``[purposes, n_runs]`` keys of runs ``first..first+n_runs-1``, per run and purpose.
 
-    Run ``i`` gets the same keys whatever ``n_runs`` is, so a run can be simulated alone.
+    Run ``i``'s keys are a function of (seed, i) only, whatever ``n_runs`` and ``first``
+    are: a run can be simulated alone, and any range of runs set up on its own.
     """
     if seed < 0:
         raise ValueError(f"seed must be a non-negative integer, got {seed}")
+    if n_runs <= 0:
+        return np.zeros((purposes, 0), np.uint64)
     base = np.random.SeedSequence(seed).generate_state(purposes, np.uint64)
-    return counter_words(base, n_runs) if n_runs else np.zeros((purposes, 0), np.uint64)
+    counters = np.arange(first + 1, first + n_runs + 1, dtype=np.uint64) * _GOLDEN
+    with np.errstate(over="ignore"):
+        return mix64(base[:, None] + counters[None, :])
