@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from svfb.engine import StepRecord
+from svfb.engine import STEP_COLUMNS, StepRecord
 from svfb.metrics import (
     interquartile_mean,
     run_metrics,
@@ -47,17 +47,7 @@ def record_of(runs, n_trials):
                 cols["reward"].append(0.0)
                 cols["outcome"].append(0)
         offsets.append(len(cols["trial"]))
-    dtypes = dict(
-        trial=np.int32,
-        state=np.int32,
-        guidance=np.int16,
-        recalled=np.int16,
-        action=np.int8,
-        intended=np.int8,
-        feedback=np.int8,
-        reward=np.float32,
-        outcome=np.int8,
-    )
+    dtypes = STEP_COLUMNS
     return StepRecord(
         run_offsets=np.array(offsets, np.int64),
         q_values_learned=np.zeros(len(runs), np.int32),

@@ -8,7 +8,7 @@ import metrics_reference as reference
 import numpy as np
 import pytest
 
-from svfb.engine import Experiment, StepRecord, simulate
+from svfb.engine import STEP_COLUMNS, Experiment, StepRecord, simulate
 from svfb.learners import LEARNERS, make_learner
 from svfb.metrics import (
     Resamples,
@@ -97,17 +97,7 @@ def reference_fields() -> tuple[str, ...]:
 
 
 def reference_dtypes() -> dict[str, type]:
-    return dict(
-        trial=np.int32,
-        state=np.int32,
-        guidance=np.int16,
-        recalled=np.int16,
-        action=np.int8,
-        intended=np.int8,
-        feedback=np.int8,
-        reward=np.float32,
-        outcome=np.int8,
-    )
+    return dict(STEP_COLUMNS)
 
 
 def samples(n: int, seed: int, unconverged: float, ties: bool) -> np.ndarray:

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from svfb.engine import STEP_FIELDS, Experiment, RunSetup, StepRecord, deal_runs
+from svfb.engine import STEP_COLUMNS, STEP_FIELDS, Experiment, RunSetup, StepRecord, deal_runs
 from svfb.learners.svfb import SVFBConfig
 from svfb.teacher import TeacherConfig
 
@@ -159,17 +159,7 @@ class CLoop:
 
     def record(self, p: Prepared, capacity: int) -> StepRecord:
         """Every run's full step record, in columns of ``capacity`` steps allocated first."""
-        dtypes = dict(
-            trial=np.int32,
-            state=np.int32,
-            guidance=np.int16,
-            recalled=np.int16,
-            action=np.int8,
-            intended=np.int8,
-            feedback=np.int8,
-            reward=np.float32,
-            outcome=np.int8,
-        )
+        dtypes = STEP_COLUMNS
         columns = {name: np.empty(capacity, dtypes[name]) for name in STEP_FIELDS}
         out = _Columns(*(_address(columns[name]) for name in STEP_FIELDS), capacity)
         steps = np.zeros(p.n_runs, np.int64)
