@@ -1,4 +1,4 @@
-"""``svfb lab``: a user study with many participants: check its protocol, withdraw, export, analyze.
+"""``svfb lab``: a user study with many participants: check, serve, simulate, withdraw, export, analyze.
 
 Each action has its own flags (``svfb lab ACTION --help``). A bad protocol file, database
 or flag is one line on stderr and exit status 2.
@@ -15,7 +15,6 @@ import tyro
 
 from svfb.cli import CommandError
 from svfb.cli.args import parse, require_output_folder
-from svfb.errors import UserError
 
 
 @dataclass(frozen=True)
@@ -24,6 +23,58 @@ class CheckFlags:
 
     protocol: tyro.conf.Positional[Path]
     """The study's protocol file (TOML), e.g. examples/paper-study.toml."""
+
+
+@dataclass(frozen=True)
+class ServeFlags:
+    """Flags of ``svfb lab serve``."""
+
+    protocol: tyro.conf.Positional[Path]
+    """The study's protocol file (TOML)."""
+    db: Path = Path("study.db")
+    """The study database (SQLite); created with the protocol if missing, resumed otherwise."""
+    host: str = "127.0.0.1"
+    """Address to listen on. Loopback by default; any other address needs the study link's token."""
+    port: int = 8765
+    """Port to listen on (0 picks a free one)."""
+    token: str | None = None
+    """The study link's token (at least 16 characters), which lets a new participant join; made when serving beyond loopback. Each participant then gets a link of their own."""
+    admin_token: str | None = None
+    """The admin page's token (at least 16 characters); made if not given."""
+    lsl: bool = False
+    """Send every signal, action and feedback as a Lab Streaming Layer marker (needs the 'lab' extra)."""
+    rate: float = 30.0
+    """Messages a second each participant may send (a burst of twice that is allowed)."""
+
+
+@dataclass(frozen=True)
+class SimulateFlags:
+    """Flags of ``svfb lab simulate``."""
+
+    protocol: tyro.conf.Positional[Path]
+    """The study's protocol file (TOML)."""
+    participants: int = 12
+    """How many simulated participants take part, all at once."""
+    db: Path = Path("study.db")
+    """The study database of the server this command starts (not used with --url)."""
+    url: str | None = None
+    """A running svfb lab serve (e.g. http://127.0.0.1:8765) to drive instead of starting one."""
+    token: str | None = None
+    """With --url: the study link's token, if that server needs one."""
+    seed: int = 0
+    """Seeds the participants' slips, gestures and answers."""
+    signal_delay: float = 0.05
+    """Mean seconds a participant takes before each signal in the console (0 for none)."""
+    questionnaire_delay: float = 0.2
+    """Mean seconds a participant takes over each questionnaire."""
+    reading_delay: float = 0.2
+    """Mean seconds a participant takes over the consent and the instructions."""
+    wrong_feedback: float = 0.02
+    """Probability of a nod for a wrong action or a shake for a right one."""
+    missing_guidance: float = 0.05
+    """Probability that a state due for guidance is left unguided."""
+    wrong_guidance: float = 0.02
+    """Probability that the gesture shown is the one meant for another action."""
 
 
 @dataclass(frozen=True)
@@ -60,6 +111,8 @@ class AnalyzeFlags:
 
 ACTIONS: dict[str, str] = {
     "check": "Validate a protocol file; each problem names its key and line.",
+    "serve": "Serve the study to many participants at once, with an admin page of their progress.",
+    "simulate": "Simulated participants take a real svfb lab serve through the whole study.",
     "withdraw": "Delete a participant's data everywhere (lab tables and console sessions).",
     "export": "Write the study as tidy CSV and Parquet tables (and optionally Minari datasets).",
     "analyze": "Table I per condition, paired tests, questionnaires and Fig. 6 across participants.",
@@ -80,16 +133,15 @@ def main(argv: list[str]) -> int:
     action, rest = argv[0], argv[1:]
     handlers: dict[str, Callable[[list[str]], int]] = {
         "check": check,
+        "serve": serve,
+        "simulate": simulate,
         "withdraw": withdraw,
         "export": export,
         "analyze": analyze,
     }
     if action not in handlers:
         raise CommandError(f"unknown action {action!r}; choose from {', '.join(ACTIONS)}")
-    try:
-        return handlers[action](rest)
-    except UserError as error:
-        raise CommandError(str(error)) from None
+    return handlers[action](rest)
 
 
 def check(argv: list[str]) -> int:
@@ -107,6 +159,179 @@ def check(argv: list[str]) -> int:
         f"{', '.join(protocol.after_each_condition) or 'none'}; at the end: {', '.join(protocol.at_end) or 'none'}"
     )
     return 0
+
+
+def serve(argv: list[str]) -> int:
+    flags = parse(ServeFlags, argv, prog="svfb lab serve", description=ACTIONS["serve"])
+    import uvicorn
+
+    from svfb.lab.database import StudyDatabase
+    from svfb.lab.protocol import load_protocol
+    from svfb.lab.server import RateLimit, StudyServer, binding_policy, create_lab_app
+    from svfb.teach.access import is_loopback, new_token
+
+    # Everything a flag or the protocol can get wrong is refused before any file is made.
+    for name, value in (("--token", flags.token), ("--admin-token", flags.admin_token)):
+        if value is not None and (len(value) < 16 or not value.isprintable() or " " in value):
+            raise CommandError(f"{name} must be at least 16 printable characters, without spaces")
+    if not 0 < flags.rate <= 10_000:
+        raise CommandError(f"--rate must be above 0 and at most 10000, got {flags.rate}")
+    protocol = load_protocol(flags.protocol)
+    join_token = flags.token
+    if join_token is None and not is_loopback(flags.host):
+        join_token = new_token()
+    admin_token = flags.admin_token or new_token()
+    outlet = None
+    if flags.lsl:
+        from svfb.lab.lsl import MarkerOutlet
+
+        outlet = MarkerOutlet(protocol.name, loopback=is_loopback(flags.host))
+    listener = _listen(flags.host, flags.port)
+    lock = _lock(flags.db, listener)
+    try:
+        database = StudyDatabase(flags.db, protocol)
+    except BaseException:
+        listener.close()
+        lock.close()
+        raise
+    try:
+        server = StudyServer(
+            database,
+            admin_token,
+            join_token,
+            RateLimit(flags.rate, 2 * flags.rate),
+            outlet,
+        )
+        host, port = listener.getsockname()[:2]
+        if host in ("0.0.0.0", "::"):
+            host = "127.0.0.1" if host == "0.0.0.0" else "::1"
+        shown = f"[{host}]" if ":" in host else host
+        base = f"http://{shown}:{port}"
+        link = f"{base}/join" + (f"?token={join_token}" if join_token else "")
+        if protocol.participant_param:
+            link += ("&" if join_token else "?") + f"{protocol.participant_param}=ID"
+        if not is_loopback(flags.host):
+            print(
+                f"svfb lab serve: serving beyond this machine ({flags.host}); each participant gets a link of their own",
+                flush=True,
+            )
+        print(
+            f"svfb lab serve: study {protocol.name!r}, {len(database.participants())} participants so far",
+            flush=True,
+        )
+        print(f"svfb lab serve: participants join at {link}", flush=True)
+        print(f"svfb lab serve: admin page at {base}/admin/?token={admin_token}", flush=True)
+        if outlet is not None:
+            print(f"svfb lab serve: LSL markers on stream {outlet.name!r}", flush=True)
+        app = create_lab_app(server, binding_policy(flags.host))
+        uvicorn.Server(uvicorn.Config(app, log_level="warning", lifespan="off")).run(
+            sockets=[listener]
+        )
+    finally:
+        database.close()
+        listener.close()
+        lock.close()
+        if outlet is not None:
+            outlet.close()
+    return 0
+
+
+def simulate(argv: list[str]) -> int:
+    flags = parse(SimulateFlags, argv, prog="svfb lab simulate", description=ACTIONS["simulate"])
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from svfb.lab.protocol import load_protocol
+    from svfb.lab.remote import HumanDelays, LabServerProcess, run_participants
+    from svfb.lab.simulated import SimulatedParticipant
+
+    protocol = load_protocol(flags.protocol)
+    if flags.participants < 1:
+        raise CommandError(f"--participants must be 1 or more, got {flags.participants}")
+    delays = HumanDelays(flags.signal_delay, flags.questionnaire_delay, flags.reading_delay)
+    for name in ("signal_delay", "questionnaire_delay", "reading_delay"):
+        if getattr(flags, name) < 0:
+            raise CommandError(f"--{name.replace('_', '-')} must be 0 or more")
+    behaviour = SimulatedParticipant(
+        flags.wrong_feedback, flags.missing_guidance, flags.wrong_guidance
+    )
+    try:
+        behaviour.validate()
+    except ValueError as error:
+        raise CommandError(str(error)) from None
+    server = None
+    url = flags.url
+    if url is None:
+        server = LabServerProcess(flags.protocol, flags.db)
+        url = server.url
+    elif not url.startswith("http://"):
+        raise CommandError(f"--url must be an http:// address, got {url!r}")
+    console = Console(stderr=True)
+    total = flags.participants * _conditions_each(protocol)
+    try:
+        with Progress(
+            TextColumn("{task.description}"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TimeElapsedColumn(),
+            console=console,
+            disable=not console.is_terminal,
+        ) as progress:
+            task = progress.add_task(f"{flags.participants} participants teaching", total=total)
+            logs = run_participants(
+                url,
+                protocol,
+                flags.participants,
+                flags.seed,
+                behaviour,
+                delays,
+                on_condition=lambda log: progress.advance(task),
+                join_token=flags.token,
+            )
+    finally:
+        if server is not None:
+            server.stop()
+    import numpy as np
+
+    latencies = np.array([x for log in logs for x in log.latencies]) * 1000
+    completed = sum(log.code is not None for log in logs)
+    events = sum(len(log.acked) for log in logs)
+    where = f" into {flags.db}" if flags.url is None else f" at {url}"
+    print(
+        f"svfb lab simulate: {completed} of {len(logs)} participants completed{where}; "
+        f"{events} events acknowledged, median {np.median(latencies):.1f} ms, "
+        f"p99 {np.percentile(latencies, 99):.1f} ms"
+    )
+    return 0
+
+
+def _conditions_each(protocol) -> int:
+    return len(protocol.conditions) if protocol.design == "within" else 1
+
+
+def _listen(host: str, port: int):
+    from svfb.cli.teach import _listen as listen
+
+    return listen(host, port)
+
+
+def _lock(db: Path, listener):
+    """One server per study database: two would each think they hold the participants' consoles."""
+    import fcntl
+
+    lock_path = db.with_name(db.name + ".lock")
+    try:
+        handle = open(lock_path, "a")
+    except OSError as error:
+        listener.close()
+        raise CommandError(f"cannot create {lock_path}: {error.strerror}") from None
+    try:
+        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        handle.close()
+        listener.close()
+        raise CommandError(f"another svfb lab serve is already serving {db}") from None
+    return handle
 
 
 def withdraw(argv: list[str]) -> int:

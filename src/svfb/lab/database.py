@@ -527,6 +527,15 @@ class StudyDatabase:
                 ],
             )
 
+    def answered(self, participant: str) -> set[tuple[str, str]]:
+        """The (questionnaire, condition) pairs ``participant`` has answered."""
+        with self._lock:
+            rows = self._db.execute(
+                "SELECT DISTINCT questionnaire, condition FROM lab_answers WHERE participant = ?",
+                (participant,),
+            ).fetchall()
+        return {(q, c) for q, c in rows}
+
     def answers(self) -> list[Answer]:
         with self._lock:
             rows = self._db.execute(

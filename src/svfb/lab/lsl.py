@@ -8,11 +8,27 @@ pylsl's Linux, macOS and Windows wheels bundle liblsl; elsewhere it must be inst
 from __future__ import annotations
 
 import json
+import os
+import tempfile
 from typing import Any
 
 from svfb.lab.errors import MissingExtraError
 
 STREAM_TYPE = "Markers"
+# liblsl reads its settings from the file LSLAPICFG names, once, when it first needs them.
+MACHINE_ONLY_CONFIG = """[multicast]
+ResolveScope = machine
+"""
+
+
+def keep_on_this_machine() -> None:
+    """Make liblsl announce and resolve streams on this machine only (unless LSLAPICFG is set)."""
+    if "LSLAPICFG" in os.environ:
+        return  # the researcher's own liblsl settings win
+    handle, path = tempfile.mkstemp(prefix="svfb-lsl-", suffix=".cfg")
+    with os.fdopen(handle, "w") as config:
+        config.write(MACHINE_ONLY_CONFIG)
+    os.environ["LSLAPICFG"] = path
 
 
 def _pylsl() -> Any:
@@ -31,9 +47,12 @@ class MarkerOutlet:
     Args:
         study: the study's name, the stream's name.
         source_id: a stable id, so recorders reconnect to the same stream after a restart.
+        loopback: announce the stream on this machine only (for a server on loopback).
     """
 
-    def __init__(self, study: str, source_id: str | None = None) -> None:
+    def __init__(self, study: str, source_id: str | None = None, loopback: bool = False) -> None:
+        if loopback:
+            keep_on_this_machine()
         pylsl = _pylsl()
         info = pylsl.StreamInfo(
             name=f"svfb-lab-{study}",

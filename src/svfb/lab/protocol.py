@@ -65,6 +65,9 @@ class Protocol:
     questionnaires: dict[str, Questionnaire]
     completion_redirect: str | None
     text: str  # the file's text, stored with the study so its data explain themselves
+    participant_param: str | None = (
+        None  # the study link's URL parameter holding the participant id
+    )
 
     @property
     def sha256(self) -> str:
@@ -172,7 +175,7 @@ class _Reader:
         study = self.table(
             ("study",),
             self.get(root, (), "study", dict),
-            {"name", "title", "seed", "gestures", "completion_redirect"},
+            {"name", "title", "seed", "gestures", "completion_redirect", "participant_param"},
         )
         name = self.get(study, ("study",), "name", str)
         if not _ID.fullmatch(name):
@@ -192,6 +195,14 @@ class _Reader:
         if redirect is not None and not re.match(r"https?://", redirect):
             raise self.fail(
                 ("study", "completion_redirect"), f"must be an http(s) URL, got {redirect!r}"
+            )
+        participant_param = self.get(study, ("study",), "participant_param", str, None)
+        if participant_param is not None and not re.fullmatch(
+            r"[A-Za-z_][A-Za-z0-9_]{0,39}", participant_param
+        ):
+            raise self.fail(
+                ("study", "participant_param"),
+                f"must be a URL parameter name (letters, digits, '_'), got {participant_param!r}",
             )
         design_table = self.table(("design",), self.get(root, (), "design", dict), {"kind"})
         design = self.choice(design_table, ("design",), "kind", DESIGNS)
@@ -218,6 +229,7 @@ class _Reader:
             questionnaires={q: questionnaires[q] for q in (*after, *at_end)},
             completion_redirect=redirect,
             text=text,
+            participant_param=participant_param,
         )
 
     def conditions(self, root: dict) -> tuple[Condition, ...]:

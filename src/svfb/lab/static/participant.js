@@ -1,0 +1,115 @@
+// A participant's study page: asks the server where they are, shows that step, sends answers.
+"use strict";
+
+const $ = (id) => document.getElementById(id);
+const STEPS = ["consent", "start", "teaching", "questionnaire", "declined", "done"];
+let current = null;
+let polling = null;
+
+async function call(path, body) {
+  const options = body === undefined
+    ? { credentials: "same-origin" }
+    : { method: "POST", credentials: "same-origin", headers: { "Content-Type": "application/json" }, body: JSON.stringify(body) };
+  const response = await fetch(path, options);
+  const data = await response.json().catch(() => ({ error: `the server answered ${response.status}` }));
+  if (!response.ok) throw new Error(data.error || `the server answered ${response.status}`);
+  return data;
+}
+
+function say(text) { $("message").textContent = text || ""; }
+
+function show(state) {
+  current = state;
+  document.body.dataset.step = state.step;
+  $("title").textContent = state.title;
+  for (const step of STEPS) $(step).hidden = step !== state.step;
+  const n = state.conditions;
+  $("where").textContent = state.step === "done" ? "complete" : `part ${Math.min(state.position + 1, n)} of ${n}`;
+  if (state.step === "consent") $("consent-text").textContent = state.text;
+  if (state.step === "start") {
+    $("start-title").textContent = state.position === 0 ? "Instructions" : `Part ${state.position + 1} of ${n}`;
+    $("instructions-text").textContent = state.instructions;
+    $("begin").textContent = state.position === 0 ? "begin" : `begin part ${state.position + 1}`;
+  }
+  if (state.step === "teaching") {
+    const frame = $("console");
+    if (frame.dataset.session !== String(state.session)) {
+      frame.dataset.session = String(state.session);
+      frame.src = "console/";
+    }
+    $("next-object").textContent = state.next_label === null
+      ? `All ${state.schedule.length} presentations are done: end the session in the console.`
+      : `Next: put the ${state.next_label} on z2 (presentation ${state.placed + 1} of ${state.schedule.length}).`;
+    $("next-object").dataset.next = state.next_object === null ? "" : String(state.next_object);
+  }
+  if (state.step === "questionnaire") drawQuestionnaire(state);
+  if (state.step === "done") {
+    $("code").textContent = state.code;
+    $("redirect-note").hidden = !state.redirect;
+    if (state.redirect) $("redirect").href = state.redirect;
+  }
+  clearTimeout(polling);
+  if (state.step === "teaching") polling = setTimeout(refresh, 1000);
+}
+
+function drawQuestionnaire(state) {
+  const q = state.questionnaire;
+  const form = $("questionnaire-form");
+  if (form.dataset.key === `${q.id}/${state.condition_id}`) return;
+  form.dataset.key = `${q.id}/${state.condition_id}`;
+  $("questionnaire-title").textContent = q.title;
+  const wide = q.high - q.low > 10;
+  form.innerHTML = "";
+  for (const item of q.items) {
+    const field = document.createElement("fieldset");
+    field.dataset.item = item.id;
+    const legend = document.createElement("legend");
+    legend.textContent = item.text;
+    field.append(legend);
+    if (wide) {
+      const input = document.createElement("input");
+      Object.assign(input, { type: "range", min: q.low, max: q.high, step: 5, name: item.id, value: Math.round((q.low + q.high) / 2) });
+      input.setAttribute("aria-label", item.text);
+      field.append(`${q.low} `, input, ` ${q.high}`);
+    } else {
+      for (let v = q.low; v <= q.high; v++) {
+        const label = document.createElement("label");
+        const input = document.createElement("input");
+        Object.assign(input, { type: "radio", name: item.id, value: v, required: true });
+        label.append(input, ` ${v}`);
+        field.append(label);
+      }
+      if (q.anchors) field.append(document.createElement("br"), `${q.low}: ${q.anchors[0]}; ${q.high}: ${q.anchors[1]}`);
+    }
+    form.append(field);
+  }
+  const submit = document.createElement("button");
+  submit.type = "submit";
+  submit.id = "submit-answers";
+  submit.textContent = "next";
+  form.append(submit);
+}
+
+async function refresh() {
+  try { show(await call("api/state")); say(""); }
+  catch (error) { say(error.message); polling = setTimeout(refresh, 2000); }
+}
+
+async function act(path, body) {
+  try { show(await call(path, body)); say(""); }
+  catch (error) { say(error.message); }
+}
+
+$("agree").addEventListener("click", () => act("api/consent", { agree: true }));
+$("decline").addEventListener("click", () => act("api/consent", { agree: false }));
+$("begin").addEventListener("click", () => act("api/start", { condition: current.position }));
+$("questionnaire-form").addEventListener("submit", (event) => {
+  event.preventDefault();
+  const answers = {};
+  for (const item of current.questionnaire.items) {
+    const chosen = event.target.querySelector(`[name="${item.id}"]:checked, input[type=range][name="${item.id}"]`);
+    if (chosen) answers[item.id] = Number(chosen.value);
+  }
+  act("api/answers", { questionnaire: current.questionnaire.id, condition: current.condition_id, answers });
+});
+refresh();
