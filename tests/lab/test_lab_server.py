@@ -166,21 +166,20 @@ def test_the_console_follows_the_protocol_and_its_limits(study):
 
 
 def teach_within_limits(socket, study: StudyDatabase, state: dict) -> None:
-    if state:
-        wrong = (state["schedule"][0] + 1) % 6
-        before = events_of(study)
-        reply = send(socket, {"type": "place", "object": wrong, "id": 1})
-        assert reply["type"] == "error" and "presents the" in reply["message"]
-        assert "present all 6" in send(socket, {"type": "end", "id": 2})["message"]
-        assert "protocol" in send(socket, {"type": "pace", "pace": "timed", "id": 3})["message"]
-        assert "next condition" in send(socket, {"type": "new_session", "id": 4})["message"]
-        huge = send(socket, {"type": "act", "id": 5, "pad": "x" * 5000})
-        assert huge["type"] == "error" and "too long" in huge["message"]
-        assert send(socket, {"type": "place", "object": "random", "id": 6})["type"] == "ack"
-        assert events_of(study) == before + 1
-        limited = send(socket, {"type": "act", "id": 7})
-        assert limited["type"] == "error" and limited["limited"]
-        assert events_of(study) == before + 1  # nothing stored
+    wrong = (state["schedule"][0] + 1) % 6
+    before = events_of(study)
+    reply = send(socket, {"type": "place", "object": wrong, "id": 1})
+    assert reply["type"] == "error" and "presents the" in reply["message"]
+    assert "present all 6" in send(socket, {"type": "end", "id": 2})["message"]
+    assert "protocol" in send(socket, {"type": "pace", "pace": "timed", "id": 3})["message"]
+    assert "next condition" in send(socket, {"type": "new_session", "id": 4})["message"]
+    huge = send(socket, {"type": "act", "id": 5, "pad": "x" * 5000})
+    assert huge["type"] == "error" and "too long" in huge["message"]
+    assert send(socket, {"type": "place", "object": "random", "id": 6})["type"] == "ack"
+    assert events_of(study) == before + 1
+    limited = send(socket, {"type": "act", "id": 7})
+    assert limited["type"] == "error" and limited["limited"]
+    assert events_of(study) == before + 1  # nothing stored
 
 
 class FullAfterFirstWrite:
