@@ -224,3 +224,28 @@ def test_bad_request_bodies_are_one_line(client):
         f"/p/{pid}/api/answers", json={"questionnaire": "sus"}, headers=bearer(token)
     )
     assert reply.status_code == 400
+
+
+class RecordingOutlet:
+    """Stands in for the LSL outlet: keeps what it is asked to send."""
+
+    def __init__(self) -> None:
+        self.markers: list[tuple[str, int, str]] = []
+
+    def push(self, participant: str, session: int, kind: str, payload: dict) -> None:
+        self.markers.append((participant, session, kind))
+
+
+def test_every_committed_event_is_sent_as_a_marker(study):
+    outlet = RecordingOutlet()
+    with make_client(study, outlet=outlet) as client:
+        pid, token = join(client)
+        state = to_teaching(client, pid, token)
+        with client.websocket_connect(f"/ws?participant={pid}&token={token}") as socket:
+            greeted(socket)
+            placed = send(socket, {"type": "place", "object": state["schedule"][0], "id": 1})
+            acted = send(socket, {"type": "act", "id": 2})
+            send(socket, {"type": "feedback", "value": 1, "id": 3})
+    kinds = [kind for who, _, kind in outlet.markers if who == pid]
+    assert kinds == ["open", "object", "act", "feedback"]
+    assert placed["type"] == acted["type"] == "ack"

@@ -30,7 +30,10 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "teach": ("svfb.cli.teach", "Open the teaching console: teach the robot in a browser."),
     "sessions": ("svfb.cli.sessions", "List the teaching sessions stored in a database."),
     "report": ("svfb.cli.report", "Table I and Fig. 6 for a stored teaching session."),
-    "lab": ("svfb.cli.lab", "Run a user study: check its protocol, withdraw, export, analyze."),
+    "lab": (
+        "svfb.cli.lab",
+        "Run a user study: check its protocol, serve it, simulate participants, withdraw, export, analyze.",
+    ),
 }
 
 
