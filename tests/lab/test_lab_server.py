@@ -249,3 +249,22 @@ def test_every_committed_event_is_sent_as_a_marker(study):
     kinds = [kind for who, _, kind in outlet.markers if who == pid]
     assert kinds == ["open", "object", "act", "feedback"]
     assert placed["type"] == acted["type"] == "ack"
+
+
+def test_a_closed_tab_comes_back_where_it_was(client, study):
+    pid, token = join(client)
+    state = to_teaching(client, pid, token)
+    with client.websocket_connect(f"/ws?participant={pid}&token={token}") as socket:
+        greeted(socket)
+        assert (
+            send(socket, {"type": "place", "object": state["schedule"][0], "id": 1})["type"]
+            == "ack"
+        )
+        assert send(socket, {"type": "act", "id": 2})["type"] == "ack"
+    # The participant's cookie alone takes them back, to the robot waiting for feedback.
+    client.cookies.set("svfb_lab", f"{pid}:{token}")
+    assert client.get(f"/p/{pid}/api/state").json()["step"] == "teaching"
+    with client.websocket_connect("/ws") as socket:
+        assert json.loads(socket.receive_text())["role"] == "teacher"
+        view = json.loads(socket.receive_text())
+    assert view["phase"] == "feedback" and view["counters"]["trial"] == 1

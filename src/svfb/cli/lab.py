@@ -187,12 +187,17 @@ def serve(argv: list[str]) -> int:
 
         outlet = MarkerOutlet(protocol.name, loopback=is_loopback(flags.host))
     listener = _listen(flags.host, flags.port)
+    lock_path = flags.db.with_name(flags.db.name + ".lock")
+    new_lock = not lock_path.exists()
     lock = _lock(flags.db, listener)
     try:
         database = StudyDatabase(flags.db, protocol)
     except BaseException:
+        # A refusal leaves nothing behind that was not there before.
         listener.close()
         lock.close()
+        if new_lock and not flags.db.exists():
+            lock_path.unlink(missing_ok=True)
         raise
     try:
         server = StudyServer(
