@@ -315,9 +315,27 @@ def _conditions_each(protocol) -> int:
 
 
 def _listen(host: str, port: int):
-    from svfb.cli.teach import _listen as listen
+    """The listening socket, bound before any file is made, so a taken port refuses cleanly."""
+    import errno
+    import socket
 
-    return listen(host, port)
+    if not 0 <= port <= 65535:
+        raise CommandError(f"port must be 0..65535, got {port}")
+    listener = socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET, socket.SOCK_STREAM)
+    # A restarted server takes its port back at once (after a kill -9, participants reconnect
+    # to the same address); Linux still never lets two servers listen on one port.
+    listener.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    try:
+        listener.bind((host, port))
+        listener.listen(128)
+    except OSError as error:
+        listener.close()
+        if error.errno == errno.EADDRINUSE:
+            raise CommandError(
+                f"port {port} on {host} is already in use; pick another with --port (0 picks a free one)"
+            ) from None
+        raise CommandError(f"cannot listen on {host}:{port}: {error.strerror}") from None
+    return listener
 
 
 def _lock(db: Path, listener):

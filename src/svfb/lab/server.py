@@ -34,6 +34,7 @@ from svfb.lab.database import (
     DECLINED,
     ENROLLED,
     PARTICIPANT_ID,
+    TEACHING,
     ParticipantError,
     StudyDatabase,
 )
@@ -270,7 +271,7 @@ class StudyServer:
 
     def current_console(self, participant: str) -> TeachingConsole | None:
         record = self.database.participant(participant)
-        if record.state not in (CONSENTED, "teaching") or record.position >= len(record.conditions):
+        if record.state not in (CONSENTED, TEACHING) or record.position >= len(record.conditions):
             return None
         reference = self.database.condition_session(participant, record.position)
         if reference is None:
