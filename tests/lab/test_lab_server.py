@@ -268,3 +268,20 @@ def test_a_closed_tab_comes_back_where_it_was(client, study):
         assert json.loads(socket.receive_text())["role"] == "teacher"
         view = json.loads(socket.receive_text())
     assert view["phase"] == "feedback" and view["counters"]["trial"] == 1
+
+
+def test_the_completion_redirect_carries_the_code(tmp_path):
+    from lab_protocols import SMALL_STUDY
+
+    from svfb.lab.protocol import parse_protocol
+
+    text = SMALL_STUDY.replace(
+        "gestures = 10",
+        'gestures = 10\ncompletion_redirect = "https://platform.example/done?cc={code}&who={participant}"',
+    )
+    study = StudyDatabase(tmp_path / "s.db", parse_protocol(text))
+    try:
+        done = StudyServer(study, ADMIN)._completion("p-1", "C0DE")
+    finally:
+        study.close()
+    assert done == {"code": "C0DE", "redirect": "https://platform.example/done?cc=C0DE&who=p-1"}
