@@ -202,13 +202,17 @@ class RemoteParticipant:
 
     def _teach(self) -> None:
         """Teach the current condition until its session ends, reconnecting if the server goes."""
-        deadline = time.monotonic() + self.patience
+        lost_since: float | None = None  # when the server went away, if it has not come back
         while True:
+            acked = len(self.log.acked)
             try:
                 self._teach_connected()
                 return
             except _Gone:
-                if time.monotonic() > deadline:
+                now = time.monotonic()
+                if lost_since is None or len(self.log.acked) > acked:
+                    lost_since = now  # away since now: it answered in between
+                if now - lost_since > self.patience:
                     raise SimulationError(
                         f"{self.base} did not take the console back for {self.patience:.0f} s"
                     ) from None
@@ -218,7 +222,6 @@ class RemoteParticipant:
                 state = self._request(f"/p/{self.log.participant}/api/state")
                 if state["step"] != "teaching":
                     return
-                deadline = time.monotonic() + self.patience
 
     def _teach_connected(self) -> None:
         from websockets.exceptions import ConnectionClosed, InvalidHandshake, InvalidStatus
