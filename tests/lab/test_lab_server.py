@@ -12,6 +12,7 @@ from starlette.websockets import WebSocketDisconnect
 from svfb.lab.database import StudyDatabase
 from svfb.lab.server import RateLimit, StudyServer, create_lab_app
 from svfb.teach.access import AccessPolicy
+from svfb.teach.server import MAX_MESSAGE_CHARS
 
 ADMIN = "admin-token-for-tests-0123456789"
 JOIN = "join-token-for-tests-0123456789"
@@ -173,7 +174,7 @@ def teach_within_limits(socket, study: StudyDatabase, state: dict) -> None:
     assert "present all 6" in send(socket, {"type": "end", "id": 2})["message"]
     assert "protocol" in send(socket, {"type": "pace", "pace": "timed", "id": 3})["message"]
     assert "next condition" in send(socket, {"type": "new_session", "id": 4})["message"]
-    huge = send(socket, {"type": "act", "id": 5, "pad": "x" * 5000})
+    huge = send(socket, {"type": "act", "id": 5, "pad": "x" * (MAX_MESSAGE_CHARS + 1)})
     assert huge["type"] == "error" and "too long" in huge["message"]
     assert send(socket, {"type": "place", "object": "random", "id": 6})["type"] == "ack"
     assert events_of(study) == before + 1

@@ -22,7 +22,7 @@ import urllib.error
 import urllib.request
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 from urllib.parse import urlsplit
@@ -100,7 +100,7 @@ class RemoteParticipant:
         self.log = ParticipantLog(number)
         self.token: str | None = None
         self.gesture_of_action = self.rng.permutation(protocol.gestures)
-        self._tasks: dict[tuple[str, bool], tuple[SortingTask, np.ndarray, dict[str, int]]] = {}
+        self._tasks: dict[tuple[str, bool], tuple[SortingTask, np.ndarray]] = {}
 
     # --- HTTP ------------------------------------------------------------------------
 
@@ -189,15 +189,11 @@ class RemoteParticipant:
 
     # --- one condition in the console's WebSocket ---------------------------------------
 
-    def _task(self, view: dict[str, Any]) -> tuple[SortingTask, np.ndarray, dict[str, int]]:
+    def _task(self, view: dict[str, Any]) -> tuple[SortingTask, np.ndarray]:
         key = (view["condition"], bool(view["picture"]))
         if key not in self._tasks:
             task = make_sorting_task(condition=key[0], take_picture=key[1])
-            by_perception = {
-                json.dumps(asdict(task.describe_state(s)), sort_keys=True): s
-                for s in range(task.n_states)
-            }
-            self._tasks[key] = (task, plan_intended_actions(task), by_perception)
+            self._tasks[key] = (task, plan_intended_actions(task))
         return self._tasks[key]
 
     def _teach(self) -> None:
@@ -256,7 +252,7 @@ class RemoteParticipant:
             phase = view["phase"]
             if phase == "ended":
                 return
-            task, intended, by_perception = self._task(view)
+            task, intended = self._task(view)
             time.sleep(self.delays.draw(rng, self.delays.signal))
             if phase == "object":
                 placed = view["counters"]["trial"]
@@ -265,7 +261,8 @@ class RemoteParticipant:
                 else:
                     session.command({"type": "end"})
             elif phase == "guidance":
-                state_index = by_perception[json.dumps(view["perceived"], sort_keys=True)]
+                # The view names the perceived state, as the page's transparency panel shows it.
+                state_index = int(view["perceived"]["index"])
                 wanted = int(self.gesture_of_action[int(intended[state_index])])
                 gesture = None
                 if view["uses_guidance"] and view["recalled"] != wanted:

@@ -38,6 +38,7 @@ from svfb.lab.database import (
     ParticipantError,
     StudyDatabase,
 )
+from svfb.tasks.sorting import SortingObject, SortingTask
 from svfb.teach.access import LOOPBACK_NAMES, AccessPolicy, GuardedApp, is_loopback, is_wildcard
 from svfb.teach.live import LiveSession
 from svfb.teach.server import MAX_MESSAGE_CHARS, TeachingConsole
@@ -236,7 +237,7 @@ class StudyServer:
         record = self.database.participant(participant)
         schedule = self.schedule(participant, live)
         placed = len(live.trial_objects)
-        objects = live.task.config.objects
+        objects = _sorting_objects(live)
         following = schedule[placed] if placed < len(schedule) else None
         return {
             "schedule": schedule,
@@ -299,7 +300,7 @@ class StudyServer:
                 return f"all {len(schedule)} presentations are done: end the session"
             wanted = schedule[placed]
             if message.get("object") not in (wanted, "random"):
-                label = live.task.config.objects[wanted].label
+                label = _sorting_objects(live)[wanted].label
                 return f"the study presents the {label} next (object {wanted}, presentation {placed + 1} of {len(schedule)})"
         if kind == "end" and not live.closed:
             schedule = self.schedule(participant, live)
@@ -669,3 +670,11 @@ def admin_progress(server: StudyServer) -> dict[str, Any]:
                 row["steps"] = len(console.live.steps)
         rows.append(row)
     return {"study": server.protocol.name, "title": server.protocol.title, "participants": rows}
+
+
+def _sorting_objects(live: LiveSession) -> tuple[SortingObject, ...]:
+    """The objects a study presents: its protocol admits only the sorting task."""
+    task = live.task
+    if not isinstance(task, SortingTask):
+        raise TypeError(f"a study session teaches the sorting task, not {task.name!r}")
+    return task.config.objects
