@@ -8,6 +8,7 @@ Every bad input below used to reach the user only through a blanket ``except
 from __future__ import annotations
 
 import sqlite3
+from pathlib import Path
 
 import pytest
 
@@ -41,7 +42,7 @@ def test_command_error_is_a_user_error():
         (["study"], "missing argument: name"),
         (["study", "nope"], "unknown study 'nope'; choose from simulation, robot-protocol"),
         (["run", "--task", "python:no_such_module_here:make"], "cannot import"),
-        (["run", "--task", "python:json:no_function"], "json has no function 'no_function'"),
+        (["run", "--task", "python:json:no_function"], "there is no function 'no_function'"),
         (["run", "--task", "python:json:dumps"], "bad task arguments"),
         (["run", "--task", "wat:x"], "unknown task kind 'wat'"),
         (["run", "--task", "sorting:small", "--task-kwargs", "objects=x"], "unknown task argument"),
@@ -137,3 +138,23 @@ def test_a_bug_in_the_session_report_keeps_its_traceback(monkeypatch, tmp_path, 
     monkeypatch.setattr(svfb.report.session_report, "session_table", broken)
     with pytest.raises(ValueError, match="injected bug"):
         main(["report", "1", "--db", str(store_path), "--out", str(tmp_path / "out")])
+
+
+def test_a_task_function_that_raises_is_one_line(capsys, tmp_path):
+    # The user's own task code failing is bad input, as a failing import of it is.
+    task_file = tmp_path / "broken_task.py"
+    task_file.write_text("def build():\n    raise ValueError('no such room')\n")
+    argv = ["run", "--task", f"module:{task_file}:build", "--out", str(tmp_path / "out")]
+    error = one_line_error(capsys, argv, "run")
+    assert "building the task raised ValueError: no such room" in error
+
+
+@pytest.mark.parametrize("flag", ["--signal-delay", "--reading-delay"])
+@pytest.mark.parametrize("value", ["nan", "inf", "-1"])
+def test_lab_simulate_refuses_delays_that_are_not_seconds(capsys, tmp_path, flag, value):
+    protocol = Path(__file__).parents[1] / "examples" / "paper-study.toml"
+    db = tmp_path / "study.db"
+    argv = ["lab", "simulate", str(protocol), "--db", str(db), flag, value]
+    error = one_line_error(capsys, argv, "lab")
+    assert f"{flag} must be a number of seconds" in error
+    assert not db.exists()

@@ -119,6 +119,16 @@ def test_svfb_run_refuses_a_bad_steps_file_before_writing_anything(
     assert not out.exists()
 
 
+def test_svfb_run_writes_steps_into_the_output_folder_it_creates(tmp_path) -> None:
+    from svfb.cli import main
+    from svfb.dataframes import read_parquet
+
+    out = tmp_path / "new-folder"
+    flags = ["--task", "sorting:small", "--runs", "2", "--trials", "3", "--out", str(out)]
+    assert main(["run", *flags, "--steps", str(out / "steps.parquet")]) == 0
+    assert read_parquet(out / "steps.parquet").n_runs == 2
+
+
 def test_compile_ahead_fills_the_cache_once_per_learner(tmp_path, monkeypatch) -> None:
     import multiprocessing
 

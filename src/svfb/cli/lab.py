@@ -6,6 +6,7 @@ or flag is one line on stderr and exit status 2.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -253,10 +254,11 @@ def simulate(argv: list[str]) -> int:
     protocol = load_protocol(flags.protocol)
     if flags.participants < 1:
         raise CommandError(f"--participants must be 1 or more, got {flags.participants}")
-    delays = HumanDelays(flags.signal_delay, flags.questionnaire_delay, flags.reading_delay)
     for name in ("signal_delay", "questionnaire_delay", "reading_delay"):
-        if getattr(flags, name) < 0:
-            raise CommandError(f"--{name.replace('_', '-')} must be 0 or more")
+        value = getattr(flags, name)
+        if not (math.isfinite(value) and value >= 0):
+            raise CommandError(f"--{name.replace('_', '-')} must be a number of seconds, 0 or more")
+    delays = HumanDelays(flags.signal_delay, flags.questionnaire_delay, flags.reading_delay)
     behaviour = SimulatedParticipant(
         flags.wrong_feedback, flags.missing_guidance, flags.wrong_guidance
     )

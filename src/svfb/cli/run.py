@@ -45,7 +45,7 @@ class RunFlags:
     """Flags of ``svfb run``."""
 
     task: str = "gymnasium:Taxi-v4"
-    """The task: gymnasium:ENV_ID (e.g. gymnasium:FrozenLake-v1), sorting:VARIANT (small, large, small-picture, large-picture) or python:MODULE:FUNCTION."""
+    """The task: gymnasium:ENV_ID (e.g. gymnasium:FrozenLake-v1), sorting:VARIANT (small, large, small-picture, large-picture), python:MODULE:FUNCTION or module:PATH.py:NAME (a task file of your own)."""
     task_kwargs: tuple[str, ...] = ()
     """The task's keyword arguments as NAME=VALUE, e.g. is_slippery=false map_name=8x8 (true/false, none, numbers or text)."""
     learner: tuple[str, ...] = ("svfb",)
@@ -88,7 +88,7 @@ def main(argv: list[str]) -> int:
     task_kwargs = parse_task_kwargs(flags.task_kwargs)
     started = time.perf_counter()
     task = load_task_spec(flags.task, task_kwargs, flags.time_limit)
-    steps_files = _steps_files(flags.steps, list(learners))
+    steps_files = _steps_files(flags.steps, list(learners), flags.out)
     require_output_folder(flags.out)
 
     from rich.console import Console
@@ -183,15 +183,18 @@ _BLOCK_STEPS = 1 << 22
 """Steps of a block of runs held in memory while ``--steps`` writes them."""
 
 
-def _steps_files(steps: Path | None, learners: list[str]) -> dict[str, Path]:
-    """Where each learner's steps go: ``steps`` itself for one learner, ``STEM-NAME.parquet`` for several."""
+def _steps_files(steps: Path | None, learners: list[str], out: Path) -> dict[str, Path]:
+    """Where each learner's steps go: ``steps`` itself for one learner, ``STEM-NAME.parquet`` for several.
+
+    The file may go into ``--out``, which is created after this check.
+    """
     if steps is None:
         return {}
     if steps.suffix != ".parquet":
         raise CommandError(f"--steps must name a .parquet file, got {str(steps)!r}")
     if steps.is_dir():
         raise CommandError(f"--steps names a folder, not a file: {str(steps)!r}")
-    if not steps.parent.is_dir():
+    if not steps.parent.is_dir() and steps.parent.resolve() != out.resolve():
         raise CommandError(f"--steps: no such folder {str(steps.parent)!r}")
     if len(learners) == 1:
         return {learners[0]: steps}

@@ -129,13 +129,20 @@ def _task_from(
         return make
     if not callable(make):
         raise TaskError(
-            f"{spec_text}: {module.__name__} has no function {attribute!r} (nor a task of that name)"
+            f"{spec_text}: there is no function {attribute!r} (nor a task of that name)"
         )
     arguments = dict(kwargs) if time_limit is None else {**kwargs, "time_limit": time_limit}
     try:
         task = make(**arguments)
     except TypeError as error:
         raise TaskError(f"{spec_text}: bad task arguments {arguments}: {error}") from None
+    except TaskError:
+        raise
+    except Exception as error:
+        # The user's own task code failed, as an import of it can: say which, in one line.
+        raise TaskError(
+            f"{spec_text}: building the task raised {type(error).__name__}: {error}"
+        ) from None
     if not isinstance(task, FiniteTask):
         raise TaskError(
             f"{spec_text} returned {type(task).__name__}, not a FiniteTask (see build_task)"
