@@ -16,6 +16,7 @@ import tyro
 
 from svfb.cli import CommandError
 from svfb.cli.args import parse, require_output_folder
+from svfb.cli.listening import listen
 
 
 @dataclass(frozen=True)
@@ -187,7 +188,7 @@ def serve(argv: list[str]) -> int:
         from svfb.lab.lsl import MarkerOutlet
 
         outlet = MarkerOutlet(protocol.name, loopback=is_loopback(flags.host))
-    listener = _listen(flags.host, flags.port)
+    listener = listen(flags.host, flags.port)
     lock_path = flags.db.with_name(flags.db.name + ".lock")
     new_lock = not lock_path.exists()
     lock = _lock(flags.db, listener)
@@ -314,30 +315,6 @@ def simulate(argv: list[str]) -> int:
 
 def _conditions_each(protocol) -> int:
     return len(protocol.conditions) if protocol.design == "within" else 1
-
-
-def _listen(host: str, port: int):
-    """The listening socket, bound before any file is made, so a taken port refuses cleanly."""
-    import errno
-    import socket
-
-    if not 0 <= port <= 65535:
-        raise CommandError(f"port must be 0..65535, got {port}")
-    listener = socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET, socket.SOCK_STREAM)
-    # A restarted server takes its port back at once (after a kill -9, participants reconnect
-    # to the same address); Linux still never lets two servers listen on one port.
-    listener.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-    try:
-        listener.bind((host, port))
-        listener.listen(128)
-    except OSError as error:
-        listener.close()
-        if error.errno == errno.EADDRINUSE:
-            raise CommandError(
-                f"port {port} on {host} is already in use; pick another with --port (0 picks a free one)"
-            ) from None
-        raise CommandError(f"cannot listen on {host}:{port}: {error.strerror}") from None
-    return listener
 
 
 def _lock(db: Path, listener):

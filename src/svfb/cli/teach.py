@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import errno
 import fcntl
 import secrets
 import socket
@@ -14,6 +13,7 @@ from typing import Literal
 
 from svfb.cli import CommandError
 from svfb.cli.args import parse
+from svfb.cli.listening import listen
 
 
 @dataclass(frozen=True)
@@ -115,7 +115,7 @@ def main(argv: list[str]) -> int:
     if token is None and not is_loopback(flags.host):
         token = new_token()
     policy = AccessPolicy.for_binding(flags.host, token)
-    listener = _listen(flags.host, flags.port)
+    listener = listen(flags.host, flags.port)
     created = [p for p in (flags.db, flags.db.with_name(flags.db.name + ".lock")) if not p.exists()]
     try:
         lock = _lock_database(flags.db)
@@ -245,23 +245,3 @@ def _lock_database(path: Path):
             f"another svfb teach is already serving {path}; open its address instead"
         ) from None
     return handle
-
-
-def _listen(host: str, port: int) -> socket.socket:
-    if not 0 <= port <= 65535:
-        raise CommandError(f"port must be 0..65535, got {port}")
-    listener = socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET, socket.SOCK_STREAM)
-    # Lets a restarted server take its port back at once; on Linux it never lets two
-    # servers listen on one port, so a port in use is still refused.
-    listener.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-    try:
-        listener.bind((host, port))
-        listener.listen(64)
-    except OSError as error:
-        listener.close()
-        if error.errno == errno.EADDRINUSE:
-            raise CommandError(
-                f"port {port} on {host} is already in use; pick another with --port (0 picks a free one)"
-            ) from None
-        raise CommandError(f"cannot listen on {host}:{port}: {error.strerror}") from None
-    return listener
