@@ -9,11 +9,13 @@ it has just done.
 
 from __future__ import annotations
 
+import contextlib
 import socket
 import sys
 import tempfile
 import threading
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import uvicorn
@@ -58,39 +60,46 @@ def main() -> int:
     return 0
 
 
-def photograph(settings: SessionSettings, steps: int, out: Path) -> None:
+@contextlib.contextmanager
+def console_page(live, height: int = 900) -> Iterator:
+    """The console of ``live`` served on loopback and open in Debian's Chromium, guide closed."""
     from playwright.sync_api import sync_playwright
 
-    with tempfile.TemporaryDirectory() as folder:
-        store = EventStore(Path(folder) / "teaching.db")
-        live = LiveSession.start(store, settings)
-        teach(live, steps)
-        listener = socket.socket()
-        listener.bind(("127.0.0.1", 0))
-        listener.listen(16)
-        server = uvicorn.Server(
-            uvicorn.Config(create_app(live), log_level="warning", lifespan="off")
-        )
-        thread = threading.Thread(target=server.run, kwargs={"sockets": [listener]}, daemon=True)
-        thread.start()
-        deadline = time.time() + 30
-        while not server.started and time.time() < deadline:
-            time.sleep(0.05)
-        address = f"http://127.0.0.1:{listener.getsockname()[1]}/"
+    listener = socket.socket()
+    listener.bind(("127.0.0.1", 0))
+    listener.listen(16)
+    server = uvicorn.Server(uvicorn.Config(create_app(live), log_level="warning", lifespan="off"))
+    thread = threading.Thread(target=server.run, kwargs={"sockets": [listener]}, daemon=True)
+    thread.start()
+    deadline = time.time() + 30
+    while not server.started and time.time() < deadline:
+        time.sleep(0.05)
+    address = f"http://127.0.0.1:{listener.getsockname()[1]}/"
+    try:
         with sync_playwright() as playwright:
             browser = playwright.chromium.launch(
                 executable_path=CHROMIUM, args=["--headless", "--no-sandbox", "--disable-gpu"]
             )
-            page = browser.new_page(viewport={"width": 1440, "height": 900})
+            page = browser.new_page(viewport={"width": 1440, "height": height})
             page.goto(address)
             page.wait_for_selector("body[data-role=teacher][data-busy=false]", timeout=15000)
             page.click("#close-guide")
+            yield page
+            browser.close()
+    finally:
+        server.should_exit = True
+        thread.join(timeout=10)
+
+
+def photograph(settings: SessionSettings, steps: int, out: Path) -> None:
+    with tempfile.TemporaryDirectory() as folder:
+        store = EventStore(Path(folder) / "teaching.db")
+        live = LiveSession.start(store, settings)
+        teach(live, steps)
+        with console_page(live) as page:
             page.wait_for_timeout(700)  # the hands' short animation
             out.parent.mkdir(parents=True, exist_ok=True)
             page.screenshot(path=str(out), full_page=True)
-            browser.close()
-        server.should_exit = True
-        thread.join(timeout=10)
         store.close()
     print(f"wrote {out}")
 

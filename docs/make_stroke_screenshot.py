@@ -9,20 +9,16 @@ the robot read it and the gestures it has found.
 
 from __future__ import annotations
 
-import socket
 import sys
 import tempfile
-import threading
-import time
 from pathlib import Path
 
 import numpy as np
-import uvicorn
+from make_screenshots import console_page  # this folder's script, beside this one
 
 from svfb.session import Phase
 from svfb.signals.drawing_teacher import DrawingTeacher
 from svfb.teach.replay import MAX_GESTURES, SessionSettings
-from svfb.teach.server import create_app
 from svfb.teach.store import EventStore
 from svfb.teach.strokes import StrokeSession, TeachingSessions
 from svfb.teacher import plan_intended_actions
@@ -63,8 +59,6 @@ def teach(live: StrokeSession, hand: DrawingTeacher, steps: int) -> int:
 
 
 def main() -> int:
-    from playwright.sync_api import sync_playwright
-
     with tempfile.TemporaryDirectory() as folder:
         store = EventStore(Path(folder) / "teaching.db")
         settings = SessionSettings(
@@ -74,26 +68,7 @@ def main() -> int:
         assert isinstance(live, StrokeSession)
         hand = DrawingTeacher(live.task.n_actions, np.random.default_rng(3))
         wanted = teach(live, hand, 45)
-        listener = socket.socket()
-        listener.bind(("127.0.0.1", 0))
-        listener.listen(16)
-        server = uvicorn.Server(
-            uvicorn.Config(create_app(live), log_level="warning", lifespan="off")
-        )
-        thread = threading.Thread(target=server.run, kwargs={"sockets": [listener]}, daemon=True)
-        thread.start()
-        deadline = time.time() + 30
-        while not server.started and time.time() < deadline:
-            time.sleep(0.05)
-        address = f"http://127.0.0.1:{listener.getsockname()[1]}/"
-        with sync_playwright() as playwright:
-            browser = playwright.chromium.launch(
-                executable_path=CHROMIUM, args=["--headless", "--no-sandbox", "--disable-gpu"]
-            )
-            page = browser.new_page(viewport={"width": 1440, "height": 1000})
-            page.goto(address)
-            page.wait_for_selector("body[data-role=teacher][data-busy=false]", timeout=15000)
-            page.click("#close-guide")
+        with console_page(live, height=1000) as page:
             box = page.locator("#stroke-pad").bounding_box()
             scale = box["width"] / 300
             stroke, _ = hand.draw_for(wanted)
@@ -107,9 +82,6 @@ def main() -> int:
             page.wait_for_timeout(700)  # the hands' short animation
             OUT.parent.mkdir(parents=True, exist_ok=True)
             page.screenshot(path=str(OUT), full_page=True)
-            browser.close()
-        server.should_exit = True
-        thread.join(timeout=10)
         store.close()
     print(f"wrote {OUT}")
     return 0
