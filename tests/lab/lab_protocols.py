@@ -48,3 +48,35 @@ items = [
     { id = "tiring", text = "Teaching was tiring.", reverse = true },
 ]
 """
+
+# One FrozenLake condition beside one sorting condition: the lab teaches any task spec.
+MIXED_TASK_STUDY = """
+[study]
+name = "mixed-tasks"
+seed = 5
+gestures = 10
+
+[design]
+kind = "within"
+
+[presentation]
+orders = [[0, 1, 2, 3, 4, 5]]
+per_object = { small = 1, start = 2 }
+
+[[conditions]]
+id = "lake"
+learner = "svfb"
+task = "gymnasium:FrozenLake-v1"
+task_kwargs = { is_slippery = false }
+
+[[conditions]]
+id = "sorting"
+learner = "svfb"
+state_space = "small"
+
+[consent]
+text = "You agree to take part."
+
+[instructions]
+text = "Teach the robot."
+"""

@@ -89,6 +89,8 @@ class Analysis:
     questionnaires: dict[str, dict[str, Described]] = field(default_factory=dict)
     questionnaire_comparisons: list[Comparison] = field(default_factory=list)
     sessions_left_out: int = 0  # conditions started but not finished
+    # condition -> whether its task defines undesired states (Table I's sorting-only rows)
+    undesired: dict[str, bool] = field(default_factory=dict)
 
     def to_json(self) -> dict[str, Any]:
         return {
@@ -214,11 +216,12 @@ def comparable_pairs(conditions: list[Condition]) -> list[tuple[Condition, Condi
     pairs = []
     for i, a in enumerate(conditions):
         for b in conditions[i + 1 :]:
-            same = (a.state_space, a.take_picture, a.signal, a.pace) == (
+            same = (a.state_space, a.take_picture, a.signal, a.pace, a.task_key) == (
                 b.state_space,
                 b.take_picture,
                 b.signal,
                 b.pace,
+                b.task_key,
             )
             if same and a.learner != b.learner:
                 pairs.append((a, b))
@@ -236,6 +239,10 @@ def analyze(database: StudyDatabase, taught: list[TaughtCondition] | None = None
         completed=sum(p.completion_code is not None for p in participants),
         sessions_left_out=len(taught) - len(finished),
     )
+    for condition in protocol.conditions:
+        analysis.undesired[condition.id] = condition.sorting
+    for t in taught:
+        analysis.undesired[t.condition.id] = bool(t.task.undesired.any())
     seed = protocol.seed
     values: dict[str, dict[str, dict[str, float]]] = {}  # condition -> participant -> metric
     for t in finished:
@@ -463,29 +470,15 @@ def render_report(database: StudyDatabase, analysis: Analysis, with_figure: bool
         "value (one teacher, mean of four experiments) in brackets where the paper has the cell.",
         "",
     ]
-    header = "| | " + " | ".join(c.id for c in analysis.conditions) + " |"
-    lines += [header, "|---|" + "---|" * len(analysis.conditions)]
-    lines.append(
-        "| participants | "
-        + " | ".join(str(analysis.table[c.id]["steps"].n) for c in analysis.conditions)
-        + " |"
-    )
-    for metric in METRIC_COLUMNS:
-        cells = []
-        for c in analysis.conditions:
-            d = analysis.table[c.id][metric]
-            paper = _paper_value(c, metric)
-            decimals = 1 if metric == "training_time_minutes" else 0
-            cell = (
-                f"{d.mean:.{decimals}f} / {d.median:.{decimals}f} "
-                f"[{d.mean_ci[0]:.{decimals}f}, {d.mean_ci[1]:.{decimals}f}]"
-                if d.n
-                else "-"
-            )
-            if paper is not None:
-                cell += f" ({paper})"
-            cells.append(cell)
-        lines.append(f"| {LABELS[metric]} | " + " | ".join(cells) + " |")
+    groups: dict[str, list[Condition]] = {}  # one table per task
+    for c in analysis.conditions:
+        groups.setdefault("the sorting task" if c.sorting else f"`{c.task}`", []).append(c)
+    for name, conditions in groups.items():
+        if len(groups) > 1:
+            lines += [f"### {name}", ""]
+        lines += _table_one(analysis, conditions)
+        lines.append("")
+    lines.pop()
     lines += ["", "## Paired comparisons" if protocol.design == "within" else "## Comparisons", ""]
     if analysis.comparisons:
         lines += _comparison_table(analysis.comparisons, protocol.design == "within")
@@ -560,8 +553,43 @@ def _comparison_table(comparisons: list[Comparison], paired: bool) -> list[str]:
     return lines
 
 
+UNDESIRED_ROWS = ("undesired_states", "steps_in_undesired_states")
+
+
+def _table_one(analysis: Analysis, conditions: list[Condition]) -> list[str]:
+    """Table I's rows for ``conditions``, one column each."""
+    lines: list[str] = []
+    header = "| | " + " | ".join(c.id for c in conditions) + " |"
+    lines += [header, "|---|" + "---|" * len(conditions)]
+    lines.append(
+        "| participants | "
+        + " | ".join(str(analysis.table[c.id]["steps"].n) for c in conditions)
+        + " |"
+    )
+    undesired = any(analysis.undesired.get(c.id, c.sorting) for c in conditions)
+    for metric in METRIC_COLUMNS:
+        if metric in UNDESIRED_ROWS and not undesired:
+            continue  # rows of states the task does not define
+        cells = []
+        for c in conditions:
+            d = analysis.table[c.id][metric]
+            paper = _paper_value(c, metric)
+            decimals = 1 if metric == "training_time_minutes" else 0
+            cell = (
+                f"{d.mean:.{decimals}f} / {d.median:.{decimals}f} "
+                f"[{d.mean_ci[0]:.{decimals}f}, {d.mean_ci[1]:.{decimals}f}]"
+                if d.n
+                else "-"
+            )
+            if paper is not None:
+                cell += f" ({paper})"
+            cells.append(cell)
+        lines.append(f"| {LABELS[metric]} | " + " | ".join(cells) + " |")
+    return lines
+
+
 def _paper_value(condition: Condition, metric: str) -> float | None:
-    if not condition.take_picture or metric not in TABLE_ONE_LABELS:
+    if not condition.sorting or not condition.take_picture or metric not in TABLE_ONE_LABELS:
         return None
     return PAPER_TABLE_ONE[condition.state_space][condition.learner][metric]
 

@@ -392,6 +392,9 @@ class StudyDatabase:
             gestures=self.protocol.gestures,
             seed=seed,
             pace=condition.pace,  # type: ignore[arg-type]
+            # A sorting condition's task is its state space and picture; any other is its spec.
+            task="" if condition.sorting else str(condition.task),
+            task_kwargs=dict(condition.task_kwargs),
         )
 
     def start_condition(self, participant: str, position: int) -> ConditionSession:

@@ -18,6 +18,7 @@ from typing import Any
 from svfb.engine import FAILED, SUCCEEDED, TRUNCATED, Outcome
 from svfb.lab.database import AT_END, StudyDatabase
 from svfb.lab.outcomes import TaughtCondition, taught_conditions
+from svfb.tasks.sorting import SortingTask
 
 Columns = dict[str, list[Any]]
 
@@ -109,7 +110,12 @@ def study_tables(
             steps["session"].append(t.reference.session)
             steps["step"].append(i)
             steps["trial"].append(s.trial)
-            steps["object"].append(t.task.decode_world(s.world_before).object_index)
+            # The sorting object on the table; other tasks have none (their start is a state).
+            steps["object"].append(
+                t.task.decode_world(s.world_before).object_index
+                if isinstance(t.task, SortingTask)
+                else None
+            )
             steps["state"].append(s.state)
             steps["state_name"].append(t.task.state_names[s.state])
             steps["guidance"].append(s.guidance if s.guidance >= 0 else None)

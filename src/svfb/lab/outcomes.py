@@ -16,7 +16,7 @@ from svfb.lab.database import ConditionSession, Participant, StudyDatabase
 from svfb.lab.protocol import Condition
 from svfb.metrics import RunMetrics, run_metrics
 from svfb.studies.paper import table_one
-from svfb.tasks.sorting import SortingTask
+from svfb.tasks.finite import FiniteTask
 from svfb.teach.replay import (
     LoggedStep,
     q_values_learned,
@@ -35,7 +35,7 @@ class TaughtCondition:
     participant: Participant
     reference: ConditionSession
     condition: Condition
-    task: SortingTask
+    task: FiniteTask
     steps: list[LoggedStep]
     record: StepRecord
     metrics: RunMetrics
@@ -73,7 +73,6 @@ def measure(
 ) -> TaughtCondition:
     rebuilt = replay(events)
     task = rebuilt.run.task
-    assert isinstance(task, SortingTask)  # the console teaches only the sorting task
     record = step_record(
         rebuilt.steps, task, plan_intended_actions(task), q_values_learned(rebuilt.run)
     )

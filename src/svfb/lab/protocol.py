@@ -7,9 +7,10 @@ a :class:`ProtocolError` that names the key and the line it is on.
 from __future__ import annotations
 
 import hashlib
+import random
 import re
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
@@ -44,6 +45,20 @@ class Condition:
     signal: str = "gesture"
     pace: str = "teacher"
     task: str | None = None
+    task_kwargs: dict[str, Any] = field(default_factory=dict)
+    starts: int = 0  # a non-sorting task's named starts (the console's `start` choices)
+
+    @property
+    def task_key(self) -> tuple[str, str]:
+        """What the task is: its spec and arguments (empty for the sorting task)."""
+        if self.sorting:
+            return ("", "")
+        return (str(self.task), repr(sorted(self.task_kwargs.items())))
+
+    @property
+    def sorting(self) -> bool:
+        """Whether this condition teaches the sorting task (its objects are presented)."""
+        return self.task is None or self.task.startswith("sorting:")
 
 
 @dataclass(frozen=True)
@@ -80,8 +95,22 @@ class Protocol:
         raise KeyError(condition_id)
 
     def schedule(self, condition: Condition, order_index: int) -> list[int]:
-        """The objects a participant is shown, in order, under ``condition`` with order ``order_index``."""
-        return list(self.orders[order_index]) * self.presentations[condition.state_space]
+        """The objects (or a non-sorting task's named starts) a participant is shown, in order,
+        under ``condition`` with order ``order_index``.
+
+        The orders are of the six sorting objects; a non-sorting task's starts come in a
+        seeded random order of their own, drawn from the study seed, the condition and the
+        order index, so each order index always sees the same sequence.
+        """
+        if condition.sorting:
+            return list(self.orders[order_index]) * self.presentations[condition.state_space]
+        rng = random.Random(f"{self.seed}:{condition.id}:{order_index}")
+        starts = list(range(condition.starts))
+        result: list[int] = []
+        for _ in range(self.presentations["start"]):
+            rng.shuffle(starts)
+            result += starts
+        return result
 
 
 def load_protocol(path: str | Path) -> Protocol:
@@ -236,7 +265,16 @@ class _Reader:
         entries = self.get(root, (), "conditions", list)
         if not entries:
             raise self.fail(("conditions",), "needs at least one [[conditions]] table")
-        known = {"id", "learner", "state_space", "take_picture", "signal", "pace", "task"}
+        known = {
+            "id",
+            "learner",
+            "state_space",
+            "take_picture",
+            "signal",
+            "pace",
+            "task",
+            "task_kwargs",
+        }
         result: list[Condition] = []
         for i, entry in enumerate(entries):
             path: tuple[str | int, ...] = ("conditions", i)
@@ -252,12 +290,22 @@ class _Reader:
             task = self.get(entry, path, "task", str, None)
             state_space = self.choice(entry, path, "state_space", STATE_SPACES, None)
             picture = self.get(entry, path, "take_picture", bool, None)
-            if task is not None:
-                match = re.fullmatch(r"sorting:(small|large)(-picture)?", task)
-                if not match:
+            task_kwargs = self.get(entry, path, "task_kwargs", dict, {})
+            starts = 0
+            if task is not None and not task.startswith("sorting:"):
+                starts = self.named_starts(path, task, task_kwargs)
+                if state_space is not None or picture is not None:
                     raise self.fail(
                         (*path, "task"),
-                        f"the console teaches the sorting task: sorting:small, sorting:large, sorting:small-picture or sorting:large-picture, got {task!r}",
+                        f"{task} is not the sorting task: state_space/take_picture do not apply",
+                    )
+                state_space, picture = "large", True  # unused: the session's task is the spec
+            elif task is not None:
+                match = re.fullmatch(r"sorting:(small|large)(-picture)?", task)
+                if not match or task_kwargs:
+                    raise self.fail(
+                        (*path, "task"),
+                        f"the sorting task is sorting:small, sorting:large, sorting:small-picture or sorting:large-picture, without task_kwargs, got {task!r}",
                     )
                 spec_space, spec_picture = match.group(1), match.group(2) is not None
                 if state_space not in (None, spec_space) or picture not in (None, spec_picture):
@@ -277,9 +325,28 @@ class _Reader:
                     signal=self.choice(entry, path, "signal", SIGNAL_KINDS, "gesture"),
                     pace=self.choice(entry, path, "pace", PACES, "teacher"),
                     task=task,
+                    task_kwargs=dict(task_kwargs),
+                    starts=starts,
                 )
             )
         return tuple(result)
+
+    def named_starts(self, path: tuple[str | int, ...], task: str, kwargs: dict[str, Any]) -> int:
+        """How many named starts the task ``task`` offers; it must load and offer some."""
+        from svfb.errors import UserError
+        from svfb.tasks.specs import load_task_spec
+        from svfb.tasks.views import task_view
+
+        try:
+            view = task_view(load_task_spec(task, kwargs), task, kwargs)
+        except UserError as error:
+            raise self.fail((*path, "task"), f"cannot load {task!r}: {error}") from None
+        if not view.named_starts:
+            raise self.fail(
+                (*path, "task"),
+                f"{task} has too many start states to name; the lab presents named starts",
+            )
+        return len(view.named_starts)
 
     def presentation(
         self, root: dict, conditions: tuple[Condition, ...]
@@ -307,11 +374,15 @@ class _Reader:
         per_object = self.table(
             ("presentation", "per_object"),
             self.get(table, ("presentation",), "per_object", dict),
-            set(STATE_SPACES),
+            {*STATE_SPACES, "start"},
         )
         presentations: dict[str, int] = {}
-        for space in STATE_SPACES:
-            used = any(c.state_space == space for c in conditions)
+        # "start": rounds of a non-sorting task's named starts, present only where one is used.
+        other_task = any(not c.sorting for c in conditions)
+        for space in (*STATE_SPACES, "start"):
+            if space == "start" and not (other_task or space in per_object):
+                continue
+            used = any(c.sorting and c.state_space == space for c in conditions)
             count = self.get(
                 per_object, ("presentation", "per_object"), space, int, ... if used else 1
             )

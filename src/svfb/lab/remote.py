@@ -33,7 +33,9 @@ from svfb.errors import UserError
 from svfb.lab.protocol import Protocol
 from svfb.lab.questionnaires import Questionnaire
 from svfb.lab.simulated import SimulatedParticipant, simulated_answers
-from svfb.tasks.sorting import SortingTask, make_sorting_task
+from svfb.tasks.finite import FiniteTask
+from svfb.tasks.sorting import make_sorting_task
+from svfb.tasks.specs import load_task_spec
 from svfb.teacher import plan_intended_actions
 
 
@@ -100,7 +102,7 @@ class RemoteParticipant:
         self.log = ParticipantLog(number)
         self.token: str | None = None
         self.gesture_of_action = self.rng.permutation(protocol.gestures)
-        self._tasks: dict[tuple[str, bool], tuple[SortingTask, np.ndarray]] = {}
+        self._tasks: dict[tuple[str, Any], tuple[FiniteTask, np.ndarray]] = {}
 
     # --- HTTP ------------------------------------------------------------------------
 
@@ -189,10 +191,22 @@ class RemoteParticipant:
 
     # --- one condition in the console's WebSocket ---------------------------------------
 
-    def _task(self, view: dict[str, Any]) -> tuple[SortingTask, np.ndarray]:
-        key = (view["condition"], bool(view["picture"]))
+    def _task(self, view: dict[str, Any]) -> tuple[FiniteTask, np.ndarray]:
+        """The task the console's view names, and the teacher's intended action in each state."""
+        spec = view["task"]["spec"]
+        key = (spec, view["task"]["name"]) if spec else (view["condition"], bool(view["picture"]))
         if key not in self._tasks:
-            task = make_sorting_task(condition=key[0], take_picture=key[1])
+            task: FiniteTask
+            if spec:
+                # The view names the spec; its arguments are the protocol condition's.
+                tasks = (
+                    load_task_spec(str(c.task), c.task_kwargs)
+                    for c in self.protocol.conditions
+                    if c.task == spec
+                )
+                task = next(t for t in tasks if t.name == view["task"]["name"])
+            else:
+                task = make_sorting_task(condition=key[0], take_picture=bool(key[1]))
             self._tasks[key] = (task, plan_intended_actions(task))
         return self._tasks[key]
 

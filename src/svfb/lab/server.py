@@ -38,7 +38,6 @@ from svfb.lab.database import (
     ParticipantError,
     StudyDatabase,
 )
-from svfb.tasks.sorting import SortingObject, SortingTask
 from svfb.teach.access import LOOPBACK_NAMES, AccessPolicy, GuardedApp, is_loopback, is_wildcard
 from svfb.teach.live import LiveSession
 from svfb.teach.server import MAX_MESSAGE_CHARS, TeachingConsole
@@ -237,13 +236,13 @@ class StudyServer:
         record = self.database.participant(participant)
         schedule = self.schedule(participant, live)
         placed = len(live.trial_objects)
-        objects = _sorting_objects(live)
+        starts = live.task_view.named_starts
         following = schedule[placed] if placed < len(schedule) else None
         return {
             "schedule": schedule,
             "placed": placed,
             "next_object": following,
-            "next_label": None if following is None else objects[following].label,
+            "next_label": None if following is None else starts[following].name,
             "order": record.presentation_order,
         }
 
@@ -293,19 +292,21 @@ class StudyServer:
         if kind in REFUSED_IN_STUDY:
             return REFUSED_IN_STUDY[kind]
         live = console.live
-        if kind == "place" and not live.closed:
+        if kind in ("place", "start") and not live.closed:
             schedule = self.schedule(participant, live)
             placed = len(live.trial_objects)
             if placed >= len(schedule):
                 return f"all {len(schedule)} presentations are done: end the session"
             wanted = schedule[placed]
-            if message.get("object") not in (wanted, "random"):
-                label = _sorting_objects(live)[wanted].label
-                return f"the study presents the {label} next (object {wanted}, presentation {placed + 1} of {len(schedule)})"
+            if message.get("start", message.get("object")) not in (wanted, "random"):
+                label = live.task_view.named_starts[wanted].name
+                word = live.task_view.start_word
+                return f"the study presents the {label} next ({word} {wanted}, presentation {placed + 1} of {len(schedule)})"
         if kind == "end" and not live.closed:
             schedule = self.schedule(participant, live)
             if len(live.trial_objects) < len(schedule) or live.phase.value != "object":
-                return f"present all {len(schedule)} objects first ({len(live.trial_objects)} placed so far)"
+                word = live.task_view.start_word
+                return f"present all {len(schedule)} {word}s first ({len(live.trial_objects)} presented so far)"
         return None
 
 
@@ -670,11 +671,3 @@ def admin_progress(server: StudyServer) -> dict[str, Any]:
                 row["steps"] = len(console.live.steps)
         rows.append(row)
     return {"study": server.protocol.name, "title": server.protocol.title, "participants": rows}
-
-
-def _sorting_objects(live: LiveSession) -> tuple[SortingObject, ...]:
-    """The objects a study presents: its protocol admits only the sorting task."""
-    task = live.task
-    if not isinstance(task, SortingTask):
-        raise TypeError(f"a study session teaches the sorting task, not {task.name!r}")
-    return task.config.objects
