@@ -143,8 +143,9 @@ def study_tables(
         rows["position"].append(t.reference.position)
         rows["condition"].append(c.id)
         rows["learner"].append(c.learner)
-        rows["state_space"].append(c.state_space)
-        rows["take_picture"].append(c.take_picture)
+        # Another task than sorting has no state space or picture: its spec says what it is.
+        rows["state_space"].append(c.state_space if c.sorting else None)
+        rows["take_picture"].append(c.take_picture if c.sorting else None)
         rows["signal"].append(c.signal)
         rows["pace"].append(c.pace)
         rows["session"].append(t.reference.session)
@@ -326,7 +327,7 @@ def write_minari(database: StudyDatabase, taught: list[TaughtCondition], folder:
                     author="svfb lab",
                     description=(
                         f"{database.protocol.title}: condition {condition.id} ({condition.learner}, "
-                        f"{condition.state_space} state space). One episode per trial; rewards are the "
+                        f"{condition.state_space + ' state space' if condition.sorting else condition.task}). One episode per trial; rewards are the "
                         "teacher's feedback (+1 nod, -1 shake, 0 none); infos['guidance'] the gesture "
                         "shown before each action (-1 none)."
                     ),
