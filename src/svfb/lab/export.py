@@ -18,6 +18,7 @@ from typing import Any
 from svfb.engine import FAILED, SUCCEEDED, TRUNCATED, Outcome
 from svfb.lab.database import AT_END, StudyDatabase
 from svfb.lab.outcomes import TaughtCondition, taught_conditions
+from svfb.tasks.sorting import SortingTask
 
 Columns = dict[str, list[Any]]
 
@@ -109,7 +110,12 @@ def study_tables(
             steps["session"].append(t.reference.session)
             steps["step"].append(i)
             steps["trial"].append(s.trial)
-            steps["object"].append(t.task.decode_world(s.world_before).object_index)
+            # The sorting object on the table; other tasks have none (their start is a state).
+            steps["object"].append(
+                t.task.decode_world(s.world_before).object_index
+                if isinstance(t.task, SortingTask)
+                else None
+            )
             steps["state"].append(s.state)
             steps["state_name"].append(t.task.state_names[s.state])
             steps["guidance"].append(s.guidance if s.guidance >= 0 else None)
@@ -137,8 +143,9 @@ def study_tables(
         rows["position"].append(t.reference.position)
         rows["condition"].append(c.id)
         rows["learner"].append(c.learner)
-        rows["state_space"].append(c.state_space)
-        rows["take_picture"].append(c.take_picture)
+        # Another task than sorting has no state space or picture: its spec says what it is.
+        rows["state_space"].append(c.state_space if c.sorting else None)
+        rows["take_picture"].append(c.take_picture if c.sorting else None)
         rows["signal"].append(c.signal)
         rows["pace"].append(c.pace)
         rows["session"].append(t.reference.session)
@@ -320,7 +327,7 @@ def write_minari(database: StudyDatabase, taught: list[TaughtCondition], folder:
                     author="svfb lab",
                     description=(
                         f"{database.protocol.title}: condition {condition.id} ({condition.learner}, "
-                        f"{condition.state_space} state space). One episode per trial; rewards are the "
+                        f"{condition.state_space + ' state space' if condition.sorting else condition.task}). One episode per trial; rewards are the "
                         "teacher's feedback (+1 nod, -1 shake, 0 none); infos['guidance'] the gesture "
                         "shown before each action (-1 none)."
                     ),
