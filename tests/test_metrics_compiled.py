@@ -74,7 +74,7 @@ def test_compiled_metrics_on_records_with_gaps_and_empty_runs(large_task):
     keep = (runs != 1) & (record.trial != 3)
     lengths = np.bincount(runs[keep], minlength=record.n_runs)
     offsets = np.concatenate([[0], np.cumsum(lengths)]).astype(np.int64)
-    fields = {name: getattr(record, name)[keep] for name in reference_fields()}
+    fields = {name: getattr(record, name)[keep] for name in STEP_COLUMNS}
     gapped = StepRecord(
         run_offsets=offsets, q_values_learned=record.q_values_learned, n_trials=10, **fields
     )
@@ -82,7 +82,7 @@ def test_compiled_metrics_on_records_with_gaps_and_empty_runs(large_task):
 
 
 def test_compiled_metrics_of_an_empty_record():
-    fields = {name: np.zeros(0, dtype) for name, dtype in reference_dtypes().items()}
+    fields = {name: np.zeros(0, dtype) for name, dtype in STEP_COLUMNS.items()}
     empty = StepRecord(
         run_offsets=np.zeros(3, np.int64),
         q_values_learned=np.zeros(2, np.int32),
@@ -90,14 +90,6 @@ def test_compiled_metrics_of_an_empty_record():
         **fields,
     )
     check_record(empty, None)
-
-
-def reference_fields() -> tuple[str, ...]:
-    return tuple(reference_dtypes())
-
-
-def reference_dtypes() -> dict[str, type]:
-    return dict(STEP_COLUMNS)
 
 
 def samples(n: int, seed: int, unconverged: float, ties: bool) -> np.ndarray:
