@@ -108,7 +108,9 @@ def test_epsilon_decays_to_zero_after_100_steps():
     s = stream()
     for _ in range(100):
         dispatch.choose(params, st, 0, s)
-    assert st.exploration[0] == pytest.approx(0.0, abs=1e-12)
+    # 100 subtractions of 0.001 from 0.1, each rounded by at most half an ulp of 0.1:
+    # what is left is within 100 ulps of 0.1 of zero (or exactly zero, clamped).
+    assert st.exploration[0] == pytest.approx(0.0, abs=100 * np.spacing(0.1))
     dispatch.choose(params, st, 0, s)
     assert st.exploration[0] == 0.0
 

@@ -23,7 +23,11 @@ def test_fit_recovers_an_exact_model():
     fit = fit_teacher_time(minutes, steps, guidance)
     assert fit.model.seconds_per_step == pytest.approx(10)
     assert fit.model.seconds_per_guidance == pytest.approx(5)
-    np.testing.assert_allclose(fit.residual_minutes, 0, atol=1e-9)
+    # Least squares on exact data: the residuals are rounding only, a small multiple of
+    # eps * cond(X) * |minutes| (a backward-stable solve, then X @ beta - minutes).
+    design = np.column_stack([steps, guidance])
+    bound = 100 * np.finfo(float).eps * np.linalg.cond(design) * np.abs(minutes).max()
+    np.testing.assert_allclose(fit.residual_minutes, 0, atol=bound)
 
 
 def test_paper_fit_solves_the_normal_equations():

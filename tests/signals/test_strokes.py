@@ -64,7 +64,12 @@ def test_point_count_scale_and_position_do_not_matter():
     kind = StrokeKind()
     dense = kind.features(SHAPES["zigzag"])
     coarse_points = SHAPES["zigzag"] * 37.0 + 500.0  # 5 corners only, larger, elsewhere
-    assert kind.distances(dense, kind.features(coarse_points)[None])[0] < 1e-9
+    # The two feature vectors are the same up to rounding: every coordinate goes through a
+    # few dozen operations at unit scale (resampling, centring, scaling), so each differs by
+    # at most ~100 ulps of 1, and the distance (a root of a sum over feature_size squared
+    # differences, computed from direct differences) by at most 100 eps * sqrt(feature_size).
+    bound = 100 * np.finfo(float).eps * np.sqrt(kind.feature_size)
+    assert kind.distances(dense, kind.features(coarse_points)[None])[0] < bound
 
 
 def test_small_tilt_is_forgiven_but_direction_is_not():

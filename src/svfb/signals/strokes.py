@@ -152,14 +152,17 @@ class StrokeKind:
             return np.zeros(0)
         xy = query[: 2 * n].reshape(n, 2)
         x, y = xy[:, 0], xy[:, 1]
-        # Each tilt of the query as a flat vector: [R, 2n]. Rotating keeps its norm.
-        rotated = np.empty((len(self._cos), n, 2))
-        rotated[:, :, 0] = self._cos[:, None] * x - self._sin[:, None] * y
-        rotated[:, :, 1] = self._sin[:, None] * x + self._cos[:, None] * y
-        points = exemplars[:, : 2 * n]
-        cross = rotated.reshape(len(self._cos), 2 * n) @ points.T  # [R, M]
-        best = cross.max(axis=0)
-        squared = query[: 2 * n] @ query[: 2 * n] + np.einsum("ij,ij->i", points, points) - 2 * best
+        points = exemplars[:, : 2 * n].reshape(-1, n, 2)
+        # Squared distances from direct differences, each tilt of the query in turn: the
+        # expanded form |q|^2 + |p|^2 - 2 q.p cancels catastrophically for near-equal
+        # strokes (the square root of a rounding error, which differs from CPU to CPU).
+        squared = np.full(exemplars.shape[0], np.inf)
+        for cos, sin in zip(self._cos, self._sin, strict=True):
+            dx = points[:, :, 0] - (cos * x - sin * y)
+            dy = points[:, :, 1] - (sin * x + cos * y)
+            np.minimum(
+                squared, np.einsum("ij,ij->i", dx, dx) + np.einsum("ij,ij->i", dy, dy), out=squared
+            )
         gaps = exemplars[:, 2 * n :] - query[2 * n :]
         squared += np.einsum("ij,ij->i", gaps, gaps)
-        return np.sqrt(np.maximum(squared, 0.0))
+        return np.sqrt(squared)
