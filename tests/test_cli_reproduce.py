@@ -50,8 +50,20 @@ def test_reproduce_smoke(tmp_path):
             assert set(readings["states"]) == {"acted-in", "perceived"}
             assert set(readings["q_values"]) == {"moved", "written"}
             assert len(robot["minutes_to_convergence"][condition][model]) == 5
-    assert simulation["setup"]["convergence"] == "settled-path"
+    assert simulation["setup"]["convergence"] == "every-action-intended"
+    assert robot["setup"]["readings"]["convergence"] == "every-action-intended"
     assert len(simulation["svfb"]["steps_to_convergence_by_reading"]) == 5
+    # Every model says how many runs converged and how many end on the intended policy.
+    for model in ("svfb", "fb", "q-learning", "svrl"):
+        counts = simulation[model]
+        converged = sum(v is not None for v in counts["steps_to_convergence"])
+        assert counts["converged_runs"] == converged and counts["runs"] == 5
+        assert 0 <= counts["on_intended_policy_runs"] <= 5
+        assert counts["on_intended_policy_runs"] == counts["off_policy_states"].count(0)
+        assert f"simulation, {model}: {converged}/5 converged" in " ".join(done.stdout.split())
+    for condition in ("small", "large"):
+        for model in ("svfb", "fb"):
+            assert robot["run_outcomes"][condition][model]["runs"] == 8  # 4 orders x 2
     report = (out / "report.md").read_text()
     for section in (
         "## Simulation",
@@ -60,15 +72,20 @@ def test_reproduce_smoke(tmp_path):
         "![Fig. 6](fig6.png)",
         "paper: max",
         "Where our numbers differ",
-        "| training time (mn) |",
+        "| training time (min, modelled) |",
         "Every convergence reading against the paper's maxima",
         "SVFB's reduction against FB",
         "Q-values per state",
         "Modelled minutes to convergence",
+        "on the intended policy at the end",
+        "runs on the intended greedy policy at the end",
         "Rows against the paper's direction",
+        "Every minute of a simulated run is modelled, not measured",
     ):
         assert section in report
     assert "Table I" in done.stdout and "Done in" in done.stdout
+    printed = " ".join(done.stdout.split())  # the terminal wraps long lines at spaces
+    assert "Every minute of a simulated run is modelled, not measured" in printed
 
 
 def test_reproduce_is_deterministic(tmp_path):
@@ -125,17 +142,25 @@ def test_unknown_command_and_help():
     assert top.returncode == 0 and "reproduce" in top.stdout
     sub = svfb("reproduce", "--help")
     assert sub.returncode == 0
-    for flag in ("--out", "--runs", "--seed", "--trials", "--convergence", "settled-path"):
+    for flag in (
+        "--out",
+        "--runs",
+        "--seed",
+        "--trials",
+        "--convergence",
+        "settled-path",
+        "every-action-intended (default)",
+    ):
         assert flag in sub.stdout
 
 
 def test_reproduce_convergence_flag_picks_the_reading(tmp_path):
     out = tmp_path / "intended"
     argv = ["reproduce", "--runs", "2", "--trials", "20", "--models", "fb", "svfb"]
-    assert main([*argv, "--convergence", "every-action-intended", "--out", str(out)]) == 0
+    assert main([*argv, "--convergence", "settled-path", "--out", str(out)]) == 0
     simulation = json.loads((out / "simulation.json").read_text())
-    assert simulation["setup"]["convergence"] == "every-action-intended"
+    assert simulation["setup"]["convergence"] == "settled-path"
     for model in ("fb", "svfb"):
         by_reading = simulation[model]["steps_to_convergence_by_reading"]
-        assert simulation[model]["steps_to_convergence"] == by_reading["every-action-intended"]
-    assert "Convergence reading: `every-action-intended`" in (out / "report.md").read_text()
+        assert simulation[model]["steps_to_convergence"] == by_reading["settled-path"]
+    assert "Convergence reading: `settled-path`" in (out / "report.md").read_text()

@@ -202,6 +202,24 @@ def test_defaults_are_readings():
     assert readings.DEFAULT_CONVERGENCE_READING in readings.CONVERGENCE_READINGS
 
 
+def test_the_default_convergence_is_the_engines_and_the_simulation_studys():
+    """One convergence for every figure and table: the engine's summary (the studies and
+    svfb run), the readings' default (Fig. 5, Table I's minutes) and the simulation study's."""
+    from svfb.metrics import run_metrics, summary_metrics
+    from svfb.studies.paper import SimulationConfig
+
+    assert readings.DEFAULT_CONVERGENCE_READING == "every-action-intended"
+    assert SimulationConfig().convergence == readings.DEFAULT_CONVERGENCE_READING
+    task = make_sorting_task(condition="large", take_picture=False)
+    experiment = Experiment(task, make_learner("q-learning"), n_trials=60)
+    record = simulate(experiment, 12, seed=4)
+    ours = readings.steps_to_convergence(record, readings.DEFAULT_CONVERGENCE_READING, task)
+    assert np.isnan(ours).any() and (~np.isnan(ours)).any()  # both kinds of run occur
+    np.testing.assert_array_equal(ours, run_metrics(record).steps_to_convergence)
+    summary = simulate(experiment, 12, seed=4, record=False)
+    np.testing.assert_array_equal(ours, summary_metrics(summary).steps_to_convergence)
+
+
 def test_table_one_rows_on_the_sorting_trace(small_picture):
     from svfb.studies.paper import table_one_runs
     from svfb.teacher_time import PAPER_TIME_MODEL

@@ -177,11 +177,10 @@ first-intended-trial: the steps before the run's first trial of intended actions
 (learning "converges" once it has done the task right once);
 settled-path: a correct placement in as many steps as the run's last trial from the same
 first state takes (behaviour has stopped changing, on whatever path it settled)."""
-DEFAULT_CONVERGENCE_READING: ConvergenceReading = "settled-path"
-"""The simulation study's reading (docs/decisions.md: every run converges, maxima closest to the paper's)."""
-ROBOT_CONVERGENCE_READING: ConvergenceReading = "every-action-intended"
-"""The reading whose minutes to convergence match Section V's "did not completely converge
-after an hour" for large FB (docs/decisions.md)."""
+DEFAULT_CONVERGENCE_READING: ConvergenceReading = "every-action-intended"
+"""The one reading of every study, figure and table (docs/decisions.md, "What converged
+means"): decided from the paper's words and the task specification, not from the fit. A
+run that still makes a wrong action in a later trial cannot pass it."""
 CONVERGENCE_DEFINITIONS: dict[str, str] = {
     "every-action-intended": "every action of the trial was the teacher's intended one",
     "correct-placement": "the trial ended with a correct placement, however long it took",

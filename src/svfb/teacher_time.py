@@ -150,3 +150,19 @@ def cumulative_by_minute(
         done = np.searchsorted(minutes[begin:end], grid, side="right")
         total += np.where(done > 0, running[np.maximum(done - 1, 0)], 0.0) if end > begin else 0.0
     return total / max(record.n_runs, 1)
+
+
+def paper_time_fit_statement() -> str:
+    """One sentence saying what the modelled minutes are: the fit's parameters and data."""
+    fit = paper_time_fit()
+    minutes = ", ".join(f"{m:.0f}" for m, _, _ in PAPER_TRAINING_TIMES.values())
+    rms = float(np.sqrt(np.mean(np.square(fit.residual_minutes))))
+    return (
+        "Every minute of a simulated run is modelled, not measured: the teacher time model"
+        " (svfb.teacher_time) has 2 parameters,"
+        f" {fit.model.seconds_per_step:.2f} s a step and {fit.model.seconds_per_guidance:.2f} s"
+        " more a step with a guidance signal, fitted by least squares (no intercept) to the"
+        f" paper's {len(PAPER_TRAINING_TIMES)} training times (Table I: {minutes} min;"
+        f" RMS residual {rms:.2f} min), so the training-time row agrees with the paper's"
+        " largely by construction."
+    )

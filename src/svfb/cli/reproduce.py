@@ -39,12 +39,12 @@ class ReproduceFlags:
     """Learners of the simulation study (Fig. 5): the paper's four, or any others of svfb's (e.g. coach). The robot protocol always compares svfb and fb."""
     convergence: ConvergenceReading = DEFAULT_CONVERGENCE_READING
     """When a simulation run has converged (Fig. 5 and its tables): after its last trial not done right, where a trial is done right under
-    every-action-intended: when every action was the teacher's intended one;
+    every-action-intended (default): when every action was the teacher's intended one;
     correct-placement: when it ended with a correct placement, however long it took;
     shortest-placement: when it placed correctly within the teacher's shortest path's length;
     first-intended-trial: converged at the run's first trial of intended actions only (the steps before it count);
-    settled-path (default): when it placed correctly in as many steps as the run's last trial from the same first state.
-    The default is the only reading under which every run of every model converges at the paper's setting, with the maxima closest to the paper's. Every reading is reported either way, for the robot protocol's minutes to convergence too; runs that never converge stay null under each."""
+    settled-path: when it placed correctly in as many steps as the run's last trial from the same first state.
+    The default is the task specification's, decided from the paper's words before any comparison (docs/decisions.md); the others are for comparison. Every reading is reported either way, for the robot protocol's minutes to convergence too; runs that never converge stay null under each."""
 
 
 def main(argv: list[str]) -> int:
@@ -77,6 +77,7 @@ def main(argv: list[str]) -> int:
         reversals,
         simulation_tables,
     )
+    from svfb.teacher_time import paper_time_fit_statement
 
     console = Console(stderr=False)
     started = time.perf_counter()
@@ -112,6 +113,17 @@ def main(argv: list[str]) -> int:
         for row in table.rows:
             rich_table.add_row(*row)
         console.print(rich_table)
+    console.print(
+        f"Runs converged (reading `{flags.convergence}`) and on the intended greedy policy"
+        " from every start at the end:",
+        highlight=False,
+    )
+    for model in sim_result.metrics:
+        console.print(f"  simulation, {model}: {sim_result.outcome_counts(model).describe()}")
+    for condition, models in robot_result.outcome_counts().items():
+        for model, counts in models.items():
+            console.print(f"  robot protocol, {condition} {model}: {counts.describe()}")
+    console.print(paper_time_fit_statement(), highlight=False)
     for claim, held, numbers in ordering_checks(sim_result):
         console.print(
             f"{'[green]held[/]' if held else '[red]did NOT hold[/]'}: {claim} ({numbers})"

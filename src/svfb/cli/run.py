@@ -27,6 +27,7 @@ from svfb.cli.args import (
     writing_into,
 )
 from svfb.errors import ConfigError
+from svfb.readings import DEFAULT_CONVERGENCE_READING
 
 DESCRIPTION = (
     "Teach one finite task with one or more learners, many independent runs each, and report"
@@ -129,6 +130,7 @@ def main(argv: list[str]) -> int:
 
     result: dict[str, Any] = {
         "command": "run",
+        "convergence": DEFAULT_CONVERGENCE_READING,
         "config": {
             **asdict(flags),
             "out": str(flags.out),

@@ -35,6 +35,7 @@ def plot_convergence(
     path: Path | str,
     title: str = "Probability of converging before n steps",
     paper_max: Mapping[str, float] | None = None,
+    notes: Mapping[str, str] | None = None,
 ) -> Path:
     """One step curve per model, on a log-scaled step axis, written as a PNG.
 
@@ -43,6 +44,8 @@ def plot_convergence(
         path: where to write the PNG.
         title: the figure's title.
         paper_max: optional model -> a reference maximum, drawn as a dotted vertical.
+        notes: optional model -> a note added to its legend entry, after its count of
+            runs converged.
 
     Returns:
         ``path``.
@@ -55,8 +58,10 @@ def plot_convergence(
     fig, ax = plt.subplots(figsize=(8.4, 4.0), dpi=120)
     for i, (model, values) in enumerate(arrays.items()):
         colour = MODEL_COLOURS.get(model, f"C{(i + 4) % 10}")
-        missing = int(np.isnan(values).sum())
-        label = model if not missing else f"{model} ({missing}/{values.size} not converged)"
+        converged_runs = int(np.count_nonzero(~np.isnan(values)))
+        label = f"{model}: {converged_runs}/{values.size} converged"
+        if notes and model in notes:
+            label += f", {notes[model]}"
         ax.step(grid, convergence_cdf(values, grid), where="post", label=label, color=colour, lw=2)
         if paper_max and model in paper_max:
             ax.axvline(paper_max[model], color=colour, ls=":", lw=1)

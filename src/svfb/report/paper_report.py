@@ -25,18 +25,29 @@ from svfb.report.paper_tables import (
     simulation_tables,
     values_per_state_table,
 )
-from svfb.studies.paper import PAPER_MAX_STEPS, TABLE_ONE_LABELS, RobotResult, SimulationResult
-from svfb.teacher_time import PAPER_TIME_MODEL
+from svfb.studies.paper import (
+    MODELLED_TABLE_ONE_LABELS,
+    PAPER_MAX_STEPS,
+    RobotResult,
+    SimulationResult,
+)
+from svfb.teacher_time import paper_time_fit_statement
 
 
 def simulation_figure(sim: SimulationResult, out: Path) -> Path:
     """Fig. 5: the probability of converging before n steps, beside the paper's maxima."""
+    notes = {}
+    for model in sim.metrics:
+        counts = sim.outcome_counts(model)
+        if counts.on_policy is not None:
+            notes[model] = f"{counts.on_policy}/{counts.runs} on the intended policy"
     return plot_convergence(
         {m: v.steps_to_convergence for m, v in sim.metrics.items()},
         out / "fig5.png",
-        title="Probability to converge before n steps (large, no TakePicture;"
+        title="Probability to converge before n steps\n(large, no TakePicture;"
         f" convergence reading `{sim.config.convergence}`)",
         paper_max=PAPER_MAX_STEPS,
+        notes=notes,
     )
 
 
@@ -58,7 +69,7 @@ def robot_figure(robot: RobotResult, out: Path) -> Path:
             for m, c in models.items()
         }
     return plot_fig6_rows(
-        {"time (mn, teacher time model)": by_minute, "step": by_step}, out / "fig6.png"
+        {"training time (min, modelled)": by_minute, "step": by_step}, out / "fig6.png"
     )
 
 
@@ -108,10 +119,11 @@ def simulation_section(sim: SimulationResult) -> list[str]:
         "",
         convergence_readings_table(sim).markdown(),
         "",
-        f"Default `{readings.DEFAULT_CONVERGENCE_READING}`: at the paper's setting (100 runs,"
-        " seed 0) it is the only reading under which every run of every model converges, as"
-        " the paper reports, and its maxima are the closest to the paper's"
-        " (`docs/decisions.md`).",
+        f"Default `{readings.DEFAULT_CONVERGENCE_READING}`: decided from the paper's words"
+        " and the task specification before any number was compared (`docs/decisions.md`):"
+        " a run that still makes a wrong action in a later trial has not converged. The other"
+        " readings are for comparison only; none was chosen by its closeness to the paper's"
+        " numbers.",
         "",
     ]
     parts += ["### The paper's orderings", ""]
@@ -133,12 +145,10 @@ def robot_section(robot: RobotResult) -> list[str]:
         "",
         "![Fig. 6](fig6.png)",
         "",
-        "Fig. 6 is drawn against minutes as the paper draws it (top row): the simulated robot"
-        " has no clock, so each step takes the teacher time model's"
-        f" {PAPER_TIME_MODEL.seconds_per_step:.2f} s, and"
-        f" {PAPER_TIME_MODEL.seconds_per_guidance:.2f} s more with a guidance signal, fitted to"
-        " the paper's Table I (`docs/reproduction-notes.md`). The bottom row is the same"
-        " curves against steps.",
+        "Fig. 6 is drawn against modelled minutes as the paper draws it against minutes (top"
+        " row); the bottom row is the same curves against steps. "
+        + paper_time_fit_statement()
+        + " (`docs/reproduction-notes.md`).",
         "",
         f"### {robot_table(robot).title}",
         "",
@@ -154,10 +164,11 @@ def robot_section(robot: RobotResult) -> list[str]:
         'Section V: "the feedback-only model converged after at most 36 minutes, while the'
         " model with guidance converged within 17 minutes. In the large state space however,"
         " the feedback-only model did not completely converge after an hour of training, while"
-        ' the model with guidance converged after at most 24 minutes." With at most three'
-        " presentations of each object, a run whose last trial placed correctly is its own"
-        f" reference under `settled-path`; `{readings.ROBOT_CONVERGENCE_READING}` is the"
-        " reading that leaves large-FB runs unconverged as the paper describes.",
+        ' the model with guidance converged after at most 24 minutes." The minutes are'
+        f" counted under `{readings.DEFAULT_CONVERGENCE_READING}`, the reading of Fig. 5 too;"
+        " the other readings are shown for comparison (with at most three presentations of"
+        " each object, `settled-path` takes a run's last trial as its own reference and calls"
+        " almost every run converged).",
         "",
         convergence.markdown(),
         "",
@@ -167,7 +178,7 @@ def robot_section(robot: RobotResult) -> list[str]:
     for condition, row, same, mine, paper in direction_checks(robot):
         verdict = "same direction" if same else "DIFFERENT direction"
         parts.append(
-            f"- {condition}, {TABLE_ONE_LABELS[row]}: {verdict} (SVFB - FB: ours {mine:+.1f}, paper {paper:+.0f})"
+            f"- {condition}, {MODELLED_TABLE_ONE_LABELS[row]}: {verdict} (SVFB - FB: ours {mine:+.1f}, paper {paper:+.0f})"
         )
     against = reversals(robot)
     parts += ["", "Rows against the paper's direction, under every reading, and why:", ""]
@@ -212,6 +223,19 @@ def render_report(sim: SimulationResult, robot: RobotResult, seconds: float) -> 
     return "\n".join(parts)
 
 
+QLEARNING_CANDIDATES = (
+    " What the paper may have done differently, each measured at the paper's setting (100"
+    " runs, seed 0, `python benchmarks/qlearning_convergence.py`; `docs/reproduction-notes.md`)."
+    " More trials: 84/100 converged at 400 trials, 86/100 at 800, 83/100 at 2000, and 32/100"
+    " on the intended policy at every length, as at 200. Slower exploration decay: ε lowered"
+    " 0.0001 a step, 87/100 converged, 33/100 on the policy; 0.00001 a step, 60/100 and 35/100."
+    " ε 0.3: 80/100 and 34/100. Other discounts do worse (γ 0.9: 72/100 and 14/100; γ 0.99:"
+    " 60/100 and 4/100), and so do values starting at 0 (44/100 and 0/100). Only the readings"
+    " that accept wrong actions (`correct-placement`, `first-intended-trial`, `settled-path`)"
+    " call every run converged. No setting we tried reproduces the paper's claim."
+)
+
+
 def differences(sim: SimulationResult, robot: RobotResult) -> list[str]:
     """Plain statements of where we differ, with the numbers, and the causes we found."""
     lines = []
@@ -220,22 +244,35 @@ def differences(sim: SimulationResult, robot: RobotResult) -> list[str]:
         paper = PAPER_MAX_STEPS.get(model)
         if paper is None:
             continue
+        outcomes = sim.outcome_counts(model)
+        off_policy = (
+            f" {outcomes.runs - outcomes.on_policy} of {outcomes.runs} runs end off the intended"
+            " greedy policy from some start."
+            if outcomes.on_policy is not None and outcomes.on_policy < outcomes.runs
+            else ""
+        )
         if summary.n_converged < summary.n:
             lines.append(
-                f"- **{model}**: {summary.n - summary.n_converged} of {summary.n} runs had not converged"
-                f" (reading `{sim.config.convergence}`) after {sim.config.trials} trials (the paper reports a maximum of {paper} steps)."
+                f"- **{model}: ours differs from the paper.** The paper has every run converge, in"
+                f" at most {paper} steps; {summary.n - summary.n_converged} of {summary.n} of ours"
+                f" had not converged (reading `{sim.config.convergence}`) after"
+                f" {sim.config.trials} trials."
                 + (
                     f" Its median is {number(summary.median)} steps."
                     if np.isfinite(summary.median)
                     else " Its median is infinite: fewer than half its runs converged."
                 )
+                + off_policy
+                + (QLEARNING_CANDIDATES if model == "q-learning" else "")
             )
         elif not 0.75 * paper <= summary.maximum <= 1.25 * paper:
             side = "below" if summary.maximum < paper else "above"
             lines.append(
                 f"- **{model}**: our maximum, {number(summary.maximum)} steps, is {side} the paper's {paper}"
-                f" (median {number(summary.median)})."
+                f" (median {number(summary.median)})." + off_policy
             )
+        elif off_policy:
+            lines.append(f"- **{model}**:" + off_policy)
     per_state = {
         (condition, model): row["q_values"] / max(row["states"], 1e-9)
         for condition, models in robot.table().items()

@@ -10,6 +10,7 @@ from svfb import readings
 from svfb.metrics import summarize
 from svfb.studies.paper import (
     CONDITIONS,
+    MODELLED_TABLE_ONE_LABELS,
     PAPER_CONVERGED_MINUTES,
     PAPER_MAX_STEPS,
     PAPER_MAX_TEACHING_SIGNALS,
@@ -17,9 +18,9 @@ from svfb.studies.paper import (
     PAPER_SVFB_SIGNALS,
     PAPER_TABLE_ONE,
     TABLE_ONE_DEFINITIONS,
-    TABLE_ONE_LABELS,
     TABLE_ONE_ROWS,
     RobotResult,
+    RunOutcomes,
     SimulationResult,
 )
 
@@ -27,8 +28,8 @@ CELLS = tuple((c, m) for c in CONDITIONS for m in ("svfb", "fb"))
 ALL_ROWS = ("training_time_minutes", *TABLE_ONE_ROWS)
 # Why each row is read as it is (docs/decisions.md has the measurements behind it).
 DEFAULT_READING_WHY = {
-    "training_time_minutes": "the paper's minutes, modelled: 8.54 s a step, 9.64 s more a guidance"
-    " signal, least squares on Table I's own four cells (RMS residual 0.69 min)",
+    "training_time_minutes": "modelled, not measured: the teacher time model, 2 parameters fitted"
+    " to Table I's own four training times (see above)",
     "states": "`perceived`: the only reading whose #Q-values per state come out 7 vs 3 as the"
     " paper's, and the only one that can reach the paper's large-FB 108 (116 states reachable"
     " that way, 88 acted in)",
@@ -70,6 +71,7 @@ def simulation_tables(result: SimulationResult) -> list[Table]:
     steps_rows, signal_rows = [], []
     for model, m in result.metrics.items():
         s = summarize(m.steps_to_convergence)
+        outcomes = result.outcome_counts(model)
         not_converged = s.n - s.n_converged
         maximum = (
             number(s.maximum)
@@ -84,6 +86,7 @@ def simulation_tables(result: SimulationResult) -> list[Table]:
                 f"{number(s.median)} {interval(*s.median_ci)}",
                 f"{number(s.iqm, 1)} {interval(*s.iqm_ci)}",
                 f"{s.n_converged}/{s.n}",
+                _on_policy_cell(outcomes),
             ]
         )
         if model in PAPER_MAX_TEACHING_SIGNALS:
@@ -115,6 +118,7 @@ def simulation_tables(result: SimulationResult) -> list[Table]:
                 "ours: median [95% CI]",
                 "ours: IQM [95% CI]",
                 "converged",
+                "on the intended policy at the end",
             ],
             steps_rows,
         ),
@@ -124,6 +128,14 @@ def simulation_tables(result: SimulationResult) -> list[Table]:
             signal_rows,
         ),
     ]
+
+
+def _on_policy_cell(outcomes: RunOutcomes) -> str:
+    """``k/N`` runs whose final greedy policy is the intended one from every start."""
+    if outcomes.on_policy is None:
+        return "— (no greedy policy)"
+    unknown = outcomes.runs - (outcomes.known or 0)
+    return f"{outcomes.on_policy}/{outcomes.runs}" + (f" ({unknown} unknown)" if unknown else "")
 
 
 def robot_table(
@@ -142,7 +154,7 @@ def robot_table(
         header = ["", *[f"{c} {m.upper()} {who}" for c, m in CELLS for who in ("ours", "paper")]]
     rows = []
     for row in ALL_ROWS:
-        cells = [TABLE_ONE_LABELS[row]]
+        cells = [MODELLED_TABLE_ONE_LABELS[row]]
         for condition, model in CELLS:
             value = number(ours.get(condition, {}).get(model, {}).get(row), 1)
             paper = number(PAPER_TABLE_ONE[condition][model][row])
@@ -170,7 +182,7 @@ def definitions_table(result: RobotResult) -> Table:
     for row in ALL_ROWS:
         rows.append(
             [
-                TABLE_ONE_LABELS[row],
+                MODELLED_TABLE_ONE_LABELS[row],
                 TABLE_ONE_DEFINITIONS[row],
                 DEFAULT_READING_WHY.get(row, SINGLE_READING),
                 *_alternative_cells(result, row),
@@ -260,7 +272,7 @@ def robot_convergence_table(result: RobotResult) -> Table:
     minutes = result.minutes_to_convergence()
     rows = []
     for reading in readings.CONVERGENCE_READINGS:
-        mark = " (matches Section V)" if reading == readings.ROBOT_CONVERGENCE_READING else ""
+        mark = " (default)" if reading == readings.DEFAULT_CONVERGENCE_READING else ""
         cells = [f"{reading}{mark}"]
         for condition, model in CELLS:
             cell = minutes.get(condition, {}).get(model, {}).get(reading)
@@ -272,6 +284,16 @@ def robot_convergence_table(result: RobotResult) -> Table:
                 f"{number(top, 1) if top is not None else '—'} ({cell['converged_runs']}/{cell['runs']})"
             )
         rows.append(cells)
+    outcomes = result.outcome_counts()
+    rows.append(
+        [
+            "runs on the intended greedy policy at the end",
+            *[
+                _on_policy_cell(outcomes[c][m]) if m in outcomes.get(c, {}) else "—"
+                for c, m in CELLS
+            ],
+        ]
+    )
     return Table(
         "Modelled minutes to convergence: max over converged runs (converged/runs)",
         [
@@ -351,7 +373,7 @@ def reversals(result: RobotResult) -> list[str]:
             mine = float(diff.mean())
             if np.sign(mine) == np.sign(paper):
                 continue
-            label = TABLE_ONE_LABELS[row] + (f" (reading `{reading}`)" if reading else "")
+            label = MODELLED_TABLE_ONE_LABELS[row] + (f" (reading `{reading}`)" if reading else "")
             standard_error = float(diff.std(ddof=1) / np.sqrt(len(diff))) if len(diff) > 1 else 0.0
             if (row, reading) in KNOWN_REVERSALS:
                 why = KNOWN_REVERSALS[(row, reading)]

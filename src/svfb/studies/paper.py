@@ -13,10 +13,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from svfb import readings
-from svfb.engine import Experiment, StepRecord, simulate
+from svfb.engine import Experiment, StepRecord, deal_runs, simulate
 from svfb.errors import ConfigError
 from svfb.learners import LEARNERS, make_learner
 from svfb.metrics import RunMetrics, cumulative_by_step, run_metrics
+from svfb.policy import has_greedy_policy, off_policy_states
 from svfb.readings import (
     CONVERGENCE_READINGS,
     DEFAULT_CONVERGENCE_READING,
@@ -56,7 +57,7 @@ TABLE_ONE_ROWS = (
     "q_values",
 )
 TABLE_ONE_LABELS = {
-    "training_time_minutes": "training time (mn)",
+    "training_time_minutes": "training time (min, measured)",
     "steps": "#steps",
     "feedback": "#feedback",
     "negative_feedback": "#negative feedback",
@@ -66,6 +67,13 @@ TABLE_ONE_LABELS = {
     "steps_in_undesired_states": "#steps in undesired states",
     "q_values": "#Q-values",
 }
+"""Table I's row labels for a session a person taught (its minutes come from its clock)."""
+MODELLED_TABLE_ONE_LABELS = {
+    **TABLE_ONE_LABELS,
+    "training_time_minutes": "training time (min, modelled)",
+}
+"""Table I's row labels for simulated runs: their minutes are the teacher time model's
+(two parameters fitted to the paper's four training times), not a measurement."""
 # The paper's Table I, averaged over its four experiments per cell.
 PAPER_TABLE_ONE = {
     "small": {
@@ -229,6 +237,51 @@ def table_one_runs(
     )
 
 
+@dataclass(frozen=True)
+class RunOutcomes:
+    """How a set of runs ended: converged (default reading) and on the intended policy.
+
+    ``on_policy`` and ``known`` are None for a learner without a Task Model greedy policy;
+    ``known`` counts the runs whose final values the record could rebuild.
+    """
+
+    runs: int
+    converged: int
+    on_policy: int | None
+    known: int | None
+
+    def as_dict(self) -> dict[str, int | None]:
+        return {
+            "runs": self.runs,
+            "converged_runs": self.converged,
+            "on_intended_policy_runs": self.on_policy,
+            "policy_known_runs": self.known,
+        }
+
+    def describe(self) -> str:
+        """E.g. "81/100 converged, 32/100 on the intended policy"."""
+        text = f"{self.converged}/{self.runs} converged"
+        if self.on_policy is None:
+            return text + ", no greedy policy to check"
+        unknown = "" if self.known == self.runs else f" ({self.runs - (self.known or 0)} unknown)"
+        return text + f", {self.on_policy}/{self.runs} on the intended policy{unknown}"
+
+
+def run_outcomes(steps_to_convergence: np.ndarray, off_policy: np.ndarray | None) -> RunOutcomes:
+    """:class:`RunOutcomes` of runs' steps to convergence (NaN: not converged) and their
+    :func:`svfb.policy.off_policy_states` (None: no greedy policy to check)."""
+    converged = int(np.count_nonzero(~np.isnan(steps_to_convergence)))
+    runs = len(steps_to_convergence)
+    if off_policy is None:
+        return RunOutcomes(runs, converged, None, None)
+    return RunOutcomes(
+        runs,
+        converged,
+        int(np.count_nonzero(off_policy == 0)),
+        int(np.count_nonzero(off_policy >= 0)),
+    )
+
+
 # --- Section IV: simulation ------------------------------------------------------------
 
 
@@ -261,18 +314,29 @@ class SimulationConfig:
 
 @dataclass
 class SimulationResult:
-    """Per model: the metrics under the config's convergence reading, and steps to
-    convergence under every reading (``convergence[model][reading]``)."""
+    """Per model: the metrics under the config's convergence reading, steps to
+    convergence under every reading (``convergence[model][reading]``), and per run the
+    states on the intended paths where the final greedy policy is not the intended one
+    (``off_policy[model]``, :func:`svfb.policy.off_policy_states`; only for models with a
+    greedy policy of their Task Model)."""
 
     config: SimulationConfig
     metrics: dict[str, RunMetrics] = field(default_factory=dict)
     convergence: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
+    off_policy: dict[str, np.ndarray] = field(default_factory=dict)
+
+    def outcome_counts(self, model: str) -> RunOutcomes:
+        """How many of ``model``'s runs converged and how many end on the intended policy."""
+        return run_outcomes(self.metrics[model].steps_to_convergence, self.off_policy.get(model))
 
     def to_json(self) -> dict[str, object]:
         """``simulation.json``: per model, per-run lists (null where a run did not converge)."""
         models = {}
         for model, m in self.metrics.items():
+            off = self.off_policy.get(model)
             models[model] = {
+                **self.outcome_counts(model).as_dict(),
+                "off_policy_states": None if off is None else _nullable(_unknown_as_nan(off)),
                 "steps_to_convergence": _nullable(m.steps_to_convergence),
                 "teaching_signals": _nullable(m.teaching_signals),
                 "feedback": _nullable(m.feedback),
@@ -328,6 +392,9 @@ class SimulationStudy(Study[SimulationConfig, SimulationResult]):
             result.metrics[model] = readings.metrics_under_reading(
                 record, task, config.convergence, result.convergence[model][config.convergence]
             )
+            if has_greedy_policy(experiment):
+                dealt = deal_runs(task, teacher, config.runs, config.trials, config.seed)
+                result.off_policy[model] = off_policy_states(record, experiment, dealt.starts)
         return result
 
 
@@ -371,6 +438,20 @@ class RobotResult:
     metrics: dict[str, dict[str, RunMetrics]] = field(default_factory=dict)
     table_runs: dict[str, dict[str, TableOneRuns]] = field(default_factory=dict)
     curves: dict[str, dict[str, Fig6Curves]] = field(default_factory=dict)
+    off_policy: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
+
+    def outcome_counts(self) -> dict[str, dict[str, RunOutcomes]]:
+        """condition -> model -> runs converged (default reading) and on the intended policy."""
+        return {
+            c: {
+                m: run_outcomes(
+                    runs.steps_to_convergence[DEFAULT_CONVERGENCE_READING],
+                    self.off_policy.get(c, {}).get(m),
+                )
+                for m, runs in models.items()
+            }
+            for c, models in self.table_runs.items()
+        }
 
     def table(self) -> dict[str, dict[str, dict[str, float]]]:
         """Table I: condition -> model -> row -> the mean over runs (default readings)."""
@@ -425,6 +506,7 @@ class RobotResult:
                 "readings": {
                     "states": DEFAULT_STATE_READING,
                     "q_values": DEFAULT_Q_VALUE_READING,
+                    "convergence": DEFAULT_CONVERGENCE_READING,
                 },
                 "time_model": {
                     "seconds_per_step": PAPER_TIME_MODEL.seconds_per_step,
@@ -434,6 +516,10 @@ class RobotResult:
             "conditions": self.table(),
             "readings": self.alternatives(),
             "minutes_to_convergence": self.minutes_to_convergence(),
+            "run_outcomes": {
+                c: {m: counts.as_dict() for m, counts in models.items()}
+                for c, models in self.outcome_counts().items()
+            },
             "definitions": TABLE_ONE_DEFINITIONS,
             "paper": {
                 "conditions": PAPER_TABLE_ONE,
@@ -489,6 +575,7 @@ class RobotProtocolStudy(Study[RobotConfig, RobotResult]):
             result.metrics[condition] = {}
             result.table_runs[condition] = {}
             result.curves[condition] = {}
+            result.off_policy[condition] = {}
             for model in config.models:
                 experiment = Experiment(
                     task, make_learner(model), teacher, n_trials=starts.shape[1]
@@ -499,6 +586,10 @@ class RobotProtocolStudy(Study[RobotConfig, RobotResult]):
                 result.metrics[condition][model] = run_metrics(record, task.undesired)
                 result.table_runs[condition][model] = table_one_runs(record, task, model)
                 result.curves[condition][model] = fig6_curves(record)
+                if has_greedy_policy(experiment):
+                    result.off_policy[condition][model] = off_policy_states(
+                        record, experiment, starts
+                    )
         return result
 
 
@@ -521,6 +612,10 @@ def fig6_curves(
 def robot_replicates(runs: int) -> int:
     """How many times each of the four orders is run for a budget of ``runs``."""
     return max(1, math.ceil(runs / N_ORDERS))
+
+
+def _unknown_as_nan(off_policy: np.ndarray) -> np.ndarray:
+    return np.where(off_policy < 0, np.nan, off_policy.astype(float))
 
 
 def _nullable(values: np.ndarray) -> list[float | None]:
