@@ -5,8 +5,9 @@ Conditions are summarised by mean and median across participants, with a percent
 bootstrap CI of the mean. Conditions that differ only in their learner are compared:
 within subjects with the Wilcoxon signed-rank test and the matched-pairs rank-biserial
 correlation, between subjects with the Mann-Whitney U test and its rank-biserial
-correlation; each with a bootstrap CI of the mean difference, and p-values adjusted
-(Holm) over each table's comparisons.
+correlation; each with bootstrap CIs of the mean difference and of the rank-biserial
+correlation, p-values exact where n is small or values tie (:mod:`svfb.lab.rank_tests`,
+the method named beside each), and adjusted (Holm) over each table's comparisons.
 """
 
 from __future__ import annotations
@@ -22,6 +23,12 @@ from svfb.lab.database import AT_END, StudyDatabase
 from svfb.lab.export import METRIC_COLUMNS
 from svfb.lab.outcomes import TaughtCondition, taught_conditions
 from svfb.lab.protocol import Condition
+from svfb.lab.rank_tests import (
+    independent_effect_ci,
+    paired_effect_ci,
+    rank_sum_test,
+    signed_rank_test,
+)
 from svfb.metrics import bootstrap_ci
 from svfb.studies.paper import PAPER_TABLE_ONE, TABLE_ONE_LABELS
 
@@ -62,6 +69,8 @@ class Comparison:
     difference: float  # mean of first - second
     difference_ci: tuple[float, float]
     p_holm: float = float("nan")  # Holm-adjusted over the comparisons of its table
+    method: str = "none"  # how the p-value was computed (svfb.lab.rank_tests)
+    rank_biserial_ci: tuple[float, float] = (float("nan"), float("nan"))  # 95% bootstrap
 
     def as_dict(self) -> dict[str, Any]:
         return {
@@ -72,8 +81,13 @@ class Comparison:
             "n": self.n,
             "statistic": _clean(self.statistic),
             "p_value": _clean(self.p_value),
+            "p_method": self.method,
             "p_holm": _clean(self.p_holm),
             "rank_biserial": _clean(self.rank_biserial),
+            "rank_biserial_ci95": [
+                _clean(self.rank_biserial_ci[0]),
+                _clean(self.rank_biserial_ci[1]),
+            ],
             "mean_difference": _clean(self.difference),
             "mean_difference_ci95": [_clean(self.difference_ci[0]), _clean(self.difference_ci[1])],
         }
@@ -140,14 +154,10 @@ def matched_pairs_rank_biserial(first: np.ndarray, second: np.ndarray) -> float:
 def paired_comparison(
     metric: str, names: tuple[str, str], first: np.ndarray, second: np.ndarray, seed: int
 ) -> Comparison:
-    from scipy.stats import wilcoxon
-
-    differences = np.asarray(first, float) - np.asarray(second, float)
-    if differences.size and np.any(differences != 0):
-        result = wilcoxon(first, second)
-        statistic, p_value = float(result.statistic), float(result.pvalue)
-    else:
-        statistic, p_value = float("nan"), float("nan")
+    first, second = np.asarray(first, float), np.asarray(second, float)
+    differences = first - second
+    nan = float("nan")
+    test = signed_rank_test(first, second, seed) if differences.size else None
     rng = np.random.default_rng(seed)
     return Comparison(
         metric,
@@ -155,27 +165,35 @@ def paired_comparison(
         names[1],
         True,
         int(differences.size),
-        statistic,
-        p_value,
+        test.statistic if test else nan,
+        test.p_value if test else nan,
         matched_pairs_rank_biserial(first, second),
-        float(differences.mean()) if differences.size else float("nan"),
+        float(differences.mean()) if differences.size else nan,
         bootstrap_ci(differences, np.mean, rng, N_RESAMPLES),
+        method=test.method if test else "none: no pairs",
+        rank_biserial_ci=paired_effect_ci(first, second, seed + 1),
     )
 
 
 def independent_comparison(
     metric: str, names: tuple[str, str], first: np.ndarray, second: np.ndarray, seed: int
 ) -> Comparison:
-    from scipy.stats import mannwhitneyu
-
     first, second = np.asarray(first, float), np.asarray(second, float)
     nan = float("nan")
     if first.size == 0 or second.size == 0:
         return Comparison(
-            metric, *names, False, first.size + second.size, nan, nan, nan, nan, (nan, nan)
+            metric,
+            *names,
+            False,
+            first.size + second.size,
+            nan,
+            nan,
+            nan,
+            nan,
+            (nan, nan),
+            method="none: a group is empty",
         )
-    result = mannwhitneyu(first, second, alternative="two-sided")
-    u = float(result.statistic)
+    test = rank_sum_test(first, second, seed)
     rng = np.random.default_rng(seed)
     a = first[rng.integers(0, first.size, (N_RESAMPLES, first.size))].mean(axis=1)
     b = second[rng.integers(0, second.size, (N_RESAMPLES, second.size))].mean(axis=1)
@@ -186,11 +204,13 @@ def independent_comparison(
         names[1],
         False,
         int(first.size + second.size),
-        u,
-        float(result.pvalue),
-        2.0 * u / (first.size * second.size) - 1.0,
+        test.statistic,
+        test.p_value,
+        2.0 * test.statistic / (first.size * second.size) - 1.0,
         float(first.mean() - second.mean()),
         (float(low), float(high)),
+        method=test.method,
+        rank_biserial_ci=independent_effect_ci(first, second, seed + 1),
     )
 
 
@@ -540,14 +560,17 @@ def render_report(database: StudyDatabase, analysis: Analysis, with_figure: bool
 def _comparison_table(comparisons: list[Comparison], paired: bool) -> list[str]:
     test = "Wilcoxon signed-rank W" if paired else "Mann-Whitney U"
     lines = [
-        f"| measure | first - second | n | {test} | p | p (Holm) | rank-biserial r | mean difference [95% CI] |",
-        "|---|---|---|---|---|---|---|---|",
+        f"| measure | first - second | n | {test} | p | p computed by | p (Holm) |"
+        " rank-biserial r [95% CI] | mean difference [95% CI] |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for c in comparisons:
         label = LABELS.get(c.metric, c.metric)
+        low, high = c.rank_biserial_ci
         lines.append(
             f"| {label} | {c.first} - {c.second} | {c.n} | {_number(c.statistic, 1)} | "
-            f"{_number(c.p_value, 4)} | {_number(c.p_holm, 4)} | {_number(c.rank_biserial, 2)} | "
+            f"{_number(c.p_value, 4)} | {c.method} | {_number(c.p_holm, 4)} | "
+            f"{_number(c.rank_biserial, 2)} [{_number(low, 2)}, {_number(high, 2)}] | "
             f"{_number(c.difference, 1)} [{_number(c.difference_ci[0], 1)}, {_number(c.difference_ci[1], 1)}] |"
         )
     return lines

@@ -2,7 +2,9 @@
 
 Tables (one file of each format per table): ``steps`` (one row per step), ``signals``
 (one row per feedback or guidance signal), ``answers`` (one row per questionnaire item),
-``participant_conditions`` (one row per participant x condition) and ``participants``.
+``participant_conditions`` (one row per participant x condition; ``taught`` is false,
+and ``converged`` and ``steps_to_convergence`` null, for a condition started but never
+taught) and ``participants``.
 Files are written under temporary names and renamed once all are complete.
 """
 
@@ -95,6 +97,7 @@ def study_tables(
             "session",
             "presentation_order",
             "finished",
+            "taught",
             *METRIC_COLUMNS,
             "converged",
             "steps_to_convergence",
@@ -153,9 +156,13 @@ def study_tables(
         rows["finished"].append(t.finished)
         for name in METRIC_COLUMNS:
             rows[name].append(float(t.table[name]))
-        rows["converged"].append(bool(t.metrics.converged[0]))
+        # A condition started but never taught (no step) has not converged: it has no
+        # trial at all, so its convergence is unknown (null), not "converged at step 0".
+        taught_any = len(t.steps) > 0
+        rows["taught"].append(taught_any)
         stc = float(t.metrics.steps_to_convergence[0])
-        rows["steps_to_convergence"].append(None if stc != stc else stc)
+        rows["converged"].append(bool(t.metrics.converged[0]) if taught_any else None)
+        rows["steps_to_convergence"].append(None if stc != stc or not taught_any else stc)
         for q in protocol.after_each_condition:
             rows[score_column(q)].append(scores.get((p.id, q, c.id)))
 
