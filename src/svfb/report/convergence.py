@@ -55,7 +55,7 @@ def plot_convergence(
     converged = [v[~np.isnan(v)] for v in arrays.values()]
     top = max([float(v.max()) for v in converged if v.size] + [10.0])
     grid = np.unique(np.concatenate([np.arange(0, 11), np.geomspace(1, top * 1.5, 400).round()]))
-    fig, ax = plt.subplots(figsize=(8.4, 4.0), dpi=120)
+    fig, ax = plt.subplots(figsize=(8.4, 4.0 + 0.22 * (len(arrays) + 1)), dpi=120)
     for i, (model, values) in enumerate(arrays.items()):
         colour = MODEL_COLOURS.get(model, f"C{(i + 4) % 10}")
         converged_runs = int(np.count_nonzero(~np.isnan(values)))
@@ -76,9 +76,8 @@ def plot_convergence(
     if paper_max:
         handles.append(plt.Line2D([], [], color="grey", ls=":"))
         labels.append("paper's maximum")
-    ax.legend(
-        handles, labels, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=9
-    )  # off the curves
+    # Below the axes, off the curves: the entries are long (counts of runs).
+    ax.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, -0.16), fontsize=9)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path)
