@@ -23,7 +23,8 @@ def test_separated_groups_without_ties_get_the_exact_u_distribution():
     # and its mirror image are as extreme, so p = 2 / 20.
     result = rank_sum_test(np.array([1, 2, 3]), np.array([4, 5, 6]), seed=0)
     assert result.statistic == 0.0
-    assert result.p_value == pytest.approx(2 / 20, rel=1e-12)
+    # scipy sums the exact distribution's terms (at most 20 here), one rounding each.
+    assert result.p_value == pytest.approx(2 / 20, rel=20 * np.finfo(float).eps)
     assert result.method == "exact (the U distribution)"
 
 
@@ -56,7 +57,8 @@ def test_paired_differences_all_of_one_sign_by_hand():
     first = np.array([2.0, 4, 6, 8, 10])
     result = signed_rank_test(first, first / 2, seed=0)
     assert result.statistic == 0.0
-    assert result.p_value == pytest.approx(2 / 32, rel=1e-12)
+    # scipy sums the exact distribution's terms (at most 32 here), one rounding each.
+    assert result.p_value == pytest.approx(2 / 32, rel=32 * np.finfo(float).eps)
     assert result.method == "exact (the signed-rank distribution)"
 
 
