@@ -32,12 +32,12 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent / "c_loop"))
 
-from c_loop import CLoop, build, compiler  # noqa: E402
+from c_loop import CLoop, build, compiler
 
-from svfb.engine import STEP_FIELDS, Experiment, deal_runs, simulate  # noqa: E402
-from svfb.learners import make_learner  # noqa: E402
-from svfb.metrics import run_metrics, summary_metrics  # noqa: E402
-from svfb.tasks.sorting import make_sorting_task  # noqa: E402
+from svfb.engine import STEP_FIELDS, Experiment, deal_runs, simulate
+from svfb.learners import make_learner
+from svfb.metrics import run_metrics, summary_metrics
+from svfb.tasks.sorting import make_sorting_task
 
 
 def best_of(repeats: int, actions: dict[str, Callable[[], object]]) -> dict[str, float]:

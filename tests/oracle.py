@@ -223,6 +223,73 @@ ROBOTS = {
 """Every registered learner, written again."""
 
 
+class ReferenceTeacher:
+    """The simulated teacher of one run: when it guides, what it signals, what feedback lands."""
+
+    def __init__(self, teacher, stream: Stream, signal_of: list, n_states: int, n_actions: int):
+        self.teacher, self.stream, self.signal_of = teacher, stream, signal_of
+        self.n_actions = n_actions
+        self.guided_for = [-1] * n_states
+        self.punished = [False] * n_states
+        self.late_queue = [(False, 0.0)] * 8  # feedback waiting to land, by slot
+        self.feedback_clock = 0
+
+    def guidance(self, robot, s: int, want: int) -> int:
+        """The signal given before the robot acts in ``s`` (-1: none)."""
+        teacher, stream, signal_of = self.teacher, self.stream, self.signal_of
+        due = (
+            self.guided_for[s] != want
+            if int(teacher.guidance) == 1
+            else (robot.recalled(s) < 0 or robot.recalled(s) not in signal_of[want])
+        )
+        self.guided_for[s] = want
+        if not due or (
+            teacher.missing_guidance > 0 and stream.uniform() < teacher.missing_guidance
+        ):
+            return -1
+        action_meant = want
+        if teacher.wrong_guidance > 0 and stream.uniform() < teacher.wrong_guidance:
+            action_meant = stream.below(self.n_actions - 1)
+            if action_meant >= want:
+                action_meant += 1
+        k = stream.below(len(signal_of[action_meant])) if len(signal_of[action_meant]) > 1 else 0
+        return signal_of[action_meant][k]
+
+    def feedback(self, s: int, a: int, want: int, trial: int) -> tuple[bool, float]:
+        """Algorithm 1, line 10: whether feedback lands after ``a`` in ``s``, and its value."""
+        teacher, stream = self.teacher, self.stream
+        fb_given, fb = True, (1.0 if a == want else -1.0)
+        give_rate = (1.0 - teacher.missing_feedback) * (
+            teacher.feedback_decay**trial if teacher.feedback_decay < 1.0 else 1.0
+        )
+        if give_rate < 1.0 and stream.uniform() >= give_rate:
+            fb_given = False
+        if teacher.punish_first_correct and a == want and not self.punished[s]:
+            self.punished[s] = True
+            if fb_given:
+                fb = -1.0
+        if fb_given and teacher.wrong_feedback > 0 and stream.uniform() < teacher.wrong_feedback:
+            fb = -fb
+        if teacher.late_feedback:
+            slot = self.feedback_clock % teacher.late_feedback
+            self.feedback_clock += 1
+            (fb_given, fb), self.late_queue[slot] = self.late_queue[slot], (fb_given, fb)
+        return fb_given, fb
+
+
+def _outcome_index(task, w: int, a: int, stream: Stream) -> int:
+    """Which of the action's outcomes happens (one draw when there is more than one)."""
+    k = 0
+    if task.next_world.shape[2] > 1:
+        u = stream.uniform()
+        cumulative = 0.0
+        for k in range(task.next_world.shape[2]):
+            cumulative += task.probability[w, a, k]
+            if u < cumulative or k == task.next_world.shape[2] - 1:
+                break
+    return k
+
+
 def reference_run(
     task, learner: str, settings: dict, teacher, setup, run: int, intended, n_trials: int
 ):
@@ -243,10 +310,7 @@ def reference_run(
             for signal in signals:
                 meaning[signal] = a
     robot = ROBOTS[learner](settings, n_s, n_a, n_g, meaning)
-    guided_for = [-1] * n_s
-    punished = [False] * n_s
-    late_queue = [(False, 0.0)] * 8  # feedback waiting to land, by slot
-    feedback_clock = 0
+    simulated = ReferenceTeacher(teacher, stream, signal_of, n_s, n_a)
     steps = []
     for trial in range(n_trials):
         w = int(setup.starts[run, trial])
@@ -254,66 +318,17 @@ def reference_run(
             s = int(task.observation[w])
             want = int(intended[s])
             # The teacher decides on guidance.
-            given = -1
-            if uses_guidance:
-                due = (
-                    guided_for[s] != want
-                    if int(teacher.guidance) == 1
-                    else (robot.recalled(s) < 0 or robot.recalled(s) not in signal_of[want])
-                )
-                guided_for[s] = want
-                if due and not (
-                    teacher.missing_guidance > 0 and stream.uniform() < teacher.missing_guidance
-                ):
-                    action_meant = want
-                    if teacher.wrong_guidance > 0 and stream.uniform() < teacher.wrong_guidance:
-                        action_meant = stream.below(n_a - 1)
-                        if action_meant >= want:
-                            action_meant += 1
-                    k = (
-                        stream.below(len(signal_of[action_meant]))
-                        if len(signal_of[action_meant]) > 1
-                        else 0
-                    )
-                    given = signal_of[action_meant][k]
+            given = simulated.guidance(robot, s, want) if uses_guidance else -1
             # Algorithm 1, lines 1-9.
             g = robot.perceive(s, given)
             a = robot.choose(s, stream)
             # The world moves.
-            k = 0
-            if task.next_world.shape[2] > 1:
-                u = stream.uniform()
-                cumulative = 0.0
-                for k in range(task.next_world.shape[2]):
-                    cumulative += task.probability[w, a, k]
-                    if u < cumulative or k == task.next_world.shape[2] - 1:
-                        break
+            k = _outcome_index(task, w, a, stream)
             w_next = int(task.next_world[w, a, k])
             ends = bool(task.terminal[w, a, k])
             goal = float(task.reward[w, a, k])
             # Line 10: the teacher's feedback.
-            fb_given, fb = False, 0.0
-            if uses_feedback:
-                fb_given, fb = True, (1.0 if a == want else -1.0)
-                give_rate = (1.0 - teacher.missing_feedback) * (
-                    teacher.feedback_decay**trial if teacher.feedback_decay < 1.0 else 1.0
-                )
-                if give_rate < 1.0 and stream.uniform() >= give_rate:
-                    fb_given = False
-                if teacher.punish_first_correct and a == want and not punished[s]:
-                    punished[s] = True
-                    if fb_given:
-                        fb = -1.0
-                if (
-                    fb_given
-                    and teacher.wrong_feedback > 0
-                    and stream.uniform() < teacher.wrong_feedback
-                ):
-                    fb = -fb
-                if teacher.late_feedback:
-                    slot = feedback_clock % teacher.late_feedback
-                    feedback_clock += 1
-                    (fb_given, fb), late_queue[slot] = late_queue[slot], (fb_given, fb)
+            fb_given, fb = simulated.feedback(s, a, want, trial) if uses_feedback else (False, 0.0)
             s_next = int(task.observation[w_next])
             # Lines 10-14.
             reward, has_reward = (fb, fb_given) if uses_feedback else (goal, True)

@@ -10,12 +10,12 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).parents[1] / "benchmarks" / "c_loop"))
 
-from c_loop import CLoop, build, compiler  # noqa: E402
+from c_loop import CLoop, build, compiler
 
-from svfb.engine import STEP_FIELDS, Experiment, simulate  # noqa: E402
-from svfb.learners import make_learner  # noqa: E402
-from svfb.metrics import run_metrics  # noqa: E402
-from svfb.teacher import TeacherConfig  # noqa: E402
+from svfb.engine import STEP_FIELDS, Experiment, simulate
+from svfb.learners import make_learner
+from svfb.metrics import run_metrics
+from svfb.teacher import TeacherConfig
 
 pytestmark = pytest.mark.skipif(compiler() is None, reason="no C compiler (cc) on this machine")
 
@@ -33,7 +33,7 @@ def test_the_c_loop_gives_the_engines_runs(loop, large_task, small_picture_task,
         metrics = run_metrics(record, task.undesired)
         prepared = CLoop.prepare(experiment, 40, seed=11)
         np.testing.assert_array_equal(loop.bare(prepared), np.diff(record.run_offsets))
-        steps, stc, signals = loop.summary(prepared)
+        _steps, stc, signals = loop.summary(prepared)
         np.testing.assert_array_equal(stc, metrics.steps_to_convergence)
         np.testing.assert_array_equal(signals, metrics.teaching_signals)
         c_record = loop.record(prepared, record.n_steps)

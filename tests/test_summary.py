@@ -83,8 +83,10 @@ def test_svfb_run_writes_its_steps_to_parquet(tmp_path) -> None:
     steps = tmp_path / "steps.parquet"
     assert (
         main(
-            ["run", "--task", "sorting:small", "--runs", "9", "--trials", "15"]
-            + ["--out", str(tmp_path / "out"), "--steps", str(steps)]
+            [
+                *["run", "--task", "sorting:small", "--runs", "9", "--trials", "15"],
+                *["--out", str(tmp_path / "out"), "--steps", str(steps)],
+            ]
         )
         == 0
     )

@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import hashlib
 import os
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any, TypeVar, cast
 
 
 def configure_cache() -> None:
@@ -45,7 +47,10 @@ STEP_FUNCTION_OPTIONS = {"forceinline": True, "_nrt": False}
 """Options of per-step compiled code; the overloads of :mod:`svfb.learners.dispatch` use them too."""
 
 
-def step_function(function):
+Step = TypeVar("Step", bound=Callable[..., object])
+
+
+def step_function(function: Step) -> Step:
     """Compile ``function`` as code the engine runs at every step.
 
     Such code is inlined into the engine (``forceinline``) and compiled without reference
@@ -54,4 +59,6 @@ def step_function(function):
     """
     from numba import njit
 
-    return njit(cache=True, nogil=True, **STEP_FUNCTION_OPTIONS)(function)
+    options: dict[str, Any] = {"cache": True, "nogil": True, **STEP_FUNCTION_OPTIONS}
+    # The dispatcher is called as the function it compiles (numba's stubs know no _nrt option).
+    return cast(Step, njit(**options)(function))

@@ -21,7 +21,7 @@ from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
-from typing import Literal, NamedTuple, overload
+from typing import Any, Literal, NamedTuple, overload
 
 import numpy as np
 from numba import njit
@@ -295,7 +295,15 @@ class RunPlan(NamedTuple):
     undesired: np.ndarray  # bool [S]: the task's undesired states, for the run summary
 
 
-def _simulate_runs(plan, tables, learner, teacher_params, recording, out, runs):
+def _simulate_runs(  # noqa: C901
+    plan: RunPlan,
+    tables: TaskTables,
+    learner: tuple,
+    teacher_params: TeacherParams,
+    recording: bool,
+    out: Any,  # StepBuffers, a namedtuple built at import from STEP_COLUMNS (mypy cannot see it)
+    runs: RunOutputs,
+) -> int:
     """Simulate the runs of ``plan`` (row ``i`` of its tables is the chunk's run ``i``).
 
     With ``recording``, run ``i``'s steps go end to end into the 1-D step buffers ``out``,
@@ -538,7 +546,7 @@ def _compile_one(index: int) -> None:
     simulate(_AHEAD[index], 1, workers=1, record=False)
 
 
-def _kernel_for(learner_params: tuple):
+def _kernel_for(learner_params: tuple) -> Callable[..., int]:
     packaged = type(learner_params).__module__.startswith("svfb.")
     return _simulate_runs_cached if packaged else _simulate_runs_uncached
 

@@ -207,7 +207,7 @@ def _record_metrics(record: StepRecord, undesired: np.ndarray | None) -> _PerRun
 
 
 @njit(cache=True, nogil=True)
-def _count_runs(
+def _count_runs(  # noqa: C901
     offsets: np.ndarray,
     trial: np.ndarray,
     state: np.ndarray,
@@ -362,7 +362,7 @@ def interquartile_mean(values: np.ndarray, axis: int = -1) -> np.ndarray:
 
 def bootstrap_ci(
     values: np.ndarray,
-    statistic,
+    statistic: Callable[..., np.ndarray],
     rng: np.random.Generator,
     n_resamples: int = 2000,
     confidence: float = 0.95,

@@ -125,7 +125,15 @@ def off_policy_states(
 
 
 @njit(cache=True, nogil=True)
-def _next_state(belief, size, a, ends, truncated, s_next, world):
+def _next_state(
+    belief: np.ndarray,
+    size: int,
+    a: int,
+    ends: bool,
+    truncated: bool,
+    s_next: int,
+    world: tuple[np.ndarray, ...],
+) -> tuple[int, int]:
     """Follow action ``a`` from the ``size`` world states of ``belief`` into those consistent
     with what the record shows next: a continuing step's next state ``s_next``, or a trial's
     end (terminal, or cut short). Returns the next perceived state (-1 if it differs between
@@ -162,11 +170,19 @@ def _next_state(belief, size, a, ends, truncated, s_next, world):
 
 @njit(cache=True, nogil=True)
 def _off_policy_states(
-    params, n_signals, uses_feedback, steps, results, world, worlds_of, path_states, intended
-):  # pragma: no cover - compiled; tests/test_policy.py checks it against the oracle
+    params: tuple,
+    n_signals: int,
+    uses_feedback: bool,
+    steps: tuple[np.ndarray, ...],
+    results: tuple[np.ndarray, ...],
+    world: tuple[np.ndarray, ...],
+    worlds_of: tuple[np.ndarray, ...],
+    path_states: np.ndarray,
+    intended: np.ndarray,
+) -> np.ndarray:  # pragma: no cover - compiled; tests/test_policy.py checks it against the oracle
     run_offsets, trial, state, guidance, recalled, action, feedback = steps
     reward, outcome, values_learned = results
-    observation, next_world, possible, terminal = world
+    _observation, next_world, _possible, _terminal = world
     order, worlds_from, trial_starts = worlds_of
     dealt = trial_starts.shape[0] > 0
     n_states = worlds_from.shape[0] - 1

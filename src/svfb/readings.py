@@ -247,7 +247,9 @@ def trial_outcomes(record: StepRecord) -> tuple[np.ndarray, np.ndarray, np.ndarr
     return first.reshape(shape), length.reshape(shape), succeeded.reshape(shape)
 
 
-def trials_done_right(record: StepRecord, reading: str, task: FiniteTask | None = None):
+def trials_done_right(
+    record: StepRecord, reading: str, task: FiniteTask | None = None
+) -> np.ndarray:
     """``bool [R, T]``: whether each trial counts as done right under ``reading``.
 
     ``task`` is needed for ``shortest-placement`` only.

@@ -65,7 +65,15 @@ class WorldStep(NamedTuple):
 
 
 @step_function
-def world_step(tables, phase, world, action, u, step_in_trial, time_limit):
+def world_step(
+    tables: TaskTables,
+    phase: int,
+    world: int,
+    action: int,
+    u: float,
+    step_in_trial: int,
+    time_limit: int,
+) -> WorldStep:
     """Action ``action`` in world state ``world``, outcome drawn by the uniform ``u``.
 
     ``step_in_trial`` counts from 0; a step at ``time_limit - 1`` or later that does not

@@ -63,7 +63,9 @@ class Tab:
             if reply["type"] == "view":
                 self.view = reply
                 continue
-            if reply.get("id") == wanted_id or reply.get("id") is None and reply["type"] == "error":
+            if reply.get("id") == wanted_id or (
+                reply.get("id") is None and reply["type"] == "error"
+            ):
                 if reply["type"] == "ack":
                     self.view = self.receive()  # every change is followed by the new view
                 return reply

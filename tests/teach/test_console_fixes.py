@@ -150,7 +150,7 @@ def test_bad_messages_are_answered_and_the_socket_stays(store, text, words):
 
 
 def test_the_host_and_the_origin_are_checked(store):
-    client, live = make_client(store)
+    client, _live = make_client(store)
     with client:
         assert client.get("/api/view").status_code == 200
         rebinding = client.get("/api/view", headers={"Host": "attacker.example"})
@@ -195,7 +195,7 @@ def test_binding_beyond_loopback_needs_a_token():
 
 
 def test_the_viewer_teaches_once_the_teaching_tab_closes(store):
-    client, live = make_client(store)
+    client, _live = make_client(store)
     with client, client.websocket_connect("/ws") as second_holder:
         with client.websocket_connect("/ws") as viewer_socket:
             pass  # a viewer that leaves changes nothing
@@ -262,7 +262,7 @@ def test_a_database_damaged_inside_its_pages_is_one_line_everywhere(tmp_path, ca
 
 
 def test_a_teaching_tab_that_reconnects_takes_its_role_back(store):
-    client, live = make_client(store)
+    client, _live = make_client(store)
     with client, client.websocket_connect("/ws?was=viewer") as first:
         viewer_first = Tab(first)
         assert viewer_first.welcome["role"] == "teacher"  # nobody else was there

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import signal
 
@@ -115,7 +116,7 @@ def test_a_hundred_thousand_points_are_refused_before_they_are_parsed(store):
 
 
 def test_strokes_are_refused_out_of_turn_and_in_a_palette_session(store):
-    client, live = stroke_client(store)
+    client, _live = stroke_client(store)
     good = {"type": "stroke", "points": [[0, 0], [100, 0]]}
     with client, client.websocket_connect("/ws") as socket:
         tab = Tab(socket)
@@ -162,7 +163,7 @@ def test_strokes_teach_the_robot_and_a_replay_rebuilds_learner_and_grounding(sto
         assert len(tab.view["teaching"]["values"]) >= len(strokes["gestures"])
         # Every stroke is stored raw, right before the act it guided.
         events = store.events(live.session)
-        for before, after in zip(events, events[1:], strict=False):
+        for before, after in itertools.pairwise(events):
             if before.kind == STROKE:
                 assert after.kind == ACT and after.payload["guidance"] == before.payload["gesture"]
                 assert before.payload["pointer"] == "pen" and len(before.payload["times"]) >= 12

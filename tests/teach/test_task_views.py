@@ -90,7 +90,7 @@ def test_a_drawn_start_stores_its_seed_and_replays_exactly(store):
     live = LiveSession.start(store, settings)
     with pytest.raises(CommandError, match="start one first"):
         live.act(None)
-    with pytest.raises(CommandError, match="start must be 0..4 or 'random'"):
+    with pytest.raises(CommandError, match=r"start must be 0\.\.4 or 'random'"):
         live.start_trial(5)
     event = live.start_trial("random")
     assert event.payload["random"] and "draw_seed" in event.payload
@@ -205,7 +205,7 @@ def test_a_killed_server_resumes_a_slippery_lake_exactly(tmp_path):
 
 
 def test_the_start_command_starts_a_trial_at_a_named_start_over_the_socket(store):
-    client, live = make_client(store, task=LAKE[0], task_kwargs=LAKE[1])
+    client, _live = make_client(store, task=LAKE[0], task_kwargs=LAKE[1])
     with client, client.websocket_connect("/ws") as ws:
         tab = Tab(ws)
         assert tab.view["starts"] == [{"index": 0, "name": "row 0, column 0, tile S (start)"}]

@@ -11,12 +11,21 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import tyro
 
 from svfb.cli import CommandError
 from svfb.cli.args import parse, require_output_folder
 from svfb.cli.listening import listen
+
+if TYPE_CHECKING:
+    import socket
+    from io import TextIOWrapper
+
+    from svfb.lab.database import StudyDatabase
+    from svfb.lab.outcomes import TaughtCondition
+    from svfb.lab.protocol import Protocol
 
 
 @dataclass(frozen=True)
@@ -313,11 +322,11 @@ def simulate(argv: list[str]) -> int:
     return 0
 
 
-def _conditions_each(protocol) -> int:
+def _conditions_each(protocol: Protocol) -> int:
     return len(protocol.conditions) if protocol.design == "within" else 1
 
 
-def _lock(db: Path, listener):
+def _lock(db: Path, listener: socket.socket) -> TextIOWrapper:
     """One server per study database: two would each think they hold the participants' consoles."""
     import fcntl
 
@@ -392,7 +401,7 @@ def _study(db: Path) -> Iterator:
         database.close()
 
 
-def _replay_with_progress(database) -> list:
+def _replay_with_progress(database: StudyDatabase) -> list[TaughtCondition]:
     from rich.console import Console
     from rich.progress import Progress
 

@@ -12,9 +12,10 @@ import functools
 import json
 import math
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -28,6 +29,12 @@ from svfb.cli.args import (
 )
 from svfb.errors import ConfigError
 from svfb.readings import DEFAULT_CONVERGENCE_READING
+
+if TYPE_CHECKING:
+    from rich.table import Table
+
+    from svfb.engine import Experiment
+    from svfb.metrics import RunMetrics
 
 DESCRIPTION = (
     "Teach one finite task with one or more learners, many independent runs each, and report"
@@ -203,7 +210,14 @@ def _steps_files(steps: Path | None, learners: list[str], out: Path) -> dict[str
     return {name: steps.with_name(f"{steps.stem}-{name}{steps.suffix}") for name in learners}
 
 
-def _write_steps(experiment, n_runs: int, seed: int, chunk_size: int, advance, path: Path):
+def _write_steps(
+    experiment: Experiment,
+    n_runs: int,
+    seed: int,
+    chunk_size: int,
+    advance: Callable[[int], None],
+    path: Path,
+) -> RunMetrics:
     """Simulate a block of runs at a time, appending its steps to ``path``; the runs' metrics.
 
     The file appears only once every run is in it (see ``ParquetStepWriter``).
@@ -239,7 +253,7 @@ def _write_steps(experiment, n_runs: int, seed: int, chunk_size: int, advance, p
     return concatenate_metrics(parts)
 
 
-def _summary_table(summaries: dict[str, dict[str, Any]], trials: int):
+def _summary_table(summaries: dict[str, dict[str, Any]], trials: int) -> Table:
     from rich.table import Table
 
     def number(x: float) -> str:

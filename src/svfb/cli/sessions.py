@@ -5,9 +5,13 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from svfb.cli import CommandError
 from svfb.cli.args import parse
+
+if TYPE_CHECKING:
+    from svfb.teach.store import EventStore
 
 
 @dataclass(frozen=True)
@@ -18,7 +22,7 @@ class SessionsFlags:
     """SQLite file written by ``svfb teach``."""
 
 
-def open_existing_store(db: Path):
+def open_existing_store(db: Path) -> EventStore:
     """The event store in ``db``, which must exist; a bad file is one line, never a traceback."""
     from svfb.teach.store import EventStore, StoreError
 

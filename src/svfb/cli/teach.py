@@ -9,11 +9,19 @@ import sys
 import webbrowser
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 from svfb.cli import CommandError
 from svfb.cli.args import parse
 from svfb.cli.listening import listen
+
+if TYPE_CHECKING:
+    from io import TextIOWrapper
+
+    from svfb.teach.live import LiveSession
+    from svfb.teach.replay import SessionSettings
+    from svfb.teach.store import EventStore
+    from svfb.teach.strokes import TeachingSessions
 
 
 @dataclass(frozen=True)
@@ -72,15 +80,62 @@ def main(argv: list[str]) -> int:
     # The web stack is imported only here, so the rest of svfb stays free of it.
     import uvicorn
 
-    from svfb.errors import ConfigError
-    from svfb.tasks.specs import absolute_spec, parse_task_kwargs
-    from svfb.teach.access import AccessPolicy, is_loopback, new_token
-    from svfb.teach.replay import MAX_GESTURES, ReplayError, SessionSettings
+    from svfb.teach.access import AccessPolicy
+    from svfb.teach.replay import ReplayError
     from svfb.teach.server import create_app
     from svfb.teach.store import EventStore, StoreError
     from svfb.teach.strokes import TeachingSessions
 
     # Everything a flag can get wrong is refused before any file is created.
+    settings = _settings(flags)
+    token = _token(flags)
+    policy = AccessPolicy.for_binding(flags.host, token)
+    listener = listen(flags.host, flags.port)
+    created = [p for p in (flags.db, flags.db.with_name(flags.db.name + ".lock")) if not p.exists()]
+    try:
+        lock = _lock_database(flags.db)
+    except CommandError:
+        listener.close()
+        raise
+    store = None
+    try:
+        try:
+            store = EventStore(flags.db)
+            live = _open_session(store, flags, settings, TeachingSessions)
+        except (StoreError, ReplayError) as error:
+            raise CommandError(str(error)) from None
+        address = _announce(flags, listener, token)
+        if flags.open:
+            webbrowser.open(address)
+        server = uvicorn.Server(
+            uvicorn.Config(create_app(live, policy), log_level="warning", lifespan="off")
+        )
+        server.run(sockets=[listener])
+    except BaseException:
+        # A refusal leaves nothing behind that was not there before.
+        if store is not None:
+            store.close()
+            store = None
+        lock.close()
+        if not _has_sessions(flags.db):
+            for path in created:
+                for leftover in (path, Path(f"{path}-wal"), Path(f"{path}-shm")):
+                    leftover.unlink(missing_ok=True)
+        raise
+    finally:
+        if store is not None:
+            store.close()
+        listener.close()
+        lock.close()
+    return 0
+
+
+def _settings(flags: TeachFlags) -> SessionSettings:
+    """The new session's settings from the flags, refused in one line if they do not fit."""
+    from svfb.errors import ConfigError
+    from svfb.tasks.specs import absolute_spec, parse_task_kwargs
+    from svfb.teach.replay import MAX_GESTURES, SessionSettings
+
     if flags.task is None and flags.task_kwargs:
         raise CommandError(
             "--task-kwargs needs --task (the sorting task's flags are --condition, --picture)"
@@ -109,80 +164,56 @@ def main(argv: list[str]) -> int:
         raise CommandError(
             "--session names a session to resume; it cannot be combined with --resume no"
         )
+    return settings
+
+
+def _token(flags: TeachFlags) -> str | None:
+    """The access token: the one given, or a new one where the binding reaches beyond loopback."""
+    from svfb.teach.access import is_loopback, new_token
+
     if flags.token is not None and len(flags.token) < 16:
         raise CommandError("--token must be at least 16 characters")
     token = flags.token
     if token is None and not is_loopback(flags.host):
         token = new_token()
-    policy = AccessPolicy.for_binding(flags.host, token)
-    listener = listen(flags.host, flags.port)
-    created = [p for p in (flags.db, flags.db.with_name(flags.db.name + ".lock")) if not p.exists()]
-    try:
-        lock = _lock_database(flags.db)
-    except CommandError:
-        listener.close()
-        raise
-    store = None
-    try:
-        try:
-            store = EventStore(flags.db)
-            live = _open_session(store, flags, settings, TeachingSessions)
-        except (StoreError, ReplayError) as error:
-            raise CommandError(str(error)) from None
-        host, port = listener.getsockname()[:2]
-        if host in ("0.0.0.0", "::"):
-            # Every interface: this machine reaches it on loopback, others by its name.
-            print(
-                f"svfb teach: from other machines: http://{socket.gethostname()}:{port}/?token={token}",
-                flush=True,
-            )
-            host = "127.0.0.1" if host == "0.0.0.0" else "::1"
-        shown = f"[{host}]" if ":" in host else host
-        address = f"http://{shown}:{port}/" + (f"?token={token}" if token else "")
-        if not is_loopback(flags.host):
-            print(
-                f"svfb teach: serving beyond this machine ({flags.host}); only the link with its token gets in",
-                flush=True,
-            )
+    return token
+
+
+def _announce(flags: TeachFlags, listener: socket.socket, token: str | None) -> str:
+    """Print where the console is served, and return the address this machine opens it at."""
+    from svfb.teach.access import is_loopback
+
+    host, port = listener.getsockname()[:2]
+    if host in ("0.0.0.0", "::"):
+        # Every interface: this machine reaches it on loopback, others by its name.
         print(
-            f"svfb teach: console at {address}  (Ctrl+C stops; every event is already saved in {flags.db})",
+            f"svfb teach: from other machines: http://{socket.gethostname()}:{port}/?token={token}",
             flush=True,
         )
-        if flags.open:
-            webbrowser.open(address)
-        server = uvicorn.Server(
-            uvicorn.Config(create_app(live, policy), log_level="warning", lifespan="off")
+        host = "127.0.0.1" if host == "0.0.0.0" else "::1"
+    shown = f"[{host}]" if ":" in host else host
+    address = f"http://{shown}:{port}/" + (f"?token={token}" if token else "")
+    if not is_loopback(flags.host):
+        print(
+            f"svfb teach: serving beyond this machine ({flags.host}); only the link with its token gets in",
+            flush=True,
         )
-        server.run(sockets=[listener])
-    except BaseException:
-        # A refusal leaves nothing behind that was not there before.
-        if store is not None:
-            store.close()
-            store = None
-        lock.close()
-        if not _has_sessions(flags.db):
-            for path in created:
-                for leftover in (path, Path(f"{path}-wal"), Path(f"{path}-shm")):
-                    leftover.unlink(missing_ok=True)
-        raise
-    finally:
-        if store is not None:
-            store.close()
-        listener.close()
-        lock.close()
-    return 0
+    print(
+        f"svfb teach: console at {address}  (Ctrl+C stops; every event is already saved in {flags.db})",
+        flush=True,
+    )
+    return address
 
 
-def _open_session(store, flags: TeachFlags, settings, session_type):
+def _open_session(
+    store: EventStore,
+    flags: TeachFlags,
+    settings: SessionSettings,
+    session_type: type[TeachingSessions],
+) -> LiveSession:
     """Resume the session the flags name (or the latest, unless it ended), or start one."""
     session = flags.session if flags.session is not None else store.latest_session()
-    resume = session is not None and flags.resume != "no"
-    if resume and flags.session is None and _ended(store, session):
-        print(f"svfb teach: session {session} has ended; starting a new one", flush=True)
-        resume = False
-    if resume and flags.resume == "ask" and flags.session is None and sys.stdin.isatty():
-        resume = _ask_to_resume(store, session)
-    if resume:
+    if session is not None and _resumes(store, flags, session):
         live = session_type.resume(store, session)
         print(
             f"svfb teach: resuming session {live.session} ({len(live.steps)} steps so far; "
@@ -195,7 +226,19 @@ def _open_session(store, flags: TeachFlags, settings, session_type):
     return live
 
 
-def _ended(store, session: int) -> bool:
+def _resumes(store: EventStore, flags: TeachFlags, session: int) -> bool:
+    """Whether to resume ``session`` rather than start a new one."""
+    if flags.resume == "no":
+        return False
+    if flags.session is None and _ended(store, session):
+        print(f"svfb teach: session {session} has ended; starting a new one", flush=True)
+        return False
+    if flags.resume == "ask" and flags.session is None and sys.stdin.isatty():
+        return _ask_to_resume(store, session)
+    return True
+
+
+def _ended(store: EventStore, session: int) -> bool:
     from svfb.teach.store import CLOSE
 
     return any(e.kind == CLOSE for e in store.events(session))
@@ -214,11 +257,11 @@ def _has_sessions(db: Path) -> bool:
         return True  # not ours to judge, and never ours to delete
 
 
-def _describe(settings) -> str:
+def _describe(settings: SessionSettings) -> str:
     return settings.describe()
 
 
-def _ask_to_resume(store, session: int) -> bool:
+def _ask_to_resume(store: EventStore, session: int) -> bool:
     summary = next(s for s in store.sessions() if s.id == session)
     answer = input(
         f"Resume session {session} ({summary.steps} steps, learner {summary.settings.get('learner')})? [Y/n] "
@@ -226,7 +269,7 @@ def _ask_to_resume(store, session: int) -> bool:
     return answer.strip().lower() not in ("n", "no")
 
 
-def _lock_database(path: Path):
+def _lock_database(path: Path) -> TextIOWrapper:
     """One server per database: a second would interleave two sessions' commands.
 
     The lock is an advisory lock on a side file; the system drops it when the process

@@ -12,7 +12,8 @@ import re
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from types import EllipsisType
+from typing import Any, Literal, cast, overload
 
 from svfb.errors import ConfigError
 from svfb.lab.questionnaires import BUILT_IN, LikertItem, LikertScale, Questionnaire
@@ -166,7 +167,9 @@ class _Reader:
                 )
         return value
 
-    def get(self, table: dict, path: tuple, key: str, kind: type | tuple, default: Any = ...):
+    def get(
+        self, table: dict, path: tuple, key: str, kind: type | tuple, default: Any = ...
+    ) -> Any:  # a value parsed from TOML, of one of ``kind``
         if key not in table:
             if default is ...:
                 raise self.fail(path, f"missing key {key!r}")
@@ -178,7 +181,29 @@ class _Reader:
             raise self.fail((*path, key), f"must be {_names(kinds)}, got {_kind(value)}")
         return value
 
-    def choice(self, table: dict, path: tuple, key: str, choices: tuple[str, ...], default=...):
+    @overload
+    def choice(
+        self,
+        table: dict,
+        path: tuple,
+        key: str,
+        choices: tuple[str, ...],
+        default: str | EllipsisType = ...,
+    ) -> str: ...
+
+    @overload
+    def choice(
+        self, table: dict, path: tuple, key: str, choices: tuple[str, ...], default: None
+    ) -> str | None: ...
+
+    def choice(
+        self,
+        table: dict,
+        path: tuple,
+        key: str,
+        choices: tuple[str, ...],
+        default: str | EllipsisType | None = ...,
+    ) -> str | None:
         value = self.get(table, path, key, str, default)
         if key not in table:
             return value
@@ -234,7 +259,10 @@ class _Reader:
                 f"must be a URL parameter name (letters, digits, '_'), got {participant_param!r}",
             )
         design_table = self.table(("design",), self.get(root, (), "design", dict), {"kind"})
-        design = self.choice(design_table, ("design",), "kind", DESIGNS)
+        design = cast(
+            Literal["within", "between"],
+            self.choice(design_table, ("design",), "kind", DESIGNS),
+        )
         conditions = self.conditions(root)
         orders, presentations = self.presentation(root, conditions)
         consent = self.text_table(root, "consent")

@@ -266,7 +266,7 @@ class RemoteParticipant:
             phase = view["phase"]
             if phase == "ended":
                 return
-            task, intended = self._task(view)
+            _, intended = self._task(view)
             time.sleep(self.delays.draw(rng, self.delays.signal))
             if phase == "object":
                 placed = view["counters"]["trial"]

@@ -16,6 +16,7 @@ import hmac
 import json
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from http.cookies import SimpleCookie
 from importlib import resources
@@ -369,7 +370,7 @@ async def _body(request: Request) -> dict[str, Any]:
     return data
 
 
-def create_lab_app(server: StudyServer, policy: AccessPolicy) -> FastAPI:
+def create_lab_app(server: StudyServer, policy: AccessPolicy) -> FastAPI:  # noqa: C901
     """The study's web app; ``policy`` is the Host and Origin check of its binding."""
     app = FastAPI(title="svfb lab", docs_url=None, redoc_url=None, openapi_url=None)
     app.add_middleware(GuardedApp, policy=policy)
@@ -391,7 +392,7 @@ def create_lab_app(server: StudyServer, policy: AccessPolicy) -> FastAPI:
             request.query_params.get("token") or _bearer(headers) or _cookie(headers, ADMIN_COOKIE)
         )
 
-    def answer(call) -> Response:
+    def answer(call: Callable[[], Response]) -> Response:
         """Run a request's work in one place: a refusal or a user error is one line of JSON."""
         try:
             return call()

@@ -107,30 +107,10 @@ def _logical_lines(text: str) -> list[tuple[int, str]]:
     """
     result: list[tuple[int, str]] = []
     depth = 0
-    string: str | None = None  # the delimiter of the string we are in
     i, n, line_number = 0, len(text), 1
     line_start, at_statement = 0, True
     while i < n:
         ch = text[i]
-        if string is not None:
-            if string in ('"', '"""') and ch == "\\":
-                if text[i + 1 : i + 2] == "\n":
-                    line_number += 1
-                i += 2
-                continue
-            if text.startswith(string, i):
-                i += len(string)
-                # A multi-line string may end with up to two extra quotes.
-                while len(string) == 3 and text[i : i + 1] == string[0]:
-                    i += 1
-                string = None
-                continue
-            if ch == "\n":
-                line_number += 1
-                line_start = i + 1
-                at_statement = False
-            i += 1
-            continue
         if ch == "#":
             end = text.find("\n", i)
             i = n if end < 0 else end
@@ -145,19 +125,48 @@ def _logical_lines(text: str) -> list[tuple[int, str]]:
             end = text.find("\n", line_start)
             result.append((line_number, text[line_start : n if end < 0 else end]))
             at_statement = False
-        if text.startswith('"""', i) or text.startswith("'''", i):
-            string = text[i : i + 3]
-            i += 3
-            continue
         if ch in "\"'":
-            string = ch
-        elif depth > 0 or not _is_header(text, line_start, i):
+            delimiter = ch * 3 if text.startswith(ch * 3, i) else ch
+            i, line_number, line_start = _past_string(
+                text, i + len(delimiter), delimiter, line_number, line_start
+            )
+            continue
+        if depth > 0 or not _is_header(text, line_start, i):
             if ch in "[{":
                 depth += 1
             elif ch in "]}":
                 depth = max(0, depth - 1)
         i += 1
     return result
+
+
+def _past_string(
+    text: str, i: int, delimiter: str, line_number: int, line_start: int
+) -> tuple[int, int, int]:
+    """Scan a string's body from ``i`` to just past its closing ``delimiter``.
+
+    Returns that position, and the line number and line start as they stand there. An escaped
+    newline (a basic string's line-ending backslash) counts as a line but starts none.
+    """
+    n = len(text)
+    while i < n:
+        ch = text[i]
+        if delimiter in ('"', '"""') and ch == "\\":
+            if text[i + 1 : i + 2] == "\n":
+                line_number += 1
+            i += 2
+            continue
+        if text.startswith(delimiter, i):
+            i += len(delimiter)
+            # A multi-line string may end with up to two extra quotes.
+            while len(delimiter) == 3 and text[i : i + 1] == delimiter[0]:
+                i += 1
+            return i, line_number, line_start
+        if ch == "\n":
+            line_number += 1
+            line_start = i + 1
+        i += 1
+    return i, line_number, line_start
 
 
 def _first_non_blank(text: str, start: int) -> int:

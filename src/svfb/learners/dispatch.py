@@ -10,6 +10,7 @@ from Python the same compiled function is looked up and called.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 from numba.extending import overload
@@ -64,32 +65,38 @@ def values_learned(params, state):
     return spec_of(type(params)).values_learned(params, state)
 
 
+def _python_function(compiled: Callable[..., Any]) -> Callable[..., Any]:
+    """The Python function a learner's compiled function was made from (numba's ``py_func``)."""
+    function: Callable[..., Any] = getattr(compiled, "py_func")  # noqa: B009 (a numba Dispatcher's)
+    return function
+
+
 # The overloads compile each learner's own Python function as the implementation, so the
 # engine calls the learner directly, with no wrapper in between. Building a state
 # allocates, so it is compiled with reference counting, unlike the per-step functions.
 @overload(new_state)
 def _new_state_compiled(params, n_states, n_actions, n_signals, meanings):
-    return spec_of(params.instance_class).new_state.py_func
+    return _python_function(spec_of(params.instance_class).new_state)
 
 
 @overload(perceive, jit_options=_STEP_OPTIONS)
 def _perceive_compiled(params, state, s, guidance):
-    return spec_of(params.instance_class).perceive.py_func
+    return _python_function(spec_of(params.instance_class).perceive)
 
 
 @overload(choose, jit_options=_STEP_OPTIONS)
 def _choose_compiled(params, state, s, stream):
-    return spec_of(params.instance_class).choose.py_func
+    return _python_function(spec_of(params.instance_class).choose)
 
 
 @overload(learn, jit_options=_STEP_OPTIONS)
 def _learn_compiled(params, state, s, g, a, r, has_reward, s_next, terminal):
-    return spec_of(params.instance_class).learn.py_func
+    return _python_function(spec_of(params.instance_class).learn)
 
 
 @overload(values_learned, jit_options=_STEP_OPTIONS)
 def _values_learned_compiled(params, state):
-    return spec_of(params.instance_class).values_learned.py_func
+    return _python_function(spec_of(params.instance_class).values_learned)
 
 
 def recalled_signal(state, s):

@@ -8,8 +8,8 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
 MODEL_COLOURS = {"svfb": "#1f77b4", "fb": "#d62728", "svrl": "#2ca02c", "q-learning": "#9467bd"}
 

@@ -10,8 +10,8 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
 Curve = tuple[np.ndarray, np.ndarray, np.ndarray]
 """x values, cumulative guidance, cumulative negative feedback (means over runs)."""

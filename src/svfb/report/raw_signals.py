@@ -8,12 +8,12 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from svfb.signals.drawing_teacher import DrawingNoise, DrawingTeacher  # noqa: E402
-from svfb.signals.shapes import SHAPE_NAMES  # noqa: E402
-from svfb.studies.raw_signals import (  # noqa: E402
+from svfb.signals.drawing_teacher import DrawingNoise, DrawingTeacher
+from svfb.signals.shapes import SHAPE_NAMES
+from svfb.studies.raw_signals import (
     ConditionResult,
     RawSignalsConfig,
     RawSignalsResult,

@@ -15,22 +15,22 @@ import matplotlib
 import numpy as np
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.pyplot as plt
 
-from svfb.metrics import Summary  # noqa: E402
-from svfb.report import raw_signals  # noqa: E402
-from svfb.report.paper_report import (  # noqa: E402
+from svfb.metrics import Summary
+from svfb.report import raw_signals
+from svfb.report.paper_report import (
     robot_figure,
     robot_section,
     simulation_figure,
     simulation_section,
 )
-from svfb.studies.base import ConvergenceSummary, finite_or_none  # noqa: E402
-from svfb.studies.cost import CostResult  # noqa: E402
-from svfb.studies.paper import RobotResult, SimulationResult  # noqa: E402
-from svfb.studies.relearning import Relearned, RelearningResult  # noqa: E402
-from svfb.studies.robustness import RobustnessResult  # noqa: E402
-from svfb.studies.wrong_feedback import Recovery, WrongFeedbackResult  # noqa: E402
+from svfb.studies.base import ConvergenceSummary, finite_or_none
+from svfb.studies.cost import CostResult
+from svfb.studies.paper import RobotResult, SimulationResult
+from svfb.studies.relearning import Relearned, RelearningResult
+from svfb.studies.robustness import RobustnessResult
+from svfb.studies.wrong_feedback import Recovery, WrongFeedbackResult
 
 
 @dataclass(frozen=True)

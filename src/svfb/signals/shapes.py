@@ -6,6 +6,8 @@ the direction of drawing is part of the shape, as it is in $1's gesture sets.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 
@@ -13,7 +15,13 @@ def _polyline(*corners: tuple[float, float]) -> np.ndarray:
     return np.array(corners, dtype=np.float64)
 
 
-def _curve(fx, fy, start: float, stop: float, n: int = 96) -> np.ndarray:
+def _curve(
+    fx: Callable[[np.ndarray], np.ndarray],
+    fy: Callable[[np.ndarray], np.ndarray],
+    start: float,
+    stop: float,
+    n: int = 96,
+) -> np.ndarray:
     t = np.linspace(start, stop, n)
     return np.column_stack((fx(t), fy(t)))
 

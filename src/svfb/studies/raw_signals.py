@@ -160,7 +160,7 @@ def study_task() -> FiniteTask:
 
 def _teacher_rng(seed: int, run: int, noise: float) -> np.random.Generator:
     # The shape assignment is drawn first, so a run has the same shapes at every level.
-    return np.random.default_rng([seed, run, int(round(noise * 1000))])
+    return np.random.default_rng([seed, run, round(noise * 1000)])
 
 
 def _make_grounding(config: RawSignalsConfig, name: str, n_actions: int) -> OnlineClustering:
@@ -248,7 +248,7 @@ def signal_quality(config: RawSignalsConfig, noise: float, n_actions: int) -> di
     level = DrawingNoise().at_level(noise)
     accuracies = []
     for session in range(config.quality_sessions):
-        rng = np.random.default_rng([config.seed, 1_000_000 + session, int(round(noise * 1000))])
+        rng = np.random.default_rng([config.seed, 1_000_000 + session, round(noise * 1000)])
         teacher = DrawingTeacher(n_actions, rng, level, config.synonyms)
         meanings = np.tile(np.arange(n_actions), config.quality_strokes_per_action)
         features = np.array([kind.features(teacher.draw_for(int(a))[0]) for a in meanings])

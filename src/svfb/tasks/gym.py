@@ -261,7 +261,9 @@ class SortingEnv(gymnasium.Env):
     ``time_limit``: steps per episode; ``render_mode``: None or "ansi".
     """
 
-    metadata = {"render_modes": ["ansi"], "render_fps": 4}
+    # Gymnasium declares ``metadata`` an instance attribute (its wrappers make it a property),
+    # so it cannot be a ClassVar here; nothing writes to it.
+    metadata: dict[str, Any] = {"render_modes": ["ansi"], "render_fps": 4}  # noqa: RUF012
 
     def __init__(
         self,
@@ -283,7 +285,9 @@ class SortingEnv(gymnasium.Env):
         self._steps = 0
         self._last_action: int | None = None
 
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.int64, dict[str, Any]]:
         super().reset(seed=seed)
         n_objects = len(self.task.config.objects)
         if options and "object" in options:
@@ -297,7 +301,7 @@ class SortingEnv(gymnasium.Env):
         self._last_action = None
         return self._observation(), self._info(success=False)
 
-    def step(self, action):
+    def step(self, action: int) -> tuple[np.int64, float, bool, bool, dict[str, Any]]:
         if not self.action_space.contains(action):
             raise ValueError(f"action must be in 0..{self.task.n_actions - 1}, got {action!r}")
         a, w = int(action), self._world

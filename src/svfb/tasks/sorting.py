@@ -310,42 +310,53 @@ def make_sorting_task(config: SortingConfig | None = None, **overrides: object) 
     )
 
 
-def _apply(action: Action, left: int, right: int, location: int, photographed: bool):
+# (left hand, right hand, object location, photographed, placed on z1/z3)
+_Effect = tuple[int, int, int, bool, bool]
+
+# Each hand move: the hand, the position it moves from, and the position it moves to.
+_MOVES = {
+    Action.LeftHandMoveLeft: ("left", 0, 1),
+    Action.LeftHandMoveRight: ("left", 1, 0),
+    Action.RightHandMoveLeft: ("right", 0, 1),
+    Action.RightHandMoveRight: ("right", 1, 0),
+}
+
+
+def _apply(action: Action, left: int, right: int, location: int, photographed: bool) -> _Effect:
     """One action's effect: (left, right, location, photographed, placed on z1/z3)."""
+    unchanged = (left, right, location, photographed, False)
+    if action is Action.TakePicture:
+        return _take_picture(left, right, location, photographed)
+    if action in _MOVES:
+        hand, start, end = _MOVES[action]
+        if hand == "left" and left == start:
+            return end, right, location, photographed, False
+        if hand == "right" and right == start:
+            return left, end, location, photographed, False
+        return unchanged
     left_zone, right_zone = _left_zone(left), _right_zone(right)
+    held = location in (IN_LEFT, IN_RIGHT)
     # An object whose location is still unknown lies on z2.
     lies_on = Z2 if location == UNKNOWN else location
-    if action is Action.TakePicture:
-        if lies_on == Z2:
-            return left, right, Z2, True, False
-        if location in (IN_LEFT, IN_RIGHT):
-            # The camera sees only z2, which is empty: the picture shows nothing and the
-            # descriptor becomes Unknown (the paper's own undesired state, Section V).
-            return left, right, location, False, False
-    elif action is Action.LeftHandMoveLeft:
-        if left == 0:
-            return 1, right, location, photographed, False
-    elif action is Action.LeftHandMoveRight:
-        if left == 1:
-            return 0, right, location, photographed, False
-    elif action is Action.RightHandMoveLeft:
-        if right == 0:
-            return left, 1, location, photographed, False
-    elif action is Action.RightHandMoveRight:
-        if right == 1:
-            return left, 0, location, photographed, False
-    elif action is Action.LeftHandPick:
-        if location not in (IN_LEFT, IN_RIGHT) and lies_on == left_zone:
-            return left, right, IN_LEFT, photographed, False
-    elif action is Action.RightHandPick:
-        if location not in (IN_LEFT, IN_RIGHT) and lies_on == right_zone:
-            return left, right, IN_RIGHT, photographed, False
-    elif action is Action.LeftHandPlace:
-        if location == IN_LEFT:
-            return left, right, left_zone, photographed, left_zone != Z2
-    elif action is Action.RightHandPlace:
-        if location == IN_RIGHT:
-            return left, right, right_zone, photographed, right_zone != Z2
+    if action is Action.LeftHandPick and not held and lies_on == left_zone:
+        return left, right, IN_LEFT, photographed, False
+    if action is Action.RightHandPick and not held and lies_on == right_zone:
+        return left, right, IN_RIGHT, photographed, False
+    if action is Action.LeftHandPlace and location == IN_LEFT:
+        return left, right, left_zone, photographed, left_zone != Z2
+    if action is Action.RightHandPlace and location == IN_RIGHT:
+        return left, right, right_zone, photographed, right_zone != Z2
+    return unchanged
+
+
+def _take_picture(left: int, right: int, location: int, photographed: bool) -> _Effect:
+    """TakePicture: the camera sees z2 and what lies there."""
+    if location in (UNKNOWN, Z2):
+        return left, right, Z2, True, False
+    if location in (IN_LEFT, IN_RIGHT):
+        # The camera sees only z2, which is empty: the picture shows nothing and the
+        # descriptor becomes Unknown (the paper's own undesired state, Section V).
+        return left, right, location, False, False
     return left, right, location, photographed, False
 
 

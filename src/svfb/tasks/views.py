@@ -268,7 +268,7 @@ class SortingView(TaskView):
 
     kind = "sorting"
     start_word = "object"
-    outcome_names = {
+    outcome_names: Mapping[int, str] = {
         CONTINUES: "continues",
         SUCCEEDED: "sorted",
         FAILED: "wrong zone",

@@ -8,6 +8,7 @@ learner the session had; every replayed action is checked against the logged one
 from __future__ import annotations
 
 import hashlib
+import itertools
 from dataclasses import asdict, dataclass, field, fields
 from typing import Any, Literal
 
@@ -343,7 +344,7 @@ def training_minutes(events: list[Event]) -> float:
     A gap that ends in an ``open`` event is the session resumed after a stop, not teaching.
     """
     total = 0.0
-    for before, after in zip(events, events[1:], strict=False):
+    for before, after in itertools.pairwise(events):
         if after.kind != OPEN:
             total += max(0.0, after.time - before.time)
     return total / 60.0

@@ -13,9 +13,11 @@ import os
 import sqlite3
 import threading
 import time
+from contextlib import AbstractContextManager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from types import TracebackType
+from typing import Any, Literal
 
 from svfb.errors import StoreError
 
@@ -144,14 +146,19 @@ class EventStore:
                 f"{self.path} has store schema {meta.get('schema_version')}; this svfb reads {SCHEMA_VERSION}"
             )
 
-    def _transaction(self):
+    def _transaction(self) -> AbstractContextManager[None]:
         store = self
 
         class _Transaction:
-            def __enter__(self_inner):
+            def __enter__(self_inner) -> None:
                 store._db.execute("BEGIN IMMEDIATE")
 
-            def __exit__(self_inner, kind, value, traceback):
+            def __exit__(
+                self_inner,
+                kind: type[BaseException] | None,
+                value: BaseException | None,
+                traceback: TracebackType | None,
+            ) -> Literal[False]:
                 if kind is None:
                     store._db.execute("COMMIT")
                 else:
