@@ -76,10 +76,6 @@ class TimeModelFit:
         """Observed minus fitted, per data point."""
         return self.observed_minutes - self.fitted_minutes
 
-    @property
-    def rms_minutes(self) -> float:
-        return float(np.sqrt(np.mean(self.residual_minutes**2)))
-
 
 def fit_teacher_time(
     minutes: np.ndarray | list[float],

@@ -1,4 +1,4 @@
-"""Issue 10's protocol fixes: undo, end and new session, the access policy, and the bugs."""
+"""The console protocol: undo, end and new session, the access policy, and the bugs."""
 
 from __future__ import annotations
 

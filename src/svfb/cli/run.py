@@ -34,7 +34,7 @@ if TYPE_CHECKING:
     from rich.table import Table
 
     from svfb.engine import Experiment
-    from svfb.metrics import RunMetrics
+    from svfb.metrics import RunMetrics, Summary
 
 DESCRIPTION = (
     "Teach one finite task with one or more learners, many independent runs each, and report"
@@ -253,17 +253,19 @@ def _write_steps(
     return concatenate_metrics(parts)
 
 
-def _summary_table(summaries: dict[str, dict[str, Any]], trials: int) -> Table:
+def _summary_table(summaries: dict[str, dict[str, Summary]], trials: int) -> Table:
     from rich.table import Table
 
+    from svfb.report.cells import convergence_number
+
     def number(x: float) -> str:
-        return "inf" if not math.isfinite(x) else f"{x:.1f}".removesuffix(".0")
+        return convergence_number(x, 1).removesuffix(".0")
 
     def interval(ci: tuple[float, float]) -> str:
         return f"{number(ci[0])} - {number(ci[1])}"
 
     table = Table(
-        title=f"Up to convergence within {trials} trials; 95% bootstrap CIs; inf: not converged",
+        title=f"Up to convergence within {trials} trials; 95% bootstrap CIs",
         title_justify="left",
     )
     for column in ("learner", "metric", "converged", "median", "CI", "IQM", "CI", "max"):

@@ -62,7 +62,7 @@ class TeachFlags:
     """Continue the database's latest session: ask (on a terminal; otherwise resume), yes, or no (start a new one)."""
     session: int | None = None
     """Resume this session instead of the latest."""
-    # --- drawn guidance (issue 11) ---
+    # --- drawn guidance ---
     signals: Literal["palette", "strokes"] = "palette"
     """palette: guidance is a press of a gesture symbol; strokes: the teacher draws gestures on a pad and the robot grounds what they mean (the palette then draws built-in shapes, for the keyboard)."""
     grounding: Literal["feedback", "clustering"] = "feedback"

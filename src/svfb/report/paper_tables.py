@@ -8,6 +8,7 @@ import numpy as np
 
 from svfb import readings
 from svfb.metrics import summarize
+from svfb.report.cells import NOT_CONVERGED, convergence_number
 from svfb.studies.paper import (
     CONDITIONS,
     MODELLED_TABLE_ONE_LABELS,
@@ -58,9 +59,7 @@ class Table:
 
 
 def number(x: float | None, digits: int = 0) -> str:
-    if x is None or not np.isfinite(x):
-        return "—" if x is None or np.isnan(x) else "not converged"
-    return f"{x:.{digits}f}"
+    return convergence_number(None if x is None else float(x), digits)
 
 
 def interval(low: float, high: float) -> str:
@@ -76,7 +75,7 @@ def simulation_tables(result: SimulationResult) -> list[Table]:
         maximum = (
             number(s.maximum)
             if not_converged == 0
-            else f"not converged in {not_converged} of {s.n} runs"
+            else f"{NOT_CONVERGED} in {not_converged} of {s.n} runs"
         )
         steps_rows.append(
             [
@@ -140,7 +139,6 @@ def _on_policy_cell(outcomes: RunOutcomes) -> str:
 
 def robot_table(
     result: RobotResult,
-    human: dict[str, dict[str, dict[str, float]]] | None = None,
     compact: bool = False,
 ) -> Table:
     """Table I: for each condition and model, ours beside the paper's.

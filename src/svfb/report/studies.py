@@ -19,6 +19,7 @@ import matplotlib.pyplot as plt
 
 from svfb.metrics import Summary
 from svfb.report import raw_signals
+from svfb.report.cells import NOT_CONVERGED, convergence_number
 from svfb.report.paper_report import (
     robot_figure,
     robot_section,
@@ -42,10 +43,8 @@ class StudyRenderer:
 
 
 def number(value: float | None, digits: int = 0) -> str:
-    """A number for a report; ``None`` or infinity (not converged) reads as "—"."""
-    if value is None or not np.isfinite(value):
-        return "—"
-    return f"{value:.{digits}f}"
+    """A number for a report (see :func:`svfb.report.cells.convergence_number`)."""
+    return convergence_number(None if value is None else float(value), digits)
 
 
 def median_with_ci(summary: Summary) -> str:
@@ -117,7 +116,7 @@ def robustness_markdown(result: RobustnessResult) -> str:
     lines += [
         f"Large condition without TakePicture, {s.runs} runs × {s.trials} trials per cell, seed {s.seed}.",
         "Steps and teaching signals are medians to convergence with 95% bootstrap CIs; a run that",
-        "did not converge counts as infinite, so a median is '—' when half the runs or more did not.",
+        f"did not converge counts as infinite, so a median is '{NOT_CONVERGED}' when half the runs or more did not.",
         "FB also stands for tabular TAMER, which is the same learner under γ = 0. Q-learning gets no",
         "teaching signals and SVRL no feedback, so only the imperfections they can notice change them.",
         "",

@@ -57,7 +57,7 @@ class SessionSettings:
     feedback_window: float = 3.0
     task: str = ""
     task_kwargs: dict[str, Any] = field(default_factory=dict)
-    # --- drawn guidance (issue 11, svfb.teach.strokes) ---
+    # --- drawn guidance (svfb.teach.strokes) ---
     signals: Literal["palette", "strokes"] = "palette"
     grounding: Literal["feedback", "clustering"] = "feedback"
     # --- end drawn guidance ---
@@ -79,7 +79,7 @@ class SessionSettings:
                 f"gestures must be between 1 and {MAX_GESTURES} (the page's symbols), got {self.gestures!r}"
             )
         check_pace(self.pace, self.guidance_window, self.feedback_window)
-        # --- drawn guidance (issue 11, svfb.teach.strokes) ---
+        # --- drawn guidance (svfb.teach.strokes) ---
         if self.signals not in ("palette", "strokes"):
             raise ConfigError(f"signals must be 'palette' or 'strokes', got {self.signals!r}")
         if self.grounding not in ("feedback", "clustering"):
@@ -132,7 +132,7 @@ class SessionSettings:
                 f"{self.condition} condition, {'with' if self.picture else 'without'} TakePicture"
             )
         signals = f"{self.gestures} gestures"
-        # --- drawn guidance (issue 11, svfb.teach.strokes) ---
+        # --- drawn guidance (svfb.teach.strokes) ---
         if self.signals == "strokes":
             signals = f"drawn strokes, {self.grounding} grounding"
         # --- end drawn guidance ---

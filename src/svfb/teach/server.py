@@ -28,7 +28,7 @@ from svfb.teach.access import TOKEN_COOKIE, AccessPolicy, GuardedApp
 from svfb.teach.live import CommandError, LiveSession
 from svfb.teach.store import StoreError
 
-# --- drawn guidance (issue 11): a stroke of up to 10,000 raw points must fit in one message ---
+# --- drawn guidance: a stroke of up to 10,000 raw points must fit in one message ---
 MAX_MESSAGE_CHARS = 262_144
 # --- end drawn guidance ---
 READ_ONLY = "This session is being taught in another tab: this tab is a read-only view."
@@ -45,7 +45,7 @@ COMMANDS = (
     "pace",
     "digest",
     "view",
-    "stroke",  # drawn guidance (issue 11): svfb.teach.strokes
+    "stroke",  # drawn guidance: svfb.teach.strokes
 )
 
 
@@ -82,7 +82,7 @@ class TeachingConsole:
             if "value" not in message:
                 raise CommandError("a feedback message needs a 'value': 1, -1 or null")
             event = live.give_feedback(message["value"])
-        # --- drawn guidance (issue 11) ---
+        # --- drawn guidance ---
         elif kind == "stroke":
             from svfb.teach.strokes import StrokeSession
 

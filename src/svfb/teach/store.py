@@ -33,7 +33,7 @@ ACT = "act"  # the robot perceived, recalled a signal and acted (guidance given,
 FEEDBACK = "feedback"  # the teacher's feedback on the last action: +1, -1 or 0 for none
 UNDO = "undo"  # the teacher took back the latest signal ({"undoes": its seq}); nothing is deleted
 CLOSE = "close"  # the teacher ended the session
-# --- drawn guidance (issue 11, svfb.teach.strokes) ---
+# --- drawn guidance (svfb.teach.strokes) ---
 STROKE = "stroke"  # a drawn stroke's raw points, stored before the act it guides
 # --- end drawn guidance ---
 EVENT_KINDS = (SETTINGS, OPEN, PACE, OBJECT, ACT, FEEDBACK, UNDO, CLOSE, STROKE)

@@ -46,7 +46,6 @@ STAMPS: tuple[str, ...] = (
 """The shapes the palette draws in a stroke session, one per key (keyboard guidance)."""
 
 POINTER_TYPES = ("mouse", "pen", "touch", "stamp")
-THUMBNAIL_POINTS = 32
 
 
 def make_grounding(settings: SessionSettings, n_actions: int) -> OnlineClustering:

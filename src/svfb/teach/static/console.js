@@ -282,7 +282,7 @@ function draw(view) {
   drawChart(view);
   drawProgress(view);
   drawEnd(view);
-  if (window.strokePad) window.strokePad.draw(view);  // drawn guidance (issue 11): stroke_pad.js
+  if (window.strokePad) window.strokePad.draw(view);  // drawn guidance: stroke_pad.js
   document.body.dataset.phase = view.phase;
   if (view.broken) say(view.broken, "error");
 }

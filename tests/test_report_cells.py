@@ -1,0 +1,52 @@
+"""One spelling of "never converged" in every report, table and terminal summary."""
+
+import math
+
+import pytest
+
+from svfb.report.cells import NO_VALUE, NOT_CONVERGED, convergence_number
+
+
+@pytest.mark.parametrize(
+    ("value", "digits", "expected"),
+    [
+        (12.0, 0, "12"),
+        (12.25, 1, "12.2"),  # round half to even, as Python's format
+        (0.0, 2, "0.00"),
+        (math.inf, 0, NOT_CONVERGED),
+        (math.inf, 3, NOT_CONVERGED),
+        (None, 0, NO_VALUE),
+        (math.nan, 1, NO_VALUE),
+    ],
+)
+def test_convergence_number(value, digits, expected):
+    assert convergence_number(value, digits) == expected
+
+
+def test_the_renderers_share_it():
+    from svfb.report import paper_tables, studies
+
+    for number in (paper_tables.number, studies.number):
+        assert number(math.inf) == NOT_CONVERGED
+        assert number(None) == NO_VALUE
+        assert number(3.0, 1) == "3.0"
+
+
+def test_the_terminal_summary_spells_it_the_same(capsys):
+    import numpy as np
+    from rich.console import Console
+
+    from svfb.cli.run import _summary_table
+    from svfb.metrics import summarize
+
+    # One run of four converged: the median, the IQM and the maximum are all infinite.
+    summary = summarize(np.array([3.0, np.nan, np.nan, np.nan]), seed=0)
+    assert math.isinf(summary.median) and math.isinf(summary.maximum)
+    table = _summary_table(
+        {"fb": {"steps_to_convergence": summary, "teaching_signals": summary}}, 10
+    )
+    console = Console(width=200, record=True)
+    console.print(table)
+    text = console.export_text()
+    assert NOT_CONVERGED in text
+    assert "inf" not in text.replace(NOT_CONVERGED, "")
