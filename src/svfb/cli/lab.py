@@ -17,12 +17,10 @@ import tyro
 
 from svfb.cli import CommandError
 from svfb.cli.args import parse, require_output_folder
+from svfb.cli.database_lock import hold
 from svfb.cli.listening import listen
 
 if TYPE_CHECKING:
-    import socket
-    from io import TextIOWrapper
-
     from svfb.lab.database import StudyDatabase
     from svfb.lab.outcomes import TaughtCondition
     from svfb.lab.protocol import Protocol
@@ -198,17 +196,18 @@ def serve(argv: list[str]) -> int:
 
         outlet = MarkerOutlet(protocol.name, loopback=is_loopback(flags.host))
     listener = listen(flags.host, flags.port)
-    lock_path = flags.db.with_name(flags.db.name + ".lock")
-    new_lock = not lock_path.exists()
-    lock = _lock(flags.db, listener)
+    try:
+        # One server per study database: two would each think they hold the participants' consoles.
+        lock = hold(flags.db, f"another svfb lab serve is already serving {flags.db}")
+    except CommandError:
+        listener.close()
+        raise
     try:
         database = StudyDatabase(flags.db, protocol)
     except BaseException:
         # A refusal leaves nothing behind that was not there before.
         listener.close()
-        lock.close()
-        if new_lock and not flags.db.exists():
-            lock_path.unlink(missing_ok=True)
+        lock.release()
         raise
     try:
         server = StudyServer(
@@ -246,7 +245,7 @@ def serve(argv: list[str]) -> int:
     finally:
         database.close()
         listener.close()
-        lock.close()
+        lock.release()
         if outlet is not None:
             outlet.close()
     return 0
@@ -283,6 +282,8 @@ def simulate(argv: list[str]) -> int:
         url = server.url
     elif not url.startswith("http://"):
         raise CommandError(f"--url must be an http:// address, got {url!r}")
+    else:
+        _check_reachable(url)
     console = Console(stderr=True)
     total = flags.participants * _conditions_each(protocol)
     try:
@@ -322,27 +323,31 @@ def simulate(argv: list[str]) -> int:
     return 0
 
 
+def _check_reachable(url: str) -> None:
+    """Refuse at once a --url nothing listens at.
+
+    The participants wait out a server that goes away mid-study (a restart), so without
+    this check an address that never answered would take their whole patience to refuse.
+    """
+    import socket
+    from urllib.parse import urlsplit
+
+    try:
+        parts = urlsplit(url)
+        host, port = parts.hostname, parts.port or 80
+    except ValueError as error:
+        raise CommandError(f"--url {url!r}: {error}") from None
+    if not host:
+        raise CommandError(f"--url {url!r} names no host")
+    try:
+        socket.create_connection((host, port), timeout=5).close()
+    except OSError as error:
+        reason = error.strerror or str(error) or type(error).__name__
+        raise CommandError(f"--url: nothing answers at {host}:{port} ({reason})") from None
+
+
 def _conditions_each(protocol: Protocol) -> int:
     return len(protocol.conditions) if protocol.design == "within" else 1
-
-
-def _lock(db: Path, listener: socket.socket) -> TextIOWrapper:
-    """One server per study database: two would each think they hold the participants' consoles."""
-    import fcntl
-
-    lock_path = db.with_name(db.name + ".lock")
-    try:
-        handle = open(lock_path, "a")
-    except OSError as error:
-        listener.close()
-        raise CommandError(f"cannot create {lock_path}: {error.strerror}") from None
-    try:
-        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except OSError:
-        handle.close()
-        listener.close()
-        raise CommandError(f"another svfb lab serve is already serving {db}") from None
-    return handle
 
 
 def withdraw(argv: list[str]) -> int:

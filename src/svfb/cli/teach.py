@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import fcntl
 import secrets
 import socket
 import sys
@@ -13,11 +12,10 @@ from typing import TYPE_CHECKING, Literal
 
 from svfb.cli import CommandError
 from svfb.cli.args import parse
+from svfb.cli.database_lock import hold
 from svfb.cli.listening import listen
 
 if TYPE_CHECKING:
-    from io import TextIOWrapper
-
     from svfb.teach.live import LiveSession
     from svfb.teach.replay import SessionSettings
     from svfb.teach.store import EventStore
@@ -91,9 +89,12 @@ def main(argv: list[str]) -> int:
     token = _token(flags)
     policy = AccessPolicy.for_binding(flags.host, token)
     listener = listen(flags.host, flags.port)
-    created = [p for p in (flags.db, flags.db.with_name(flags.db.name + ".lock")) if not p.exists()]
+    created = [p for p in (flags.db,) if not p.exists()]
     try:
-        lock = _lock_database(flags.db)
+        # One server per database: a second would interleave two sessions' commands.
+        lock = hold(
+            flags.db, f"another svfb teach is already serving {flags.db}; open its address instead"
+        )
     except CommandError:
         listener.close()
         raise
@@ -116,7 +117,7 @@ def main(argv: list[str]) -> int:
         if store is not None:
             store.close()
             store = None
-        lock.close()
+        lock.release()
         if not _has_sessions(flags.db):
             for path in created:
                 for leftover in (path, Path(f"{path}-wal"), Path(f"{path}-shm")):
@@ -126,7 +127,7 @@ def main(argv: list[str]) -> int:
         if store is not None:
             store.close()
         listener.close()
-        lock.close()
+        lock.release()
     return 0
 
 
@@ -267,24 +268,3 @@ def _ask_to_resume(store: EventStore, session: int) -> bool:
         f"Resume session {session} ({summary.steps} steps, learner {summary.settings.get('learner')})? [Y/n] "
     )
     return answer.strip().lower() not in ("n", "no")
-
-
-def _lock_database(path: Path) -> TextIOWrapper:
-    """One server per database: a second would interleave two sessions' commands.
-
-    The lock is an advisory lock on a side file; the system drops it when the process
-    dies, even by SIGKILL, so a restart after a crash is never blocked.
-    """
-    lock_path = path.with_name(path.name + ".lock")
-    try:
-        handle = open(lock_path, "a")
-    except OSError as error:
-        raise CommandError(f"cannot create {lock_path}: {error.strerror}") from None
-    try:
-        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except OSError:
-        handle.close()
-        raise CommandError(
-            f"another svfb teach is already serving {path}; open its address instead"
-        ) from None
-    return handle
