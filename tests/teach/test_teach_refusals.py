@@ -64,7 +64,7 @@ def test_a_rival_that_opened_the_removed_file_locks_the_new_one(tmp_path, monkey
     db = tmp_path / "x.db"
     first = hold(db, "held")
     real_flock = fcntl.flock
-    calls = []
+    calls: list[object] = []
 
     def flock_after_release(handle, operation):
         # The first attempt happens just after the holder removed the file and let go.
