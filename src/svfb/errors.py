@@ -35,3 +35,9 @@ class RecordFileError(UserError, ValueError):
 
 class SignalError(UserError, ValueError):
     """A raw guidance signal (a stroke, a press) is malformed or cannot be grounded."""
+
+
+def one_line(text: str) -> str:
+    """``text`` with its line breaks folded into spaces: a user's error is printed in one
+    line, even when it quotes the message of an exception raised in the user's own code."""
+    return " ".join(text.split())

@@ -16,7 +16,7 @@ import numpy as np
 from svfb.errors import TaskError
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, repr=False)
 class FiniteTask:
     """A finite, episodic task.
 
@@ -75,6 +75,13 @@ class FiniteTask:
             )
         self.validate()
 
+    def __repr__(self) -> str:
+        # Short: a task's tables run to thousands of numbers, which a repr would dump.
+        return (
+            f"{type(self).__name__}(name={self.name!r}, states={self.n_states},"
+            f" actions={self.n_actions}, worlds={self.n_worlds}, time_limit={self.time_limit})"
+        )
+
     @property
     def n_states(self) -> int:
         """Number of perceived states (the size of the learners' tables)."""
@@ -127,6 +134,56 @@ class FiniteTask:
             raise TaskError(f"task {self.name!r}: time_limit must be at least 1")
         if len(self.world_names) != w:
             raise TaskError(f"task {self.name!r}: world_names must name every world state")
+
+    def reachable_worlds(self) -> np.ndarray:
+        """The world states a trial can be in (int, sorted): its starts and every world an
+        outcome of positive probability leads to from one the trial has not ended in."""
+        possible = self.probability > 0
+        seen = self.start_probability > 0
+        frontier = np.flatnonzero(seen)
+        while frontier.size:
+            live = possible[frontier] & ~self.terminal[frontier]
+            following = np.unique(self.next_world[frontier][live])
+            frontier = following[~seen[following]]
+            seen[frontier] = True
+        return np.flatnonzero(seen)
+
+    def worlds_that_can_succeed(self) -> np.ndarray:
+        """bool ``[W]``: from which world states some sequence of actions can end a trial in
+        success (an outcome of positive probability at every step, the time limit aside)."""
+        possible = self.probability > 0
+        can = np.any(possible & self.success, axis=(1, 2))
+        moves = possible & ~self.terminal
+        # Walk backwards from the worlds known to succeed: their predecessors can too.
+        sources, _, _ = np.nonzero(moves)
+        targets = self.next_world[moves]
+        order = np.argsort(targets, kind="stable")
+        sources, targets = sources[order], targets[order]
+        bounds = np.searchsorted(targets, np.arange(self.n_worlds + 1))
+        frontier = np.flatnonzero(can)
+        while frontier.size:
+            before = np.concatenate([sources[bounds[w] : bounds[w + 1]] for w in frontier])
+            before = np.unique(before)
+            frontier = before[~can[before]]
+            can[frontier] = True
+        return can
+
+    def check_goal_reachable(self) -> None:
+        """Refuse a task in which some start cannot reach a goal: the teacher would have
+        nothing to teach from it, and a run could never learn it.
+
+        Raises:
+            TaskError: naming the first such start.
+        """
+        if not self.success.any():
+            raise TaskError(f"task {self.name!r}: no outcome reaches a goal (is any state a goal?)")
+        can = self.worlds_that_can_succeed()
+        for world in np.flatnonzero(self.start_probability > 0):
+            if not can[world]:
+                raise TaskError(
+                    f"task {self.name!r}: no goal can be reached from the start"
+                    f" {self.world_names[world]!r}"
+                )
 
     def starts_from_uniforms(self, uniforms: np.ndarray) -> np.ndarray:
         """Trial start world states (int32, same shape) from uniform draws in [0, 1)."""

@@ -11,12 +11,14 @@ from __future__ import annotations
 
 import importlib
 import importlib.util
+import inspect
+import os
 import sys
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
-from svfb.errors import TaskError
+from svfb.errors import TaskError, one_line
 from svfb.tasks.finite import FiniteTask
 
 TaskLoader = Callable[[str, dict[str, Any], "int | None"], FiniteTask]
@@ -76,17 +78,38 @@ def load_gymnasium(name: str, kwargs: dict[str, Any], time_limit: int | None) ->
 def load_python(name: str, kwargs: dict[str, Any], time_limit: int | None) -> FiniteTask:
     """``python:MODULE:FUNCTION``: a task a user wrote (e.g. with ``build_task``), by import path.
 
-    The function is called with the spec's keyword arguments (and ``time_limit`` when
-    given) and must return a :class:`FiniteTask`.
+    MODULE is imported as ``python -m`` would: from the working folder first, then from
+    ``sys.path`` (installed packages, ``PYTHONPATH``). The function is called with the
+    spec's keyword arguments (and ``time_limit`` when given) and must return a
+    :class:`FiniteTask`.
     """
     module_name, sep, function_name = name.rpartition(":")
     if not sep or not module_name or not function_name:
         raise TaskError(f"python: expected python:MODULE:FUNCTION, got python:{name}")
     try:
-        module = importlib.import_module(module_name)
+        module = _import_from_working_folder(module_name)
     except ImportError as error:
         raise TaskError(f"python:{name}: cannot import {module_name!r}: {error}") from None
+    except Exception as error:  # the user's module: whatever its import raises is theirs
+        raise TaskError(
+            one_line(
+                f"python:{name}: importing {module_name!r} raised {type(error).__name__}: {error}"
+            )
+        ) from None
     return _task_from(f"python:{name}", module, function_name, kwargs, time_limit)
+
+
+def _import_from_working_folder(module_name: str) -> Any:
+    """``importlib.import_module``, with the working folder on the path while it imports
+    (the ``svfb`` script's own ``sys.path`` starts at its installed folder instead)."""
+    folder = os.getcwd()
+    if folder in sys.path or "" in sys.path:
+        return importlib.import_module(module_name)
+    sys.path.insert(0, folder)
+    try:
+        return importlib.import_module(module_name)
+    finally:
+        sys.path.remove(folder)
 
 
 def load_module_file(name: str, kwargs: dict[str, Any], time_limit: int | None) -> FiniteTask:
@@ -113,7 +136,7 @@ def load_module_file(name: str, kwargs: dict[str, Any], time_limit: int | None) 
     except Exception as error:  # the user's file: whatever it raises is theirs to fix
         sys.modules.pop(module_name, None)
         raise TaskError(
-            f"{spec_text}: {path} fails to load: {type(error).__name__}: {error}"
+            one_line(f"{spec_text}: {path} fails to load: {type(error).__name__}: {error}")
         ) from None
     return _task_from(spec_text, module, attribute, kwargs, time_limit)
 
@@ -126,28 +149,43 @@ def _task_from(
     if isinstance(make, FiniteTask):
         if kwargs or time_limit is not None:
             raise TaskError(f"{spec_text} is a task, not a function: it takes no task arguments")
+        make.check_goal_reachable()
         return make
     if not callable(make):
         raise TaskError(
             f"{spec_text}: there is no function {attribute!r} (nor a task of that name)"
         )
     arguments = dict(kwargs) if time_limit is None else {**kwargs, "time_limit": time_limit}
+    _check_arguments(spec_text, make, arguments)
     try:
         task = make(**arguments)
-    except TypeError as error:
-        raise TaskError(f"{spec_text}: bad task arguments {arguments}: {error}") from None
     except TaskError:
         raise
     except Exception as error:
         # The user's own task code failed, as an import of it can: say which, in one line.
         raise TaskError(
-            f"{spec_text}: building the task raised {type(error).__name__}: {error}"
+            one_line(f"{spec_text}: building the task raised {type(error).__name__}: {error}")
         ) from None
     if not isinstance(task, FiniteTask):
         raise TaskError(
             f"{spec_text} returned {type(task).__name__}, not a FiniteTask (see build_task)"
         )
+    # A task made without build_task gets its one check that needs the whole table.
+    task.check_goal_reachable()
     return task
+
+
+def _check_arguments(spec_text: str, make: Callable[..., Any], arguments: dict[str, Any]) -> None:
+    """The task arguments fit the function's signature: only then is a TypeError raised
+    inside it the task code's own, not a sign of bad ``--task-kwargs``."""
+    try:
+        signature = inspect.signature(make)
+    except (TypeError, ValueError):  # a builtin without a signature: its call will say
+        return
+    try:
+        signature.bind(**arguments)
+    except TypeError as error:
+        raise TaskError(f"{spec_text}: bad task arguments {arguments}: {error}") from None
 
 
 TASK_KINDS: dict[str, TaskLoader] = {
