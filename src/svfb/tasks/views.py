@@ -12,6 +12,7 @@ from __future__ import annotations
 import base64
 import html
 import io
+import logging
 import re
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -20,11 +21,13 @@ from typing import Any
 import numpy as np
 
 from svfb.engine import CONTINUES, FAILED, SUCCEEDED, TRUNCATED
-from svfb.errors import TaskError
+from svfb.errors import TaskError, one_line
 from svfb.tasks.finite import FiniteTask
 
 MAX_NAMED_STARTS = 24
 """A task with more start states than this offers none by name: its starts are drawn."""
+
+_LOG = logging.getLogger("svfb.teach")
 
 RenderHook = Callable[[int], Any]
 """``hook(world)``: an SVG string, or a mapping with a ``"state"`` name and ``"actions"`` names."""
@@ -83,37 +86,71 @@ class TaskView:
         """The perceived state in parts, for the transparency panel."""
         return [("state", self.task.state_names[state])]
 
+    def checked_worlds(self) -> list[int]:
+        """The world states :meth:`check` draws: every named start (or the first start world)."""
+        return [s.world for s in self._starts] or [int(np.argmax(self.task.start_probability))]
+
+    def draw(self, world: int, action: int | None) -> dict[str, Any]:
+        """The frame as :meth:`frame` gives it, failures raised (what :meth:`check` calls)."""
+        return self.frame(world, action)
+
     def check(self) -> None:
-        """Draw every named start (or the first start world) once, so a broken hook is
+        """Draw every world state of :meth:`checked_worlds` once, so a broken picture is
         refused before any teacher sees the page.
 
         Raises:
             TaskError: one line naming what the view could not draw.
         """
-        worlds = [s.world for s in self._starts] or [int(np.argmax(self.task.start_probability))]
-        for world in worlds:
+        for world in self.checked_worlds():
             try:
-                self.frame(world, None)
+                self.draw(world, None)
                 self.perceived_fields(int(self.task.observation[world]))
             except TaskError:
                 raise
             except Exception as error:  # a user's hook: any failure is theirs to fix
                 raise TaskError(
-                    f"task {self.task.name!r}: its render hook fails on"
-                    f" {self.task.world_names[world]!r}: {type(error).__name__}: {error}"
+                    one_line(
+                        f"task {self.task.name!r}: its render hook fails on"
+                        f" {self.task.world_names[world]!r}: {type(error).__name__}: {error}"
+                    )
                 ) from None
 
 
 class HookView(TaskView):
-    """A task with its own ``render`` hook: an SVG picture, or names for the generic panel."""
+    """A task with its own ``render`` hook: an SVG picture, or names for the generic panel.
+
+    The hook is checked on every world state a trial can reach; one that still fails
+    during a session (it reads a file that has gone, say) is drawn as the generic panel
+    for that state, with a note, and logged once: a session is never broken by a picture.
+    """
 
     kind = "hook"
 
     def __init__(self, task: FiniteTask, hook: RenderHook) -> None:
         self.hook = hook
+        self._failed: set[int] = set()  # the worlds whose failure is logged already
         super().__init__(task)
 
+    def checked_worlds(self) -> list[int]:
+        return [int(w) for w in self.task.reachable_worlds()]
+
     def frame(self, world: int, action: int | None) -> dict[str, Any]:
+        try:
+            return self.draw(world, action)
+        except Exception as error:  # a user's hook: never the session's end
+            reason = one_line(f"{type(error).__name__}: {error}")
+            if world not in self._failed:
+                self._failed.add(world)
+                _LOG.warning(
+                    "task %r: its render hook fails on %r (%s); the page shows its names instead",
+                    self.task.name,
+                    self.task.world_names[world],
+                    reason,
+                )
+            fallback = TaskView.frame(self, world, action)
+            return {**fallback, "note": f"The task's picture of this state failed ({reason})."}
+
+    def draw(self, world: int, action: int | None) -> dict[str, Any]:
         drawn = self.hook(world)
         if isinstance(drawn, str):
             if not drawn.lstrip().startswith("<svg"):

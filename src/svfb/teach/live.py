@@ -307,7 +307,12 @@ class LiveSession:
             from svfb.teach.summary import session_table
 
             table = session_table(self._events)
-            self._summary = {"rows": table.rows(), "trials": table.trials}
+            self._summary = {
+                "rows": table.rows(),
+                "trials": table.trials.finished,
+                "unfinished_trials": table.trials.unfinished,
+                "trials_text": str(table.trials),
+            }
         return self._summary
 
     def _perceived(self, state: int) -> dict[str, Any]:

@@ -308,6 +308,7 @@ function drawEnd(view) {
   const sorting = isSorting(view);
   $("summary-title").textContent = `Session ${view.session} summary: Table I (${view.learner}, ` +
     `${sorting && !view.task.spec ? `${view.condition} condition` : view.task.name})`;
+  $("summary-trials").textContent = `${view.summary.trials_text}, ${view.counters.steps} steps.`;
   // The paper's column only where the paper has one (the sorting task, a learner it tested).
   const paper = rows.some((r) => r.paper !== null);
   $("summary-table").innerHTML =
@@ -343,7 +344,9 @@ function drawFrame(view) {
     box.innerHTML = `<p class="state-name">state: ${escapeText(f.state)}</p>` +
       `<p>actions:</p><ul class="actions">` +
       names.map((n, a) => `<li data-last="${last !== null && last.action === a}">${escapeText(n)}</li>`).join("") + `</ul>` +
-      (view.last ? `<p>last outcome: <strong>${escapeText(outcome)}</strong> · the task's reward: <strong>${view.last.task_reward}</strong></p>` : "");
+      (view.last ? `<p>last outcome: <strong>${escapeText(outcome)}</strong> · the task's reward: <strong>${view.last.task_reward}</strong></p>` : "") +
+      // A picture that failed mid-session: this panel stands in for it, and says so.
+      (f.note ? `<p class="note" id="frame-note">${escapeText(f.note)}</p>` : "");
   }
   const did = last ? ` The robot did ${last.action_name}.` : "";
   $("table-text").textContent = `The world is in state ${state}.${did}`;
@@ -429,7 +432,9 @@ function drawRobot(view) {
   recalled.innerHTML = gestureLabel(g === null ? -1 : g);
   const chosen = $("chosen");
   const action = $("robot-action");
-  if (view.last) {
+  // The last step belongs to this trial (or to the one just ended, before the next starts).
+  const ofThisTrial = view.last && view.last.trial === view.counters.trial - 1;
+  if (view.last && ofThisTrial) {
     chosen.dataset.action = view.last.action;
     chosen.textContent = view.last.action_name;
     action.dataset.action = view.phase === "feedback" ? view.last.action : -1;
@@ -448,7 +453,9 @@ function drawRobot(view) {
     chosen.textContent = "–";
     action.dataset.action = -1;
     action.textContent = view.phase === "object"
-      ? (sorting ? "Place an object on z2 to start a trial." : "Start a trial.") : "The robot is about to act.";
+      ? (sorting ? "Place an object on z2 to start a trial." : "Start a trial.")
+      : view.phase === "ended" ? "This session has ended."
+      : "The robot is about to act: guide it, or let it act.";
     $("reward").textContent = "–";
   }
   const acting = view.phase === "feedback";
