@@ -2,20 +2,28 @@
 
 One row per step, with the run it belongs to. pyarrow (and pandas or polars) are imported
 only when these functions are called, so ``import svfb`` stays light.
+
+Given the task, a table (and its file) describes itself: its schema metadata holds, under
+``svfb.names``, the task's name and the names of its states, actions and outcomes, so
+that plain pyarrow reads the steps without the task object::
+
+    names = json.loads(pq.read_schema("steps.parquet").metadata[b"svfb.names"])
+    names["states"][state], names["actions"][action], names["outcomes"][str(outcome)]
 """
 
 from __future__ import annotations
 
 import json
 import os
-import tempfile
+import secrets
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from svfb.engine import STEP_FIELDS, StepRecord
+from svfb.engine import STEP_FIELDS, Outcome, StepRecord
 from svfb.errors import RecordFileError
+from svfb.tasks.finite import FiniteTask
 
 if TYPE_CHECKING:
     import pyarrow as pa
@@ -26,21 +34,43 @@ RUN_COLUMN = "run"
 
 _N_TRIALS_KEY = b"svfb.n_trials"
 _RUNS_KEY = b"svfb.runs"  # JSON: {"n_runs": R, "q_values_learned": [...]}
+NAMES_KEY = b"svfb.names"
+"""Schema metadata key of the names table (JSON): ``task``, ``states`` (by the ``state`` and
+``intended`` columns' values), ``actions`` (``action``, ``intended``, ``guidance`` means the
+gesture, not named) and ``outcomes`` (by the ``outcome`` column's value, as text)."""
 
 ROW_GROUP_STEPS = 1 << 20
 """Steps per Parquet row group: what is held in memory at once while writing."""
 
 
-def step_table(record: StepRecord, first_run: int = 0) -> pa.Table:
+def step_names(task: FiniteTask) -> dict[str, Any]:
+    """The names a step table of ``task`` is read with (stored under :data:`NAMES_KEY`)."""
+    return {
+        "task": task.name,
+        "states": list(task.state_names),
+        "actions": list(task.action_names),
+        "outcomes": {str(int(o)): o.name.lower() for o in Outcome},
+    }
+
+
+def names_of(table: pa.Table) -> dict[str, Any] | None:
+    """The names table a step table (or a Parquet file's schema) carries, or None."""
+    text = (table.schema.metadata or {}).get(NAMES_KEY)
+    return None if text is None else json.loads(text)
+
+
+def step_table(record: StepRecord, first_run: int = 0, task: FiniteTask | None = None) -> pa.Table:
     """The record as an Arrow table: a ``run`` column, then one column per step field.
 
     The step columns share the record's memory (no copy); only the run column is new.
     The table's schema metadata holds the trial count, the number of runs and each
-    run's learned Task Model values, so :func:`record_from_table` rebuilds the record.
+    run's learned Task Model values, so :func:`record_from_table` rebuilds the record,
+    and, given ``task``, its names (:func:`step_names`).
 
     Args:
         record: the step record.
         first_run: the number of the record's first run (when it is one chunk of many).
+        task: the task the record was made on, to name its states, actions and outcomes.
     """
     import pyarrow as pa
 
@@ -52,9 +82,10 @@ def step_table(record: StepRecord, first_run: int = 0) -> pa.Table:
     for name in STEP_FIELDS:
         columns[name] = pa.array(np.ascontiguousarray(getattr(record, name)))
     table = pa.table(columns)
-    return table.replace_schema_metadata(
-        _metadata(record.n_trials, record.n_runs, record.q_values_learned)
-    )
+    metadata = _metadata(record.n_trials, record.n_runs, record.q_values_learned)
+    if task is not None:
+        metadata[NAMES_KEY] = json.dumps(step_names(task)).encode()
+    return table.replace_schema_metadata(metadata)
 
 
 def record_from_table(table: pa.Table) -> StepRecord:
@@ -114,25 +145,23 @@ class ParquetStepWriter:
     those written before. The file appears at ``path`` only when :meth:`close` succeeds
     (it is written beside it and renamed); on an error nothing is left behind.
 
-        with ParquetStepWriter("steps.parquet", n_trials=200) as writer:
+        with ParquetStepWriter("steps.parquet", n_trials=200, task=task) as writer:
             for chunk in chunks:
                 writer.write(chunk)
+
+    Given ``task``, the file names its states, actions and outcomes (:data:`NAMES_KEY`).
     """
 
-    def __init__(self, path: str | os.PathLike[str], n_trials: int) -> None:
+    def __init__(
+        self, path: str | os.PathLike[str], n_trials: int, task: FiniteTask | None = None
+    ) -> None:
         self.path = Path(path)
         self.n_trials = n_trials
+        self.task = task
         self._n_runs = 0
         self._learned: list[np.ndarray] = []
         self._writer: pq.ParquetWriter | None = None
-        try:
-            descriptor, partial = tempfile.mkstemp(
-                prefix=f".{self.path.name}.", suffix=".partial", dir=self.path.parent
-            )
-        except OSError as error:
-            raise RecordFileError(f"cannot write {self.path}: {error.strerror}") from None
-        os.close(descriptor)
-        self._partial = Path(partial)
+        self._partial = _new_partial(self.path)
 
     def write(self, record: StepRecord, row_group_steps: int = ROW_GROUP_STEPS) -> None:
         """Append ``record``'s runs, a row group of about ``row_group_steps`` steps at a time."""
@@ -156,7 +185,11 @@ class ParquetStepWriter:
         import pyarrow.parquet as pq
 
         if self._writer is None:
-            self._writer = pq.ParquetWriter(self._partial, table.schema.remove_metadata())
+            # The names are known from the start: in the schema, where any reader finds them.
+            schema = table.schema.remove_metadata()
+            if self.task is not None:
+                schema = schema.with_metadata({NAMES_KEY: json.dumps(step_names(self.task))})
+            self._writer = pq.ParquetWriter(self._partial, schema)
         return self._writer
 
     def close(self) -> None:
@@ -192,10 +225,14 @@ class ParquetStepWriter:
 
 
 def write_parquet(
-    record: StepRecord, path: str | os.PathLike[str], row_group_steps: int = ROW_GROUP_STEPS
+    record: StepRecord,
+    path: str | os.PathLike[str],
+    row_group_steps: int = ROW_GROUP_STEPS,
+    task: FiniteTask | None = None,
 ) -> None:
-    """Write ``record`` to a Parquet file, a row group of about ``row_group_steps`` at a time."""
-    with ParquetStepWriter(path, record.n_trials) as writer:
+    """Write ``record`` to a Parquet file, a row group of about ``row_group_steps`` at a time
+    (naming its states, actions and outcomes, given ``task``)."""
+    with ParquetStepWriter(path, record.n_trials, task) as writer:
         writer.write(record, row_group_steps)
 
 
@@ -221,6 +258,21 @@ def read_parquet(path: str | os.PathLike[str]) -> StepRecord:
     return record_from_table(
         table.replace_schema_metadata({**(table.schema.metadata or {}), **footer})
     )
+
+
+def _new_partial(path: Path) -> Path:
+    """A new, empty file beside ``path`` to write it under, with the mode any other file
+    written gets (0666 less the umask; a temporary file would be 0600)."""
+    for _ in range(100):
+        partial = path.with_name(f".{path.name}.{secrets.token_hex(4)}.partial")
+        try:
+            os.close(os.open(partial, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o666))
+        except FileExistsError:
+            continue
+        except OSError as error:
+            raise RecordFileError(f"cannot write {path}: {error.strerror}") from None
+        return partial
+    raise RecordFileError(f"cannot write {path}: no free temporary name beside it")
 
 
 def _metadata(n_trials: int, n_runs: int, learned: np.ndarray) -> dict[bytes, bytes]:

@@ -157,7 +157,7 @@ def check(argv: list[str]) -> int:
         f"{flags.protocol}: study {protocol.name!r}, {protocol.design}-subject, "
         f"{len(protocol.conditions)} conditions ({', '.join(c.id for c in protocol.conditions)}), "
         f"{rows} {'orders' if protocol.design == 'within' else 'groups'}, "
-        f"{len(protocol.orders)} presentation orders; questionnaires after each condition: "
+        f"{len(protocol.orders) or 'no'} object presentation orders; questionnaires after each condition: "
         f"{', '.join(protocol.after_each_condition) or 'none'}; at the end: {', '.join(protocol.at_end) or 'none'}"
     )
     return 0

@@ -46,7 +46,7 @@ def main(argv: list[str]) -> int:
     with writing_into(out):
         written = write_session_report(flags.session, table, out)
     print(
-        f"svfb report: session {flags.session}: {table.row['steps']:.0f} steps;"
+        f"svfb report: session {flags.session}: {table.trials}, {table.row['steps']:.0f} steps;"
         f" wrote {', '.join(str(p) for p in written)}"
     )
     return 0

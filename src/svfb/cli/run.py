@@ -33,7 +33,9 @@ DESCRIPTION = (
     " how fast each converged. Tasks: gymnasium:ENV_ID (a Gymnasium environment with a"
     " transition model, e.g. gymnasium:Taxi-v4, gymnasium:FrozenLake-v1),"
     " sorting:small, sorting:large, sorting:small-picture, sorting:large-picture, or"
-    " python:MODULE:FUNCTION (a function of yours that returns a FiniteTask)."
+    " python:MODULE:FUNCTION (a function of yours that returns a FiniteTask, in a module"
+    " importable from the working folder or PYTHONPATH), or module:PATH.py:NAME (a task file"
+    " of yours, by its path)."
     " Writes OUT/run.json and OUT/convergence.png."
 )
 
@@ -214,7 +216,7 @@ def _write_steps(experiment, n_runs: int, seed: int, chunk_size: int, advance, p
     first = 0
     block = min(n_runs, chunk_size)
     try:
-        writer = ParquetStepWriter(path, experiment.n_trials)
+        writer = ParquetStepWriter(path, experiment.n_trials, experiment.task)
     except OSError as error:
         raise CommandError(f"cannot write {str(path)!r}: {error.strerror or error}") from None
     with writer:

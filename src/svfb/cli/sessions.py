@@ -37,6 +37,7 @@ def main(argv: list[str]) -> int:
         prog="svfb sessions",
         description="List the teaching sessions stored in a database.",
     )
+    from svfb.teach.replay import ReplayError, trial_count
     from svfb.teach.store import StoreError
 
     store = open_existing_store(flags.db)
@@ -48,16 +49,23 @@ def main(argv: list[str]) -> int:
         print(f"no sessions in {flags.db}")
         return 0
     print(
-        f"{'session':>7}  {'started':<16}  {'last event':<16}  {'learner':<7}  {'condition':<9}  {'picture':<7}  {'trials':>6}  {'steps':>6}  task"
+        f"{'session':>7}  {'started':<16}  {'last event':<16}  {'learner':<7}  {'condition':<9}  {'picture':<7}  {'trials':>17}  {'steps':>6}  task"
     )
     for s in sessions:
+        try:
+            # The one count of trials (svfb report and the page's summary say the same).
+            trials = (
+                str(trial_count(store.events(s.id))).removesuffix(" trials").removesuffix(" trial")
+            )
+        except (StoreError, ReplayError, KeyError, TypeError, ValueError):
+            trials = "?"  # a damaged log: svfb report on it says what is wrong
         # The sorting task's columns; a session on another task names it in the last one.
         sorting = not s.settings.get("task")
         condition = s.settings.get("condition", "?") if sorting else "-"
         picture = ("yes" if s.settings.get("picture") else "no") if sorting else "-"
         line = (
             f"{s.id:>7}  {_when(s.created):<16}  {_when(s.last_time):<16}  {s.settings.get('learner', '?'):<7}  "
-            f"{condition:<9}  {picture:<7}  {s.trials:>6}  {s.steps:>6}  {'' if sorting else _task(s.settings)}"
+            f"{condition:<9}  {picture:<7}  {trials:>17}  {s.steps:>6}  {'' if sorting else _task(s.settings)}"
         )
         print(line.rstrip())
     store.close()

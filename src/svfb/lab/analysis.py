@@ -518,6 +518,8 @@ def render_report(database: StudyDatabase, analysis: Analysis, with_figure: bool
         lines.append("")
     if with_figure:
         lines += ["![questionnaire scores](questionnaires.png)", ""]
+    if not any(c.sorting for c in protocol.conditions):
+        return "\n".join(lines)  # the paper's Table I is of the sorting task only
     lines += [
         "## The paper's Table I",
         "",

@@ -210,6 +210,8 @@ class StudyDatabase:
             "schema_version": str(SCHEMA_VERSION),
             "protocol": protocol.text,
             "protocol_sha256": protocol.sha256,
+            # Where its relative module: task paths start, for every later reading of it.
+            "protocol_folder": protocol.folder or "",
             "created": repr(time.time()),
             "enrolled": "0",
         }
@@ -236,7 +238,9 @@ class StudyDatabase:
             raise StoreError(
                 f"{self.path} holds a study run with another protocol; use a new database for a changed protocol"
             )
-        return given if given is not None else parse_protocol(meta["protocol"], f"{self.path}")
+        if given is not None:
+            return given
+        return parse_protocol(meta["protocol"], f"{self.path}", meta.get("protocol_folder") or None)
 
     @contextmanager
     def _transaction(self) -> Iterator[None]:
@@ -297,8 +301,8 @@ class StudyDatabase:
             else:
                 arm = least_filled(counts, self.protocol.seed, draw)
             # Presentation orders are balanced within each arm first, then across the study.
-            in_arm = [0] * len(self.protocol.orders)
-            overall = [0] * len(self.protocol.orders)
+            in_arm = [0] * self.protocol.order_count
+            overall = [0] * self.protocol.order_count
             for other_arm, other_order in self._db.execute(
                 "SELECT arm, presentation_order FROM lab_participants"
             ):

@@ -18,7 +18,9 @@ from typing import Any
 from svfb.engine import FAILED, SUCCEEDED, TRUNCATED, Outcome
 from svfb.lab.database import AT_END, StudyDatabase
 from svfb.lab.outcomes import TaughtCondition, taught_conditions
+from svfb.lab.protocol import Condition
 from svfb.tasks.sorting import SortingTask
+from svfb.teach.replay import LoggedStep
 
 Columns = dict[str, list[Any]]
 
@@ -38,6 +40,23 @@ METRIC_COLUMNS = (
 
 def score_column(questionnaire: str) -> str:
     return questionnaire.replace("-", "_") + "_score"
+
+
+def condition_task(condition: Condition) -> str:
+    """The task spec a condition teaches, the sorting task's included (``sorting:large-picture``)."""
+    if not condition.sorting:
+        return str(condition.task)
+    return f"sorting:{condition.state_space}{'-picture' if condition.take_picture else ''}"
+
+
+def _trial_object(taught: TaughtCondition, step: LoggedStep) -> int | None:
+    """The object a step's trial sorts, or the named start another task's trial began at
+    (None for a start drawn from the task's start distribution)."""
+    if isinstance(taught.task, SortingTask):
+        return int(taught.task.decode_world(step.world_before).object_index)
+    starts = taught.trial_starts
+    index = starts[step.trial] if step.trial < len(starts) else -1
+    return None if index < 0 else int(index)
 
 
 def study_tables(
@@ -88,6 +107,7 @@ def study_tables(
             "position",
             "condition",
             "learner",
+            "task",
             "state_space",
             "take_picture",
             "signal",
@@ -110,12 +130,8 @@ def study_tables(
             steps["session"].append(t.reference.session)
             steps["step"].append(i)
             steps["trial"].append(s.trial)
-            # The sorting object on the table; other tasks have none (their start is a state).
-            steps["object"].append(
-                t.task.decode_world(s.world_before).object_index
-                if isinstance(t.task, SortingTask)
-                else None
-            )
+            # The sorting object on the table; another task's named start of the trial.
+            steps["object"].append(_trial_object(t, s))
             steps["state"].append(s.state)
             steps["state_name"].append(t.task.state_names[s.state])
             steps["guidance"].append(s.guidance if s.guidance >= 0 else None)
@@ -143,6 +159,7 @@ def study_tables(
         rows["position"].append(t.reference.position)
         rows["condition"].append(c.id)
         rows["learner"].append(c.learner)
+        rows["task"].append(condition_task(c))
         # Another task than sorting has no state space or picture: its spec says what it is.
         rows["state_space"].append(c.state_space if c.sorting else None)
         rows["take_picture"].append(c.take_picture if c.sorting else None)

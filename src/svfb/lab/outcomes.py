@@ -41,6 +41,7 @@ class TaughtCondition:
     metrics: RunMetrics
     table: dict[str, float]  # Table I's rows, plus training_time_minutes
     minutes_at_step: np.ndarray  # teaching minutes elapsed at each step's feedback
+    trial_starts: tuple[int, ...] = ()  # each trial's named start (object), -1 for a drawn one
 
     @property
     def finished(self) -> bool:
@@ -90,6 +91,7 @@ def measure(
         metrics=metrics,
         table=table,
         minutes_at_step=minutes_at_steps(events, rebuilt.steps),
+        trial_starts=tuple(rebuilt.trial_objects),
     )
 
 

@@ -83,10 +83,17 @@ class Protocol:
     participant_param: str | None = (
         None  # the study link's URL parameter holding the participant id
     )
+    folder: str | None = None  # the protocol file's folder: relative module: paths start there
 
     @property
     def sha256(self) -> str:
         return hashlib.sha256(self.text.encode()).hexdigest()
+
+    @property
+    def order_count(self) -> int:
+        """How many presentation orders participants are balanced over: the object orders,
+        or one where no condition sorts (each then draws its starts' order from its index)."""
+        return len(self.orders) or 1
 
     def condition(self, condition_id: str) -> Condition:
         for condition in self.conditions:
@@ -126,11 +133,17 @@ def load_protocol(path: str | Path) -> Protocol:
         raise ProtocolError(f"{path}: not UTF-8 text ({error.reason})") from None
     except OSError as error:
         raise ProtocolError(f"{path}: cannot read it ({error.strerror})") from None
-    return parse_protocol(text, str(path))
+    return parse_protocol(text, str(path), path.resolve().parent)
 
 
-def parse_protocol(text: str, source: str = "protocol") -> Protocol:
-    """Check the text of a protocol file; ``source`` names it in error messages."""
+def parse_protocol(
+    text: str, source: str = "protocol", folder: str | Path | None = None
+) -> Protocol:
+    """Check the text of a protocol file; ``source`` names it in error messages.
+
+    A ``module:`` task spec's relative path is taken from ``folder``, the protocol file's
+    own folder (without one, from the working folder).
+    """
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
@@ -139,16 +152,20 @@ def parse_protocol(text: str, source: str = "protocol") -> Protocol:
         line = match.group(1) if match else "1"
         reason = message[: match.start()].strip() if match else message
         raise ProtocolError(f"{source}:{line}: not valid TOML: {reason}") from None
-    return _Reader(data, key_lines(text), source).protocol(text)
+    reader = _Reader(data, key_lines(text), source, None if folder is None else Path(folder))
+    return reader.protocol(text)
 
 
 class _Reader:
     """Walks the parsed file, checking each key; errors carry the key's path and line."""
 
-    def __init__(self, data: dict[str, Any], positions: dict, source: str) -> None:
+    def __init__(
+        self, data: dict[str, Any], positions: dict, source: str, folder: Path | None = None
+    ) -> None:
         self.data = data
         self.positions = positions
         self.source = source
+        self.folder = folder
 
     def fail(self, path: tuple[str | int, ...], message: str) -> ProtocolError:
         line = line_of(self.positions, path)
@@ -259,6 +276,7 @@ class _Reader:
             completion_redirect=redirect,
             text=text,
             participant_param=participant_param,
+            folder=None if self.folder is None else str(self.folder),
         )
 
     def conditions(self, root: dict) -> tuple[Condition, ...]:
@@ -287,7 +305,7 @@ class _Reader:
                 )
             if any(c.id == condition_id for c in result):
                 raise self.fail((*path, "id"), f"condition {condition_id!r} is defined twice")
-            task = self.get(entry, path, "task", str, None)
+            task = self.task_spec(self.get(entry, path, "task", str, None))
             state_space = self.choice(entry, path, "state_space", STATE_SPACES, None)
             picture = self.get(entry, path, "take_picture", bool, None)
             task_kwargs = self.get(entry, path, "task_kwargs", dict, {})
@@ -331,16 +349,35 @@ class _Reader:
             )
         return tuple(result)
 
+    def task_spec(self, task: str | None) -> str | None:
+        """``task`` with a ``module:`` file's relative path taken from the protocol's folder
+        (made absolute, so the study's sessions load the same file from any folder)."""
+        from svfb.tasks.specs import absolute_spec
+
+        if task is None or not task.startswith("module:"):
+            return task
+        path_text, sep, attribute = task.removeprefix("module:").rpartition(":")
+        if not sep or not path_text or self.folder is None or Path(path_text).is_absolute():
+            return absolute_spec(task)
+        return f"module:{(self.folder / path_text).resolve()}:{attribute}"
+
     def named_starts(self, path: tuple[str | int, ...], task: str, kwargs: dict[str, Any]) -> int:
-        """How many named starts the task ``task`` offers; it must load and offer some."""
+        """How many named starts the task ``task`` offers; it must load, draw every state a
+        trial can reach (as the console will), and offer some starts."""
         from svfb.errors import UserError
         from svfb.tasks.specs import load_task_spec
         from svfb.tasks.views import task_view
 
         try:
             view = task_view(load_task_spec(task, kwargs), task, kwargs)
+            view.check()
         except UserError as error:
-            raise self.fail((*path, "task"), f"cannot load {task!r}: {error}") from None
+            # The error names the spec already, or the task by its name; say it once.
+            said = str(error)
+            raise self.fail(
+                (*path, "task"),
+                f"cannot load it: {said}" if task in said else f"cannot load {task!r}: {said}",
+            ) from None
         if not view.named_starts:
             raise self.fail(
                 (*path, "task"),
@@ -356,8 +393,10 @@ class _Reader:
             self.get(root, (), "presentation", dict),
             {"orders", "per_object"},
         )
-        orders = self.get(table, ("presentation",), "orders", list)
-        if not orders:
+        # The orders are of the six sorting objects: needed only where a condition sorts.
+        sorting = any(c.sorting for c in conditions)
+        orders = self.get(table, ("presentation",), "orders", list, ... if sorting else [])
+        if sorting and not orders:
             raise self.fail(("presentation", "orders"), "needs at least one order")
         checked: list[tuple[int, ...]] = []
         for i, order in enumerate(orders):

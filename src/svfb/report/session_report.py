@@ -47,6 +47,7 @@ def write_session_report(session: int, table: SessionTable, out: Path) -> list[P
     payload = {
         "session": session,
         "settings": settings.to_dict(),
+        "trials": {"finished": table.trials.finished, "unfinished": table.trials.unfinished},
         "conditions": {condition: {learner: row}},
     }
     write_json(robot, payload)
@@ -66,7 +67,7 @@ def session_markdown(session: int, table: SessionTable) -> str:
     lines = [
         f"# Teaching session {session}",
         "",
-        f"{settings.describe().capitalize()}; {table.trials} trials, taught by a person.",
+        f"{settings.describe().capitalize()}; {table.trials}, taught by a person.",
         "",
         "## Table I",
         "",

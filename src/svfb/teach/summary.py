@@ -16,10 +16,12 @@ from svfb.studies.paper import PAPER_TABLE_ONE, TABLE_ONE_LABELS, TABLE_ONE_ROWS
 from svfb.teach.replay import (
     Replayed,
     SessionSettings,
+    TrialCount,
     q_values_learned,
     replay,
     step_record,
     training_minutes,
+    trial_count,
 )
 from svfb.teach.store import Event
 from svfb.teacher import plan_intended_actions
@@ -36,7 +38,7 @@ class SessionTable:
         str, ...
     ]  # Table I's rows that apply: the undesired ones only where the task has such states
     curves: tuple[np.ndarray, np.ndarray]  # cumulative guidance, cumulative negative feedback
-    trials: int
+    trials: TrialCount
 
     def rows(self) -> list[dict[str, Any]]:
         """Table I as label, this session's value and the paper's, training time first."""
@@ -75,7 +77,7 @@ def session_table(events: list[Event], rebuilt: Replayed | None = None) -> Sessi
     cell = PAPER_TABLE_ONE.get(condition, {}).get(settings.learner) if condition else None
     paper = None if cell is None else {k: float(v) for k, v in cell.items()}
     keys = tuple(k for k in TABLE_ONE_ROWS if task.undesired.any() or k not in UNDESIRED_ROWS)
-    return SessionTable(settings, row, paper, keys, curves, record.n_trials)
+    return SessionTable(settings, row, paper, keys, curves, trial_count(events))
 
 
 UNDESIRED_ROWS = ("undesired_states", "steps_in_undesired_states")
