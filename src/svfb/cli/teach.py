@@ -102,7 +102,9 @@ def main(argv: list[str]) -> int:
         gestures=MAX_GESTURES if flags.signals == "strokes" else flags.gestures,
     )
     try:
-        settings.validate()
+        # The task's pictures are drawn for a new session only (LiveSession.start): a
+        # resumed one is never refused for a picture, which falls back to names instead.
+        settings.validate(pictures=False)
     except ConfigError as error:
         raise CommandError(str(error)) from None
     if flags.session is not None and flags.resume == "no":

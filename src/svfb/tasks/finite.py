@@ -136,16 +136,18 @@ class FiniteTask:
             raise TaskError(f"task {self.name!r}: world_names must name every world state")
 
     def reachable_worlds(self) -> np.ndarray:
-        """The world states a trial can be in (int, sorted): its starts and every world an
-        outcome of positive probability leads to from one the trial has not ended in."""
+        """The world states a trial can be in or end in (int, sorted): its starts, and every
+        world an outcome of positive probability leads to from a world the trial goes on in."""
         possible = self.probability > 0
-        seen = self.start_probability > 0
-        frontier = np.flatnonzero(seen)
+        acted_in = self.start_probability > 0  # worlds a trial goes on in
+        seen = acted_in.copy()
+        frontier = np.flatnonzero(acted_in)
         while frontier.size:
-            live = possible[frontier] & ~self.terminal[frontier]
-            following = np.unique(self.next_world[frontier][live])
-            frontier = following[~seen[following]]
-            seen[frontier] = True
+            shown = possible[frontier]
+            seen[self.next_world[frontier][shown]] = True
+            going_on = np.unique(self.next_world[frontier][shown & ~self.terminal[frontier]])
+            frontier = going_on[~acted_in[going_on]]
+            acted_in[frontier] = True
         return np.flatnonzero(seen)
 
     def worlds_that_can_succeed(self) -> np.ndarray:

@@ -150,7 +150,7 @@ class PerceivedState:
     size: str | None
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, repr=False)
 class SortingTask(FiniteTask):
     """The sorting task; a :class:`FiniteTask` that can also decode its world states."""
 

@@ -60,6 +60,7 @@ class TaskView:
     def __init__(self, task: FiniteTask) -> None:
         self.task = task
         self._starts = self._named_starts()
+        self._checked = False  # a view is checked once, however many sessions it serves
 
     def _named_starts(self) -> list[NamedStart]:
         worlds = np.flatnonzero(self.task.start_probability > 0)
@@ -101,12 +102,14 @@ class TaskView:
         Raises:
             TaskError: one line naming what the view could not draw.
         """
+        if self._checked:
+            return
         for world in self.checked_worlds():
             try:
                 self.draw(world, None)
                 self.perceived_fields(int(self.task.observation[world]))
-            except TaskError:
-                raise
+            except TaskError as error:  # what the hook gave is not a picture: say of which state
+                raise TaskError(f"{error} (on {self.task.world_names[world]!r})") from None
             except Exception as error:  # a user's hook: any failure is theirs to fix
                 raise TaskError(
                     one_line(
@@ -114,6 +117,7 @@ class TaskView:
                         f" {self.task.world_names[world]!r}: {type(error).__name__}: {error}"
                     )
                 ) from None
+        self._checked = True
 
 
 class HookView(TaskView):
