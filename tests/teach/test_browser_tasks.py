@@ -166,3 +166,54 @@ def test_a_render_hook_s_svg_is_drawn_on_the_page(tmp_path):
             browser.close()
     finally:
         server.stop()
+
+
+def test_a_picture_that_breaks_mid_session_leaves_a_note_and_the_panel_starts_each_trial_fresh(
+    tmp_path,
+):
+    from playwright.sync_api import sync_playwright
+
+    kitchen = Path(__file__).resolve().parents[1] / "fixtures" / "kitchen.py"
+    background = tmp_path / "background.txt"
+    background.write_text("#fff")
+    server = Server(
+        *("--db", str(tmp_path / "t.db"), "--task", f"module:{kitchen}:kitchen_with_pictures_from"),
+        *(
+            "--task-kwargs",
+            f"folder={tmp_path}",
+            "time_limit=2",
+            "--pace",
+            "teacher",
+            "--seed",
+            "3",
+        ),
+    )
+    try:
+        with sync_playwright() as playwright:
+            browser = launch(playwright)
+            page = browser.new_page(viewport={"width": 1200, "height": 900})
+            page.goto(f"http://127.0.0.1:{server.port}/")
+            page.wait_for_selector("body[data-role=teacher][data-busy=false]")
+            page.click("#close-guide")
+            send(page, {"type": "place", "object": 0})
+            assert page.is_visible("#task-frame img")
+            # One row per meaning: the task's "state" and the robot's state number.
+            labels = [t.strip() for t in page.locator("#transparency dt:visible").all_inner_texts()]
+            assert len(labels) == len(set(labels)), labels
+            for message in ({"type": "guide", "gesture": 0}, {"type": "feedback", "value": 1}) * 2:
+                send(page, message)
+            assert page.inner_text("#chosen") != "–"  # the trial's last action, at its end
+            send(page, {"type": "place", "object": 1})  # a new trial: nothing chosen yet
+            assert page.inner_text("#chosen") == "–" and page.inner_text("#reward") == "–"
+            background.unlink()  # the picture breaks
+            send(page, {"type": "guide", "gesture": 1})
+            assert "picture of this state failed" in page.inner_text("#frame-note")
+            assert page.inner_text("#task-frame .state-name").startswith("state: at the ")
+            send(page, {"type": "feedback", "value": -1})
+            page.click("#end-session")
+            page.click("#confirm-end")
+            page.wait_for_selector("#summary[open]", timeout=TIMEOUT_MS)
+            assert page.inner_text("#summary-trials").startswith("1 trial and 1 unfinished")
+            browser.close()
+    finally:
+        server.stop()

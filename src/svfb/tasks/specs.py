@@ -123,8 +123,11 @@ def load_module_file(name: str, kwargs: dict[str, Any], time_limit: int | None) 
     if not sep or not path_text or not attribute:
         raise TaskError(f"module: expected module:PATH.py:NAME, got {spec_text}")
     path = Path(path_text)
-    if path.suffix != ".py" or not path.is_file():
-        raise TaskError(f"{spec_text}: {path} is not a Python file")
+    if path.suffix != ".py":
+        raise TaskError(f"{spec_text}: not a Python file (a .py file is needed)")
+    if not path.is_file():
+        where = "" if path.is_absolute() else f" (a relative path starts in {Path.cwd()})"
+        raise TaskError(f"{spec_text}: no such file{where}")
     module_name = f"svfb_task_file_{abs(hash(str(path.resolve())))}"
     loader_spec = importlib.util.spec_from_file_location(module_name, path)
     if loader_spec is None or loader_spec.loader is None:
