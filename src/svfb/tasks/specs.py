@@ -89,7 +89,10 @@ def load_python(name: str, kwargs: dict[str, Any], time_limit: int | None) -> Fi
     try:
         module = _import_from_working_folder(module_name)
     except ImportError as error:
-        raise TaskError(f"python:{name}: cannot import {module_name!r}: {error}") from None
+        raise TaskError(
+            f"python:{name}: cannot import {module_name!r}: {error} (python: imports from the"
+            " working folder and PYTHONPATH; module:PATH.py:NAME loads a file by its path)"
+        ) from None
     except Exception as error:  # the user's module: whatever its import raises is theirs
         raise TaskError(
             one_line(
