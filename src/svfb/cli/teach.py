@@ -72,41 +72,14 @@ def main(argv: list[str]) -> int:
     # The web stack is imported only here, so the rest of svfb stays free of it.
     import uvicorn
 
-    from svfb.errors import ConfigError
-    from svfb.tasks.specs import absolute_spec, parse_task_kwargs
     from svfb.teach.access import AccessPolicy, is_loopback, new_token
-    from svfb.teach.replay import MAX_GESTURES, ReplayError, SessionSettings
+    from svfb.teach.replay import ReplayError
     from svfb.teach.server import create_app
     from svfb.teach.store import EventStore, StoreError
     from svfb.teach.strokes import TeachingSessions
 
     # Everything a flag can get wrong is refused before any file is created.
-    if flags.task is None and flags.task_kwargs:
-        raise CommandError(
-            "--task-kwargs needs --task (the sorting task's flags are --condition, --picture)"
-        )
-    settings = SessionSettings(
-        task=absolute_spec(flags.task) if flags.task else "",
-        task_kwargs=parse_task_kwargs(flags.task_kwargs),
-        learner=flags.learner,
-        condition=flags.condition,
-        picture=flags.picture,
-        seed=secrets.randbelow(2**31) if flags.seed is None else flags.seed,
-        pace=flags.pace,
-        guidance_window=flags.guidance_window,
-        feedback_window=flags.feedback_window,
-        signals=flags.signals,
-        grounding=flags.grounding,
-        # A stroke session's gesture ids come from its grounding; the learner's tables
-        # hold as many as the page can show.
-        gestures=MAX_GESTURES if flags.signals == "strokes" else flags.gestures,
-    )
-    try:
-        # The task's pictures are drawn for a new session only (LiveSession.start): a
-        # resumed one is never refused for a picture, which falls back to names instead.
-        settings.validate(pictures=False)
-    except ConfigError as error:
-        raise CommandError(str(error)) from None
+    settings = _flag_settings(flags)
     if flags.session is not None and flags.resume == "no":
         raise CommandError(
             "--session names a session to resume; it cannot be combined with --resume no"
@@ -173,6 +146,41 @@ def main(argv: list[str]) -> int:
         listener.close()
         lock.close()
     return 0
+
+
+def _flag_settings(flags: TeachFlags):
+    """The settings a new session would have, from the flags, checked."""
+    from svfb.errors import ConfigError
+    from svfb.tasks.specs import absolute_spec, parse_task_kwargs
+    from svfb.teach.replay import MAX_GESTURES, SessionSettings
+
+    if flags.task is None and flags.task_kwargs:
+        raise CommandError(
+            "--task-kwargs needs --task (the sorting task's flags are --condition, --picture)"
+        )
+    settings = SessionSettings(
+        task=absolute_spec(flags.task) if flags.task else "",
+        task_kwargs=parse_task_kwargs(flags.task_kwargs),
+        learner=flags.learner,
+        condition=flags.condition,
+        picture=flags.picture,
+        seed=secrets.randbelow(2**31) if flags.seed is None else flags.seed,
+        pace=flags.pace,
+        guidance_window=flags.guidance_window,
+        feedback_window=flags.feedback_window,
+        signals=flags.signals,
+        grounding=flags.grounding,
+        # A stroke session's gesture ids come from its grounding; the learner's tables
+        # hold as many as the page can show.
+        gestures=MAX_GESTURES if flags.signals == "strokes" else flags.gestures,
+    )
+    try:
+        # The task's pictures are drawn for a new session only (LiveSession.start): a
+        # resumed one is never refused for a picture, which falls back to names instead.
+        settings.validate(pictures=False)
+    except ConfigError as error:
+        raise CommandError(str(error)) from None
+    return settings
 
 
 def _open_session(store, flags: TeachFlags, settings, session_type):
