@@ -170,7 +170,8 @@ def test_a_kill_between_an_undo_and_the_next_step_resumes_exactly(tmp_path):
     finally:
         server.stop()
     listing = svfb("sessions", "--db", str(db))
-    assert re.search(r"^\s+1\s.*\s1\s+0$", listing.stdout, re.M), listing.stdout
+    # Its one trial is under way (the step was undone): 0 ended, 1 unfinished, 0 steps.
+    assert re.search(r"^\s+1\s.*\s0 \+ 1 unfinished\s+0$", listing.stdout, re.M), listing.stdout
 
 
 def test_with_a_token_even_loopback_clients_need_it(tmp_path):

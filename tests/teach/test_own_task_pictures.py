@@ -177,8 +177,10 @@ def test_kill_and_resume_a_served_session_whose_picture_broke(tmp_path):
     assert report.returncode == 0, report.stderr
     assert trials in (tmp_path / "report" / "report.md").read_text()
     assert trials in report.stdout
-    number = trials.split()[0]
-    assert re.search(rf"^\s+1\s.*\s{number}(\s|$)", listing.stdout, re.M), listing.stdout
+    column = trials.split()[0] + (" + 1 unfinished" if "unfinished" in trials else "")
+    assert re.search(rf"^\s+1\s.*\s{re.escape(column)}\s+\d+\s", listing.stdout, re.M), (
+        listing.stdout
+    )
 
 
 def view_summary_trials(db: Path) -> str:

@@ -54,9 +54,8 @@ def main(argv: list[str]) -> int:
     for s in sessions:
         try:
             # The one count of trials (svfb report and the page's summary say the same).
-            trials = (
-                str(trial_count(store.events(s.id))).removesuffix(" trials").removesuffix(" trial")
-            )
+            count = trial_count(store.events(s.id))
+            trials = f"{count.finished}" + (" + 1 unfinished" if count.unfinished else "")
         except (StoreError, ReplayError, KeyError, TypeError, ValueError):
             trials = "?"  # a damaged log: svfb report on it says what is wrong
         # The sorting task's columns; a session on another task names it in the last one.
