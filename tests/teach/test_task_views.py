@@ -115,7 +115,7 @@ def test_a_drawn_start_stores_its_seed_and_replays_exactly(store):
         (["--task", "gymnasium:NoSuchEnv-v0"], "unknown or unusable Gymnasium environment"),
         (["--task", "gymnasium:svfb/Sorting-v0"], "no transition model P"),
         (["--task", "gymnasium:CartPole-v1"], "not finite"),
-        (["--task", "module:missing.py:build"], "module:missing.py:build: no such file"),
+        (["--task", "module:missing.py:build"], "missing.py:build: no such file"),
         (["--task-kwargs", "is_slippery=false"], "--task-kwargs needs --task"),
         (["--task", "HOOK"], "its render hook fails on '0': ZeroDivisionError"),
     ],
