@@ -85,7 +85,7 @@ def main(argv: list[str]) -> int:
     from svfb.teach.strokes import TeachingSessions
 
     # Everything a flag can get wrong is refused before any file is created.
-    settings = _settings(flags)
+    settings = _flag_settings(flags)
     token = _token(flags)
     policy = AccessPolicy.for_binding(flags.host, token)
     listener = listen(flags.host, flags.port)
@@ -131,8 +131,8 @@ def main(argv: list[str]) -> int:
     return 0
 
 
-def _settings(flags: TeachFlags) -> SessionSettings:
-    """The new session's settings from the flags, refused in one line if they do not fit."""
+def _flag_settings(flags: TeachFlags) -> SessionSettings:
+    """The settings a new session would have, from the flags, checked (refused in one line)."""
     from svfb.errors import ConfigError
     from svfb.tasks.specs import absolute_spec, parse_task_kwargs
     from svfb.teach.replay import MAX_GESTURES, SessionSettings
@@ -158,7 +158,9 @@ def _settings(flags: TeachFlags) -> SessionSettings:
         gestures=MAX_GESTURES if flags.signals == "strokes" else flags.gestures,
     )
     try:
-        settings.validate()
+        # The task's pictures are drawn for a new session only (LiveSession.start): a
+        # resumed one is never refused for a picture, which falls back to names instead.
+        settings.validate(pictures=False)
     except ConfigError as error:
         raise CommandError(str(error)) from None
     if flags.session is not None and flags.resume == "no":
