@@ -32,7 +32,8 @@ def test_the_renderers_share_it():
         assert number(3.0, 1) == "3.0"
 
 
-def test_the_terminal_summary_spells_it_the_same(capsys):
+def test_the_terminal_summary_names_the_same_spelling():
+    """The terminal table is narrow: it writes "inf" and says in its title what that means."""
     import numpy as np
     from rich.console import Console
 
@@ -48,5 +49,5 @@ def test_the_terminal_summary_spells_it_the_same(capsys):
     console = Console(width=200, record=True)
     console.print(table)
     text = console.export_text()
-    assert NOT_CONVERGED in text
-    assert "inf" not in text.replace(NOT_CONVERGED, "")
+    assert f"inf: {NOT_CONVERGED}" in text
+    assert "median" in text and "IQM" in text

@@ -258,16 +258,18 @@ def _write_steps(
 def _summary_table(summaries: dict[str, dict[str, Summary]], trials: int) -> Table:
     from rich.table import Table
 
-    from svfb.report.cells import convergence_number
+    from svfb.report.cells import NOT_CONVERGED
 
+    # A terminal is narrow: a value that never converged is "inf", named in the title,
+    # rather than the reports' "not converged" in all eight columns.
     def number(x: float) -> str:
-        return convergence_number(x, 1).removesuffix(".0")
+        return "inf" if not math.isfinite(x) else f"{x:.1f}".removesuffix(".0")
 
     def interval(ci: tuple[float, float]) -> str:
         return f"{number(ci[0])} - {number(ci[1])}"
 
     table = Table(
-        title=f"Up to convergence within {trials} trials; 95% bootstrap CIs",
+        title=f"Up to convergence within {trials} trials; 95% bootstrap CIs; inf: {NOT_CONVERGED}",
         title_justify="left",
     )
     for column in ("learner", "metric", "converged", "median", "CI", "IQM", "CI", "max"):
