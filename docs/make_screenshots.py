@@ -22,8 +22,8 @@ import uvicorn
 
 from svfb.session import Phase
 from svfb.teach.live import LiveSession
-from svfb.teach.replay import SessionSettings
 from svfb.teach.server import create_app
+from svfb.teach.settings import SessionSettings
 from svfb.teach.store import EventStore
 from svfb.teacher import plan_intended_actions
 

@@ -18,9 +18,10 @@ from make_screenshots import console_page  # this folder's script, beside this o
 
 from svfb.session import Phase
 from svfb.signals.drawing_teacher import DrawingTeacher
-from svfb.teach.replay import MAX_GESTURES, SessionSettings
+from svfb.teach import modes
+from svfb.teach.modes.strokes import StrokeSession
+from svfb.teach.settings import MAX_GESTURES, SessionSettings
 from svfb.teach.store import EventStore
-from svfb.teach.strokes import StrokeSession, TeachingSessions
 from svfb.teacher import plan_intended_actions
 
 OUT = Path(__file__).resolve().parent / "images" / "stroke-session.png"
@@ -64,7 +65,7 @@ def main() -> int:
         settings = SessionSettings(
             condition="small", signals="strokes", gestures=MAX_GESTURES, seed=5, pace="teacher"
         )
-        live = TeachingSessions.start(store, settings)
+        live = modes.start(store, settings)
         assert isinstance(live, StrokeSession)
         hand = DrawingTeacher(live.task.n_actions, np.random.default_rng(3))
         wanted = teach(live, hand, 45)

@@ -17,8 +17,8 @@ from websockets.sync.client import connect
 
 from svfb.teach.access import AccessPolicy
 from svfb.teach.live import LiveSession
-from svfb.teach.replay import SessionSettings
 from svfb.teach.server import create_app
+from svfb.teach.settings import SessionSettings
 from svfb.teach.store import EventStore
 
 CHROMIUM = Path("/usr/bin/chromium")

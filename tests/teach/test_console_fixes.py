@@ -14,8 +14,9 @@ from teacher_script import ScriptedTeacher, random_gesture_mapping
 
 from svfb.teach.access import TOKEN_COOKIE, AccessPolicy
 from svfb.teach.live import LiveSession
-from svfb.teach.replay import SessionSettings, effective_events, learner_digest, replay
+from svfb.teach.replay import effective_events, learner_digest, replay
 from svfb.teach.server import create_app
+from svfb.teach.settings import SessionSettings
 from svfb.teach.store import ACT, UNDO, EventStore
 
 

@@ -15,7 +15,8 @@ from conftest import CHROMIUM, Server, have_chromium
 from test_browser import CHROMIUM_ARGS, TIMEOUT_MS, api_view, audit, settle
 
 from svfb.tasks.sorting import make_sorting_task
-from svfb.teach.store import STROKE, EventStore
+from svfb.teach.modes.strokes import STROKE
+from svfb.teach.store import EventStore
 from svfb.teacher import plan_intended_actions
 
 pytestmark = [
@@ -184,7 +185,7 @@ def test_a_teacher_draws_its_own_gestures_and_the_robot_learns_to_sort_all_six(t
     store.close()
     assert strokes and all(e.payload["pointer"] == "mouse" for e in strokes)
     assert all(len(e.payload["points"]) == len(e.payload["times"]) >= 2 for e in strokes)
-    from svfb.teach.strokes import StrokeSession
+    from svfb.teach.modes.strokes import StrokeSession
 
     store = EventStore(db)
     assert StrokeSession(store, 1, store.events(1)).digest() == digest

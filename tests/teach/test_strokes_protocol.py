@@ -12,11 +12,12 @@ from fastapi.testclient import TestClient
 
 from svfb.signals.drawing_teacher import DrawingTeacher
 from svfb.tasks.sorting import make_sorting_task
+from svfb.teach import modes
 from svfb.teach.access import AccessPolicy
-from svfb.teach.replay import MAX_GESTURES, SessionSettings
+from svfb.teach.modes.strokes import STROKE, StrokeSession
 from svfb.teach.server import create_app
-from svfb.teach.store import ACT, STROKE, UNDO
-from svfb.teach.strokes import StrokeSession, TeachingSessions
+from svfb.teach.settings import MAX_GESTURES, SessionSettings
+from svfb.teach.store import ACT, UNDO
 from svfb.teacher import plan_intended_actions
 
 
@@ -29,7 +30,7 @@ def stroke_client(store, **settings) -> tuple[TestClient, StrokeSession]:
         "gestures": MAX_GESTURES,
         **settings,
     }
-    live = TeachingSessions.start(store, SessionSettings(**settings))
+    live = modes.start(store, SessionSettings(**settings))
     assert isinstance(live, StrokeSession)
     return TestClient(create_app(live, AccessPolicy(frozenset({"testserver"})))), live
 
@@ -125,7 +126,7 @@ def test_strokes_are_refused_out_of_turn_and_in_a_palette_session(store):
         assert "waits for feedback" in tab.send(good)["message"]
     palette = TestClient(
         create_app(
-            TeachingSessions.start(store, SessionSettings(seed=1, pace="teacher")),
+            modes.start(store, SessionSettings(seed=1, pace="teacher")),
             AccessPolicy(frozenset({"testserver"})),
         )
     )
@@ -250,8 +251,8 @@ def test_sessions_stored_before_strokes_stay_palette_sessions_and_resume_picks_t
     old = SessionSettings(seed=2, pace="teacher").to_dict()
     del old["signals"], old["grounding"]
     assert SessionSettings.from_dict(old).signals == "palette"
-    palette = TeachingSessions.start(store, SessionSettings(seed=2, pace="teacher"))
+    palette = modes.start(store, SessionSettings(seed=2, pace="teacher"))
     _, strokes = stroke_client(store)
-    assert not isinstance(TeachingSessions.resume(store, palette.session), StrokeSession)
-    assert isinstance(TeachingSessions.resume(store, strokes.session), StrokeSession)
+    assert not isinstance(modes.resume(store, palette.session), StrokeSession)
+    assert isinstance(modes.resume(store, strokes.session), StrokeSession)
     assert "strokes" not in palette.view()

@@ -20,7 +20,8 @@ from svfb.tasks.custom import build_task
 from svfb.tasks.specs import absolute_spec, load_task_spec
 from svfb.tasks.views import GymnasiumView, HookView, SortingView, TaskView, ansi_to_html, task_view
 from svfb.teach.live import CommandError, LiveSession
-from svfb.teach.replay import ReplayError, SessionSettings, drawn_start, replay
+from svfb.teach.replay import ReplayError, drawn_start, replay
+from svfb.teach.settings import SessionSettings
 from svfb.teach.store import OBJECT, EventStore
 from svfb.teacher import plan_intended_actions
 

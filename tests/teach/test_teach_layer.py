@@ -8,7 +8,8 @@ from svfb.errors import ConfigError
 from svfb.learners import LEARNERS, make_learner
 from svfb.tasks.sorting import make_sorting_task
 from svfb.teach.live import LiveSession
-from svfb.teach.replay import MAX_GESTURES, SessionSettings, replay, teachable_learners
+from svfb.teach.replay import replay
+from svfb.teach.settings import MAX_GESTURES, SessionSettings, teachable_learners
 
 
 @pytest.mark.parametrize("condition", ["small", "large"])

@@ -9,11 +9,25 @@ import sys
 import webbrowser
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
+from typing import TYPE_CHECKING, Annotated, Literal
+
+import tyro
 
 from svfb.cli import CommandError
 from svfb.cli.args import parse
 from svfb.cli.listening import listen
+from svfb.teach.modes import MODES
+
+if TYPE_CHECKING:
+    from svfb.teach.settings import SessionSettings
+
+    SignalName = str
+else:
+    SignalName = Literal[tuple(MODES)]  # the registry's names are the flag's choices
+
+SIGNALS_HELP = "How the teacher gives guidance. " + "; ".join(
+    f"{name}: {mode.summary}" for name, mode in MODES.items()
+)
 
 
 @dataclass(frozen=True)
@@ -54,12 +68,9 @@ class TeachFlags:
     """Continue the database's latest session: ask (on a terminal; otherwise resume), yes, or no (start a new one)."""
     session: int | None = None
     """Resume this session instead of the latest."""
-    # --- drawn guidance (issue 11) ---
-    signals: Literal["palette", "strokes"] = "palette"
-    """palette: guidance is a press of a gesture symbol; strokes: the teacher draws gestures on a pad and the robot grounds what they mean (the palette then draws built-in shapes, for the keyboard)."""
+    signals: Annotated[SignalName, tyro.conf.arg(help=SIGNALS_HELP)] = next(iter(MODES))
     grounding: Literal["feedback", "clustering"] = "feedback"
-    """How drawn strokes become gestures (--signals strokes): feedback lets the feedback re-ground misread strokes; clustering joins the nearest known gesture or starts a new one."""
-    # --- end drawn guidance ---
+    """How a mode's raw signals (drawn strokes) become gestures: feedback lets the feedback re-ground misread ones; clustering joins the nearest known gesture or starts a new one."""
 
 
 def main(argv: list[str]) -> int:
@@ -72,39 +83,14 @@ def main(argv: list[str]) -> int:
     # The web stack is imported only here, so the rest of svfb stays free of it.
     import uvicorn
 
-    from svfb.errors import ConfigError
-    from svfb.tasks.specs import absolute_spec, parse_task_kwargs
+    from svfb.teach import modes
     from svfb.teach.access import AccessPolicy, is_loopback, new_token
-    from svfb.teach.replay import MAX_GESTURES, ReplayError, SessionSettings
+    from svfb.teach.replay import ReplayError
     from svfb.teach.server import create_app
     from svfb.teach.store import EventStore, StoreError
-    from svfb.teach.strokes import TeachingSessions
 
     # Everything a flag can get wrong is refused before any file is created.
-    if flags.task is None and flags.task_kwargs:
-        raise CommandError(
-            "--task-kwargs needs --task (the sorting task's flags are --condition, --picture)"
-        )
-    settings = SessionSettings(
-        task=absolute_spec(flags.task) if flags.task else "",
-        task_kwargs=parse_task_kwargs(flags.task_kwargs),
-        learner=flags.learner,
-        condition=flags.condition,
-        picture=flags.picture,
-        seed=secrets.randbelow(2**31) if flags.seed is None else flags.seed,
-        pace=flags.pace,
-        guidance_window=flags.guidance_window,
-        feedback_window=flags.feedback_window,
-        signals=flags.signals,
-        grounding=flags.grounding,
-        # A stroke session's gesture ids come from its grounding; the learner's tables
-        # hold as many as the page can show.
-        gestures=MAX_GESTURES if flags.signals == "strokes" else flags.gestures,
-    )
-    try:
-        settings.validate()
-    except ConfigError as error:
-        raise CommandError(str(error)) from None
+    settings = _settings(flags)
     if flags.session is not None and flags.resume == "no":
         raise CommandError(
             "--session names a session to resume; it cannot be combined with --resume no"
@@ -126,7 +112,7 @@ def main(argv: list[str]) -> int:
     try:
         try:
             store = EventStore(flags.db)
-            live = _open_session(store, flags, settings, TeachingSessions)
+            live = _open_session(store, flags, settings, modes)
         except (StoreError, ReplayError) as error:
             raise CommandError(str(error)) from None
         host, port = listener.getsockname()[:2]
@@ -171,6 +157,39 @@ def main(argv: list[str]) -> int:
         listener.close()
         lock.close()
     return 0
+
+
+def _settings(flags: TeachFlags) -> SessionSettings:
+    """The new session's settings from the flags, checked (one line for what is wrong)."""
+    from svfb.errors import ConfigError
+    from svfb.tasks.specs import absolute_spec, parse_task_kwargs
+    from svfb.teach.modes import mode_named
+    from svfb.teach.settings import SessionSettings
+
+    if flags.task is None and flags.task_kwargs:
+        raise CommandError(
+            "--task-kwargs needs --task (the sorting task's flags are --condition, --picture)"
+        )
+    try:
+        mode = mode_named(flags.signals)
+        settings = SessionSettings(
+            task=absolute_spec(flags.task) if flags.task else "",
+            task_kwargs=parse_task_kwargs(flags.task_kwargs),
+            learner=flags.learner,
+            condition=flags.condition,
+            picture=flags.picture,
+            seed=secrets.randbelow(2**31) if flags.seed is None else flags.seed,
+            pace=flags.pace,
+            guidance_window=flags.guidance_window,
+            feedback_window=flags.feedback_window,
+            signals=mode.name,
+            grounding=flags.grounding,
+            gestures=flags.gestures if mode.gestures is None else mode.gestures,
+        )
+        settings.validate()
+    except ConfigError as error:
+        raise CommandError(str(error)) from None
+    return settings
 
 
 def _open_session(store, flags: TeachFlags, settings, session_type):

@@ -26,7 +26,7 @@ from typing import Any
 from svfb.errors import SessionError, StoreError
 from svfb.lab.design import assignment_arms, least_filled, lowest_least_filled
 from svfb.lab.protocol import Condition, Protocol, parse_protocol
-from svfb.teach.replay import SessionSettings
+from svfb.teach.settings import SessionSettings
 from svfb.teach.store import EventStore
 
 APPLICATION = "svfb-lab"

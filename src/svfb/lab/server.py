@@ -38,6 +38,7 @@ from svfb.lab.database import (
     ParticipantError,
     StudyDatabase,
 )
+from svfb.teach import modes
 from svfb.teach.access import LOOPBACK_NAMES, AccessPolicy, GuardedApp, is_loopback, is_wildcard
 from svfb.teach.live import LiveSession
 from svfb.teach.server import MAX_MESSAGE_CHARS, TeachingConsole
@@ -263,9 +264,9 @@ class StudyServer:
                 events = store.events(session)
                 if len(events) == 1:  # only its settings: the first time it is opened
                     store.append(session, OPEN, {"resumed": False})
-                    live = LiveSession(cast(EventStore, store), session, store.events(session))
+                    live = modes.rebuilt(cast(EventStore, store), session, store.events(session))
                 else:
-                    live = LiveSession.resume(cast(EventStore, store), session)
+                    live = modes.resume(cast(EventStore, store), session)
                 console = self.consoles[session] = TeachingConsole(live)
             return console
 

@@ -22,16 +22,26 @@ from svfb.tasks.finite import FiniteTask
 from svfb.tasks.sorting import SortingTask
 from svfb.teach.replay import (
     LoggedStep,
-    SessionSettings,
     act_payload,
-    check_pace,
     drawn_start,
     effective_events,
     learner_digest,
     replay,
     undo_target,
 )
-from svfb.teach.store import ACT, CLOSE, FEEDBACK, OBJECT, OPEN, PACE, UNDO, Event, EventStore
+from svfb.teach.settings import SessionSettings, check_pace
+from svfb.teach.store import (
+    ACT,
+    CLOSE,
+    EVENT_KINDS,
+    FEEDBACK,
+    OBJECT,
+    OPEN,
+    PACE,
+    UNDO,
+    Event,
+    EventStore,
+)
 
 
 class CommandError(SessionError):
@@ -43,9 +53,12 @@ def _is_int(value: Any) -> bool:
 
 
 class LiveSession:
-    """One session being taught, backed by its event store.
+    """One session being taught, backed by its event store: the palette mode's session, and
+    the base of every signal mode's (:mod:`svfb.teach.modes`).
 
-    Use :meth:`start` for a new session and :meth:`resume` to continue a stored one.
+    Use :meth:`start` for a new session and :meth:`resume` to continue a stored one, or
+    :func:`svfb.teach.modes.start` and :func:`~svfb.teach.modes.resume`, which pick the
+    class the settings' signal mode names.
     """
 
     def __init__(self, store: EventStore, session: int, events: list[Event]) -> None:
@@ -57,6 +70,11 @@ class LiveSession:
     def _load(self, events: list[Event]) -> None:
         """Rebuild everything from the log (at start, resume and after an undo)."""
         rebuilt = replay(events)
+        mode = rebuilt.settings.signal_mode()
+        if not isinstance(self, mode.session):
+            raise TypeError(
+                f"a {mode.name} session is a {mode.session.__name__}, not a {type(self).__name__}"
+            )
         self.settings = rebuilt.settings
         self.run = rebuilt.run
         self.task: FiniteTask = self.run.task
@@ -93,6 +111,8 @@ class LiveSession:
         return live
 
     def _log(self, kind: str, payload: dict[str, Any]) -> Event:
+        if kind not in EVENT_KINDS and kind not in self.settings.signal_mode().event_kinds:
+            raise ValueError(f"a {self.settings.signals} session writes no {kind!r} events")
         event = self.store.append(self.session, kind, payload)
         self._events.append(event)
         return event

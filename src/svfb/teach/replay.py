@@ -8,155 +8,21 @@ learner the session had; every replayed action is checked against the logged one
 from __future__ import annotations
 
 import hashlib
-from dataclasses import asdict, dataclass, field, fields
-from typing import Any, Literal
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from svfb.engine import STEP_COLUMNS, StepRecord
-from svfb.errors import ConfigError, StoreError, TaskError
-from svfb.learners import LEARNERS, make_learner
+from svfb.errors import ConfigError, StoreError
 from svfb.session import ActResult, InteractiveRun, SessionError
 from svfb.tasks.finite import FiniteTask
-from svfb.tasks.sorting import make_sorting_task
-from svfb.tasks.specs import load_task_spec
-from svfb.tasks.views import TaskView, task_view
-from svfb.teach.store import ACT, CLOSE, FEEDBACK, OBJECT, OPEN, PACE, SETTINGS, STROKE, UNDO, Event
-
-Pace = Literal["teacher", "timed"]
-
-MAX_GESTURES = 24
-"""The page draws 24 distinct gesture symbols, so a session offers at most that many."""
+from svfb.teach.settings import SessionSettings
+from svfb.teach.store import ACT, CLOSE, FEEDBACK, OBJECT, OPEN, PACE, SETTINGS, UNDO, Event
 
 
 class ReplayError(StoreError):
     """A stored session that does not replay to what was logged."""
-
-
-def teachable_learners() -> tuple[str, ...]:
-    """The learners a person can teach in the console (learner metadata decides)."""
-    return tuple(name for name in LEARNERS if make_learner(name).teachable_by_person())
-
-
-@dataclass(frozen=True)
-class SessionSettings:
-    """Everything that fixes a session's learner and task; stored as its first event.
-
-    ``task`` is a task spec (:mod:`svfb.tasks.specs`) with its ``task_kwargs``; empty, the
-    task is the sorting task of ``condition`` and ``picture``.
-    """
-
-    learner: str = "svfb"
-    condition: str = "large"
-    picture: bool = True
-    gestures: int = 10
-    seed: int = 0
-    pace: Pace = "teacher"
-    guidance_window: float = 3.0
-    feedback_window: float = 3.0
-    task: str = ""
-    task_kwargs: dict[str, Any] = field(default_factory=dict)
-    # --- drawn guidance (issue 11, svfb.teach.strokes) ---
-    signals: Literal["palette", "strokes"] = "palette"
-    grounding: Literal["feedback", "clustering"] = "feedback"
-    # --- end drawn guidance ---
-
-    def validate(self) -> None:
-        teachable = teachable_learners()
-        if self.learner not in teachable:
-            raise ConfigError(
-                f"learner must be one a person can teach ({', '.join(teachable)}), got {self.learner!r}"
-            )
-        if self.condition not in ("small", "large"):
-            raise ConfigError(f"condition must be 'small' or 'large', got {self.condition!r}")
-        if (
-            not isinstance(self.gestures, int)
-            or isinstance(self.gestures, bool)
-            or not 1 <= self.gestures <= MAX_GESTURES
-        ):
-            raise ConfigError(
-                f"gestures must be between 1 and {MAX_GESTURES} (the page's symbols), got {self.gestures!r}"
-            )
-        check_pace(self.pace, self.guidance_window, self.feedback_window)
-        # --- drawn guidance (issue 11, svfb.teach.strokes) ---
-        if self.signals not in ("palette", "strokes"):
-            raise ConfigError(f"signals must be 'palette' or 'strokes', got {self.signals!r}")
-        if self.grounding not in ("feedback", "clustering"):
-            raise ConfigError(
-                f"grounding must be 'feedback' or 'clustering', got {self.grounding!r}"
-            )
-        # --- end drawn guidance ---
-        if not isinstance(self.task, str) or not isinstance(self.task_kwargs, dict):
-            raise ConfigError("task must be a task spec and task_kwargs a mapping")
-        try:
-            self.make_view().check()
-        except TaskError as error:
-            raise ConfigError(str(error)) from None
-
-    @property
-    def is_sorting(self) -> bool:
-        """Whether the session teaches the sorting task (the paper's; it has a paper column)."""
-        return not self.task or self.task.startswith("sorting:")
-
-    def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
-
-    @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> SessionSettings:
-        known = {f.name for f in fields(cls)}
-        return cls(**{k: v for k, v in data.items() if k in known})
-
-    def make_task(self) -> FiniteTask:
-        return self.make_view().task
-
-    def make_view(self) -> TaskView:
-        """The session's task and what the page draws of it (built once per settings)."""
-        key = (self.task, self.condition, self.picture, tuple(sorted(self.task_kwargs.items())))
-        view = _VIEWS.get(key)
-        if view is None:
-            if self.task:
-                task = load_task_spec(self.task, self.task_kwargs)
-            else:
-                task = make_sorting_task(condition=self.condition, take_picture=self.picture)
-            view = _VIEWS[key] = task_view(task, self.task, self.task_kwargs)
-        return view
-
-    def describe(self) -> str:
-        """The session's task and learner in words, for the command line and reports."""
-        if self.task:
-            kwargs = " ".join(f"{k}={v}" for k, v in sorted(self.task_kwargs.items()))
-            task = f"task {self.task}" + (f" ({kwargs})" if kwargs else "")
-        else:
-            task = (
-                f"{self.condition} condition, {'with' if self.picture else 'without'} TakePicture"
-            )
-        signals = f"{self.gestures} gestures"
-        # --- drawn guidance (issue 11, svfb.teach.strokes) ---
-        if self.signals == "strokes":
-            signals = f"drawn strokes, {self.grounding} grounding"
-        # --- end drawn guidance ---
-        return f"learner {self.learner}, {task}, {signals}, seed {self.seed}"
-
-    def make_run(self, task: FiniteTask | None = None) -> InteractiveRun:
-        task = self.make_task() if task is None else task
-        return InteractiveRun(task, make_learner(self.learner), self.gestures, self.seed)
-
-
-_VIEWS: dict[tuple, TaskView] = {}
-"""Task views by the settings that fix them: a task spec is loaded once per process."""
-
-
-def check_pace(pace: object, guidance_window: object, feedback_window: object) -> None:
-    """The step rhythm's settings, checked once for the flags, the store and the page."""
-    if pace not in ("teacher", "timed"):
-        raise ConfigError(f"pace must be 'teacher' or 'timed', got {pace!r}")
-    for name, value in (("guidance window", guidance_window), ("feedback window", feedback_window)):
-        if (
-            not isinstance(value, int | float)
-            or isinstance(value, bool)
-            or not 0.2 <= float(value) <= 60
-        ):
-            raise ConfigError(f"the {name} must be between 0.2 and 60 seconds, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -269,6 +135,8 @@ def replay(events: list[Event]) -> Replayed:
     except (ConfigError, TypeError) as error:
         raise ReplayError(f"the session's stored settings are unusable: {error}") from None
     run = settings.make_run()
+    # A signal mode's own events (a drawn stroke's points) are its session's to read.
+    passive = (OPEN, PACE, *settings.signal_mode().event_kinds)
     steps: list[LoggedStep] = []
     trial_objects: list[int] = []
     pending: Event | None = None
@@ -309,7 +177,7 @@ def replay(events: list[Event]) -> Replayed:
                 pending, result = None, None
             elif event.kind == CLOSE:
                 closed = True
-            elif event.kind not in (OPEN, PACE, STROKE):  # a stroke: svfb.teach.strokes
+            elif event.kind not in passive:
                 raise ReplayError(f"event {event.seq} has unknown kind {event.kind!r}")
         except (KeyError, TypeError, ValueError) as error:
             if isinstance(error, ReplayError):

@@ -26,17 +26,15 @@ from svfb.errors import ConfigError
 from svfb.session import Phase
 from svfb.teach.access import TOKEN_COOKIE, AccessPolicy, GuardedApp
 from svfb.teach.live import CommandError, LiveSession
+from svfb.teach.modes import handler_for, message_types
 from svfb.teach.store import StoreError
 
-# --- drawn guidance (issue 11): a stroke of up to 10,000 raw points must fit in one message ---
-MAX_MESSAGE_CHARS = 262_144
-# --- end drawn guidance ---
+MAX_MESSAGE_CHARS = 262_144  # a drawn stroke of up to 10,000 raw points fits in one message
 READ_ONLY = "This session is being taught in another tab: this tab is a read-only view."
 NOW_TEACHER = "The teaching tab closed: you teach now."
-COMMANDS = (
+CONSOLE_COMMANDS = (
     "start",
     "place",
-    "guide",
     "act",
     "feedback",
     "undo",
@@ -45,8 +43,8 @@ COMMANDS = (
     "pace",
     "digest",
     "view",
-    "stroke",  # drawn guidance (issue 11): svfb.teach.strokes
 )
+"""Every session's messages; a signal mode adds its own (:func:`svfb.teach.modes.message_types`)."""
 
 
 class TeachingConsole:
@@ -70,30 +68,12 @@ class TeachingConsole:
         if kind in ("start", "place"):
             # "place" is the sorting task's word for starting a trial at a named start.
             event = live.start_trial(message.get("start", message.get("object")))
-        elif kind == "guide":
-            if message.get("gesture") is None:
-                raise CommandError(
-                    "a guide message needs a 'gesture' number; send {'type': 'act'} to let the robot act unguided"
-                )
-            event = live.act(message["gesture"])
         elif kind == "act":
             event = live.act(None)
         elif kind == "feedback":
             if "value" not in message:
                 raise CommandError("a feedback message needs a 'value': 1, -1 or null")
             event = live.give_feedback(message["value"])
-        # --- drawn guidance (issue 11) ---
-        elif kind == "stroke":
-            from svfb.teach.strokes import StrokeSession
-
-            if not isinstance(live, StrokeSession):
-                raise CommandError(
-                    "this session takes palette gestures, not strokes (svfb teach --signals strokes)"
-                )
-            event = live.guide_stroke(
-                message.get("points"), message.get("times"), message.get("pointer", "mouse")
-            )
-        # --- end drawn guidance ---
         elif kind == "undo":
             event = live.undo()
         elif kind == "end":
@@ -106,6 +86,8 @@ class TeachingConsole:
                 message.get("guidance_window", live.guidance_window),
                 message.get("feedback_window", live.feedback_window),
             )
+        elif kind not in CONSOLE_COMMANDS:  # the signal mode's own: a gesture, a stroke
+            event = handler_for(live.settings, kind)(live, message)
         else:
             return None
         return {"seq": event.seq, "kind": event.kind}
@@ -122,7 +104,7 @@ class TeachingConsole:
             seed=secrets.randbelow(2**31),
         )
         try:
-            live = type(self.live).start(self.live.store, settings)  # palette or strokes
+            live = type(self.live).start(self.live.store, settings)  # the same signal mode
         except ConfigError as error:
             raise CommandError(str(error)) from None
         self.live = live
@@ -210,6 +192,8 @@ class TeachingConsole:
 
     def view(self) -> dict[str, Any]:
         view = self.live.view()
+        mode = self.live.settings.signal_mode()
+        view["signals"] = {"mode": mode.name, "page": f"/static/{mode.page}"}
         view["deadline_in"] = (
             None if self.deadline is None else max(0.0, self.deadline - time.time())
         )
@@ -300,9 +284,10 @@ def _parse(text: str | None) -> dict[str, Any]:
         raise CommandError("malformed message: nested too deeply") from None
     if not isinstance(message, dict) or not isinstance(message.get("type"), str):
         raise CommandError("malformed message: expected an object with a 'type'")
-    if message["type"] not in COMMANDS:
+    commands = (*CONSOLE_COMMANDS, *message_types())
+    if message["type"] not in commands:
         raise CommandError(
-            f"unknown message type {message['type']!r}; known: {', '.join(COMMANDS)}"
+            f"unknown message type {message['type']!r}; known: {', '.join(commands)}"
         )
     if "id" in message and not isinstance(message["id"], int | str):
         raise CommandError("a message 'id' must be a number or a string")

@@ -31,10 +31,9 @@ ACT = "act"  # the robot perceived, recalled a signal and acted (guidance given,
 FEEDBACK = "feedback"  # the teacher's feedback on the last action: +1, -1 or 0 for none
 UNDO = "undo"  # the teacher took back the latest signal ({"undoes": its seq}); nothing is deleted
 CLOSE = "close"  # the teacher ended the session
-# --- drawn guidance (issue 11, svfb.teach.strokes) ---
-STROKE = "stroke"  # a drawn stroke's raw points, stored before the act it guides
-# --- end drawn guidance ---
-EVENT_KINDS = (SETTINGS, OPEN, PACE, OBJECT, ACT, FEEDBACK, UNDO, CLOSE, STROKE)
+EVENT_KINDS = (SETTINGS, OPEN, PACE, OBJECT, ACT, FEEDBACK, UNDO, CLOSE)
+"""Every session's event kinds. A signal mode adds its own (a drawn stroke's ``stroke``,
+:mod:`svfb.teach.modes`); the session checks each kind it writes, the store keeps any."""
 
 _SCHEMA = """
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -187,8 +186,8 @@ class EventStore:
 
     def append(self, session: int, kind: str, payload: dict[str, Any]) -> Event:
         """Store one event and commit it; returns it once it is durable."""
-        if kind not in EVENT_KINDS:
-            raise ValueError(f"unknown event kind {kind!r}")
+        if not (kind.isidentifier() and kind.islower()):
+            raise ValueError(f"an event kind is a lower-case word, got {kind!r}")
         now = time.time()
         text = json.dumps(payload, sort_keys=True)
         with self._lock:

@@ -15,12 +15,12 @@ from svfb.metrics import cumulative_by_step, run_metrics
 from svfb.studies.paper import PAPER_TABLE_ONE, TABLE_ONE_LABELS, TABLE_ONE_ROWS, table_one
 from svfb.teach.replay import (
     Replayed,
-    SessionSettings,
     q_values_learned,
     replay,
     step_record,
     training_minutes,
 )
+from svfb.teach.settings import SessionSettings
 from svfb.teach.store import Event
 from svfb.teacher import plan_intended_actions
 

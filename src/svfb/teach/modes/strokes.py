@@ -1,4 +1,4 @@
-"""Drawn guidance in the console: strokes stored raw, grounded into gestures, given to the learner.
+"""The strokes mode: drawn guidance, stored raw, grounded into gestures, given to the learner.
 
 A ``stroke`` message is checked (:meth:`svfb.signals.Stroke.parse`), read by the session's
 grounding, appended to the store as a ``stroke`` event with its raw points, and then
@@ -10,7 +10,8 @@ the event after it is its ``act`` and that act is still in force, so an undone s
 or one whose act a killed server never wrote, leaves no trace in the grounding.
 
 For the keyboard, the palette stays: in a stroke session its buttons and keys draw
-built-in *stamps* (shapes of :mod:`svfb.signals.shapes`), read like any drawing.
+built-in *stamps* (shapes of :mod:`svfb.signals.shapes`), read like any drawing. The page
+module ``stroke_pad.js`` draws the pad and the robot's gestures.
 """
 
 from __future__ import annotations
@@ -26,8 +27,14 @@ from svfb.signals.grounding import FeedbackGrounding, OnlineClustering, Reading
 from svfb.signals.shapes import SHAPES
 from svfb.signals.strokes import Stroke, StrokeKind, resample
 from svfb.teach.live import CommandError, LiveSession
-from svfb.teach.replay import ReplayError, SessionSettings, effective_events
-from svfb.teach.store import ACT, FEEDBACK, STROKE, Event, EventStore
+from svfb.teach.modes import palette
+from svfb.teach.modes.mode import SignalMode
+from svfb.teach.replay import ReplayError, effective_events
+from svfb.teach.settings import MAX_GESTURES, SessionSettings
+from svfb.teach.store import ACT, FEEDBACK, Event
+
+STROKE = "stroke"
+"""The event of a drawn stroke: its raw points, stored before the act it guides."""
 
 STAMPS: tuple[str, ...] = (
     "line-right",
@@ -46,7 +53,6 @@ STAMPS: tuple[str, ...] = (
 """The shapes the palette draws in a stroke session, one per key (keyboard guidance)."""
 
 POINTER_TYPES = ("mouse", "pen", "touch", "stamp")
-THUMBNAIL_POINTS = 32
 
 
 def make_grounding(settings: SessionSettings, n_actions: int) -> OnlineClustering:
@@ -275,18 +281,28 @@ class StrokeSession(LiveSession):
         return view
 
 
-class TeachingSessions:
-    """Starts or resumes the session class its settings call for (palette or strokes)."""
+def stroke(live: StrokeSession, message: dict[str, Any]) -> Event:
+    """A ``stroke`` message: its points and times (seconds), read as a gesture; the robot acts."""
+    return live.guide_stroke(
+        message.get("points"), message.get("times"), message.get("pointer", "mouse")
+    )
 
-    @staticmethod
-    def session_type(settings: SessionSettings) -> type[LiveSession]:
-        return StrokeSession if settings.signals == "strokes" else LiveSession
 
-    @classmethod
-    def start(cls, store: EventStore, settings: SessionSettings) -> LiveSession:
-        return cls.session_type(settings).start(store, settings)
+def describe(settings: SessionSettings) -> str:
+    return f"drawn strokes, {settings.grounding} grounding"
 
-    @classmethod
-    def resume(cls, store: EventStore, session: int) -> LiveSession:
-        stored = SessionSettings.from_dict(store.settings(session))
-        return cls.session_type(stored).resume(store, session)
+
+MODE = SignalMode(
+    name="strokes",
+    summary=(
+        "the teacher draws gestures on a pad and the robot grounds what they mean "
+        "(the palette then draws built-in shapes, for the keyboard)"
+    ),
+    session=StrokeSession,
+    handlers={"guide": palette.guide, "stroke": stroke},  # a palette key draws its stamp
+    page="stroke_pad.js",
+    describe=describe,
+    event_kinds=(STROKE,),
+    # Gesture ids come from the grounding: the learner's tables hold as many as the page shows.
+    gestures=MAX_GESTURES,
+)
