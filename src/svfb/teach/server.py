@@ -315,6 +315,10 @@ def create_app(live: LiveSession, policy: AccessPolicy | None = None) -> FastAPI
         response.headers["Cache-Control"] = "no-store"
         return response
 
+    @app.get("/favicon.ico")
+    async def favicon() -> FileResponse:  # for browsers that ask before reading the page's link
+        return FileResponse(str(static / "favicon.svg"), media_type="image/svg+xml")
+
     @app.get("/api/view")
     async def view() -> JSONResponse:
         return JSONResponse(console.view())

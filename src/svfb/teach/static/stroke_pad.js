@@ -1,180 +1,233 @@
-// The drawing pad of a stroke session (svfb teach --signals strokes).
+// @ts-check
+// The strokes signal mode's page module (svfb.teach.modes.strokes): the drawing pad.
 // One stroke is pointerdown..pointerup of one pointer (mouse, touch or pen), its points
 // in pad units (0..300, y down) with their times in seconds since the stroke began.
 // The page shows how the robot read it; the Teaching-Model panel shows the robot's
 // gestures as thumbnails. Without a pointer, the palette's keys draw built-in shapes.
-"use strict";
+import { send, say } from "./connection.js";
+import { all, element, html, setMarkup } from "./dom.js";
+import { buildPalette } from "./palette.js";
 
-(() => {
-  const PAD = 300;
-  const MIN_STEP = 1.0;  // pad units between kept points: sub-pixel jitter adds nothing
-  const MAX_POINTS = 10000;  // the server's limit
-  const pad = { active: null, points: [], times: [], start: 0, builtFor: null };
-  const $ = (id) => document.getElementById(id);
+/** The mode's stylesheet: the console links it before the module builds. */
+export const stylesheet = "/static/stroke_pad.css";
 
-  function svgPath(points) {
-    return points.map((p) => `${p[0].toFixed(1)},${p[1].toFixed(1)}`).join(" ");
-  }
+/** @typedef {import("./state.js").View} View */
+/** @typedef {import("./state.js").StrokeGesture} StrokeGesture */
+/** @typedef {Array<[number, number]>} Path */
 
-  // A thumbnail of a path, fitted into a size x size box; a dot marks where it starts,
-  // since the direction of drawing is part of a gesture.
-  function thumbnail(points, size, label, flipY) {
-    const xs = points.map((p) => p[0]), ys = points.map((p) => (flipY ? -p[1] : p[1]));
-    const minX = Math.min(...xs), minY = Math.min(...ys);
-    const span = Math.max(Math.max(...xs) - minX, Math.max(...ys) - minY, 1e-9);
-    const margin = size * 0.12, scale = (size - 2 * margin) / span;
-    const fitted = xs.map((x, i) => [margin + (x - minX) * scale, margin + (ys[i] - minY) * scale]);
-    const role = label ? `role="img" aria-label="${label}"` : `aria-hidden="true"`;
-    return `<svg class="stroke-thumb" viewBox="0 0 ${size} ${size}" width="${size}" height="${size}" ${role}>` +
-      `<polyline points="${svgPath(fitted)}"></polyline>` +
-      `<circle cx="${fitted[0][0].toFixed(1)}" cy="${fitted[0][1].toFixed(1)}" r="${(size / 16).toFixed(1)}"></circle></svg>`;
-  }
+const PAD = 300;
+const MIN_STEP = 1.0;  // pad units between kept points: sub-pixel jitter adds nothing
+const MAX_POINTS = 10000;  // the server's limit
 
-  // Gesture thumbnails come from the grounding's normalised paths (y as drawn, down).
-  const gestureThumb = (g, size, label) => thumbnail(g.thumbnail, size, label, false);
+/**
+ * The stroke being drawn: this module's own state, between pointer events.
+ * @type {{active: number | null, pointer: string, points: Path, times: number[], start: number}}
+ */
+const pad = { active: null, pointer: "mouse", points: [], times: [], start: 0 };
 
-  function build(view) {
-    $("stroke-pad-panel").innerHTML =
-      `<p id="pad-label">Draw one stroke for the robot before it acts: mouse, finger or pen.</p>` +
-      `<svg id="stroke-pad" viewBox="0 0 ${PAD} ${PAD}" role="img" aria-labelledby="pad-label pad-keyboard">` +
-      `<rect width="${PAD}" height="${PAD}"></rect><polyline id="pad-ink" points=""></polyline></svg>` +
-      `<p id="pad-keyboard" class="note">Without a pointer, the shape buttons above (keys 1…0, q, w) draw a shape for you.</p>` +
-      `<div id="stroke-reading" role="status" aria-live="polite" data-gesture="-1" data-new="" data-seq="-1">No stroke yet.</div>`;
-    $("stroke-gestures-panel").innerHTML =
-      `<h3>The robot's gestures</h3><p class="note">Each drawing it has grouped as one gesture, shown by its latest stroke (the dot is where it starts), and what the robot believes it means.</p>` +
-      `<ul id="stroke-gestures"></ul>`;
-    // The palette draws stamps: one shape per key.
-    view.strokes.stamps.forEach((stamp) => {
-      const button = document.querySelector(`#palette button[data-gesture='${stamp.index}']`);
-      if (!button) return;
-      const key = button.querySelector("kbd").textContent;
-      button.querySelector(".symbol").innerHTML = thumbnail(stamp.points, 36, null, false);
-      button.setAttribute("aria-label", `draw the shape ${stamp.name}, key ${key}`);
-      button.title = `draw the shape ${stamp.name} (key ${key})`;
-    });
-    const svg = $("stroke-pad");
-    svg.addEventListener("pointerdown", down);
-    svg.addEventListener("pointermove", move);
-    svg.addEventListener("pointerup", up);
-    svg.addEventListener("pointercancel", cancel);
-    pad.builtFor = view.session;
-  }
+/** @param {Path} points */
+function svgPath(points) {
+  return points.map((p) => `${p[0].toFixed(1)},${p[1].toFixed(1)}`).join(" ");
+}
 
-  function at(event) {
-    const box = $("stroke-pad").getBoundingClientRect();
-    return [(event.clientX - box.left) * PAD / box.width, (event.clientY - box.top) * PAD / box.height];
-  }
+/**
+ * A thumbnail of a path, fitted into a size x size box; a dot marks where it starts,
+ * since the direction of drawing is part of a gesture.
+ * @param {Path} points
+ * @param {number} size
+ * @param {string | null} label  Its accessible name; null hides it from screen readers.
+ */
+function thumbnail(points, size, label) {
+  const xs = points.map((p) => p[0]), ys = points.map((p) => p[1]);
+  const minX = Math.min(...xs), minY = Math.min(...ys);
+  const span = Math.max(Math.max(...xs) - minX, Math.max(...ys) - minY, 1e-9);
+  const margin = size * 0.12, scale = (size - 2 * margin) / span;
+  /** @type {Path} */
+  const fitted = xs.map((x, i) => [margin + (x - minX) * scale, margin + (ys[i] - minY) * scale]);
+  const role = label ? html`role="img" aria-label="${label}"` : html`aria-hidden="true"`;
+  const [x0, y0] = fitted[0];
+  return html`<svg class="stroke-thumb" viewBox="0 0 ${size} ${size}" width="${size}" height="${size}" ${role}>
+    <polyline points="${svgPath(fitted)}"></polyline>
+    <circle cx="${x0.toFixed(1)}" cy="${y0.toFixed(1)}" r="${(size / 16).toFixed(1)}"></circle></svg>`;
+}
 
-  function add(event) {
-    const p = at(event);
-    const last = pad.points[pad.points.length - 1];
-    if (last && Math.hypot(p[0] - last[0], p[1] - last[1]) < MIN_STEP) return;
-    if (pad.points.length >= MAX_POINTS) return;
-    pad.points.push([Math.round(p[0] * 10) / 10, Math.round(p[1] * 10) / 10]);
-    pad.times.push(Math.round(event.timeStamp - pad.start) / 1000);
-  }
+/**
+ * Gesture thumbnails come from the grounding's normalised paths (y as drawn, down).
+ * @param {StrokeGesture} g
+ * @param {number} size
+ * @param {string | null} label
+ */
+const gestureThumb = (g, size, label) => thumbnail(g.thumbnail, size, label);
 
-  function down(event) {
-    if (pad.active !== null || (event.pointerType === "mouse" && event.button !== 0)) return;
-    event.preventDefault();
-    pad.active = event.pointerId;
-    pad.pointer = ["mouse", "pen", "touch"].includes(event.pointerType) ? event.pointerType : "mouse";
-    pad.points = [];
-    pad.times = [];
-    pad.start = event.timeStamp;
-    event.currentTarget.setPointerCapture(event.pointerId);
-    add(event);
-    ink();
-  }
+/**
+ * The pad, the reading and the gestures panel; the palette's buttons draw stamps.
+ * @param {View} view
+ */
+export function build(view) {
+  const strokes = view.strokes;
+  if (!strokes) throw new Error("a strokes session's view has its strokes");
+  buildPalette(view);
+  setMarkup(element("signal-input"), html`<div id="stroke-pad-panel">
+    <p id="pad-label">Draw one stroke for the robot before it acts: mouse, finger or pen.</p>
+    <svg id="stroke-pad" viewBox="0 0 ${PAD} ${PAD}" role="img" aria-labelledby="pad-label pad-keyboard">
+      <rect width="${PAD}" height="${PAD}"></rect><polyline id="pad-ink" points=""></polyline></svg>
+    <p id="pad-keyboard" class="note">Without a pointer, the shape buttons above (keys 1…0, q, w) draw a shape for you.</p>
+    <div id="stroke-reading" role="status" aria-live="polite" data-gesture="-1" data-new="" data-seq="-1">No stroke yet.</div></div>`);
+  setMarkup(element("signal-beliefs"), html`<div id="stroke-gestures-panel">
+    <h3>The robot's gestures</h3>
+    <p class="note">Each drawing it has grouped as one gesture, shown by its latest stroke (the dot is where it starts), and what the robot believes it means.</p>
+    <ul id="stroke-gestures"></ul></div>`);
+  // The palette draws stamps: one shape per key.
+  strokes.stamps.forEach((stamp) => {
+    const button = all(`#palette button[data-gesture='${stamp.index}']`)[0];
+    if (!button) return;
+    const key = button.querySelector("kbd")?.textContent ?? "";
+    const symbol = button.querySelector(".symbol");
+    if (symbol) setMarkup(symbol, thumbnail(stamp.points, 36, null));
+    button.setAttribute("aria-label", `draw the shape ${stamp.name}, key ${key}`);
+    button.title = `draw the shape ${stamp.name} (key ${key})`;
+  });
+  const svg = element("stroke-pad");
+  svg.addEventListener("pointerdown", down);
+  svg.addEventListener("pointermove", move);
+  svg.addEventListener("pointerup", up);
+  svg.addEventListener("pointercancel", cancel);
+}
 
-  function move(event) {
-    if (event.pointerId !== pad.active) return;
-    const events = event.getCoalescedEvents ? event.getCoalescedEvents() : [event];
-    (events.length ? events : [event]).forEach(add);
-    ink();
-  }
+/**
+ * Where a pointer event is, in pad units.
+ * @param {PointerEvent} event
+ * @returns {[number, number]}
+ */
+function at(event) {
+  const box = element("stroke-pad").getBoundingClientRect();
+  return [(event.clientX - box.left) * PAD / box.width, (event.clientY - box.top) * PAD / box.height];
+}
 
-  function up(event) {
-    if (event.pointerId !== pad.active) return;
-    add(event);
-    pad.active = null;
-    ink();
-    // The server checks the stroke (and whether the robot waits for guidance) and answers.
-    say("");
-    send({ type: "stroke", points: pad.points, times: pad.times, pointer: pad.pointer });
-  }
+/** @param {PointerEvent} event */
+function add(event) {
+  const p = at(event);
+  const last = pad.points[pad.points.length - 1];
+  if (last && Math.hypot(p[0] - last[0], p[1] - last[1]) < MIN_STEP) return;
+  if (pad.points.length >= MAX_POINTS) return;
+  pad.points.push([Math.round(p[0] * 10) / 10, Math.round(p[1] * 10) / 10]);
+  pad.times.push(Math.round(event.timeStamp - pad.start) / 1000);
+}
 
-  function cancel(event) {
-    if (event.pointerId !== pad.active) return;
-    pad.active = null;
-    pad.points = [];
-    ink();
-  }
+/** @param {PointerEvent} event */
+function down(event) {
+  if (pad.active !== null || (event.pointerType === "mouse" && event.button !== 0)) return;
+  event.preventDefault();
+  pad.active = event.pointerId;
+  pad.pointer = ["mouse", "pen", "touch"].includes(event.pointerType) ? event.pointerType : "mouse";
+  pad.points = [];
+  pad.times = [];
+  pad.start = event.timeStamp;
+  if (event.currentTarget instanceof Element) event.currentTarget.setPointerCapture(event.pointerId);
+  add(event);
+  ink();
+}
 
-  function ink() { $("pad-ink").setAttribute("points", svgPath(pad.points)); }
+/** @param {PointerEvent} event */
+function move(event) {
+  if (event.pointerId !== pad.active) return;
+  const events = event.getCoalescedEvents ? event.getCoalescedEvents() : [event];
+  (events.length ? events : [event]).forEach(add);
+  ink();
+}
 
-  function drawReading(view) {
-    const reading = view.strokes.last_reading;
-    const box = $("stroke-reading");
-    const shown = +box.dataset.seq;
-    if (!reading || reading.seq < shown) {
-      // An undo took the latest stroke back: the robot forgot how it read it.
-      if (shown >= 0) {
-        box.dataset.seq = reading ? reading.seq : -1;
-        box.dataset.gesture = -1;
-        box.dataset.new = "";
-        box.textContent = "The last stroke was taken back: the robot forgot how it read it.";
-        pad.points = [];
-        ink();
-      }
-      return;
+/** @param {PointerEvent} event */
+function up(event) {
+  if (event.pointerId !== pad.active) return;
+  add(event);
+  pad.active = null;
+  ink();
+  // The server checks the stroke (and whether the robot waits for guidance) and answers.
+  say("");
+  send({ type: "stroke", points: pad.points, times: pad.times, pointer: pad.pointer });
+}
+
+/** @param {PointerEvent} event */
+function cancel(event) {
+  if (event.pointerId !== pad.active) return;
+  pad.active = null;
+  pad.points = [];
+  ink();
+}
+
+function ink() { element("pad-ink").setAttribute("points", svgPath(pad.points)); }
+
+/**
+ * How the robot read the latest stroke (or that an undo took it back).
+ * @param {View} view
+ * @param {import("./state.js").Strokes} strokes
+ */
+function drawReading(view, strokes) {
+  const reading = strokes.last_reading;
+  const box = element("stroke-reading");
+  const shown = Number(box.dataset.seq);
+  if (!reading || reading.seq < shown) {
+    // An undo took the latest stroke back: the robot forgot how it read it.
+    if (shown >= 0) {
+      box.dataset.seq = String(reading ? reading.seq : -1);
+      box.dataset.gesture = "-1";
+      box.dataset.new = "";
+      box.textContent = "The last stroke was taken back: the robot forgot how it read it.";
+      pad.points = [];
+      ink();
     }
-    if (shown === reading.seq) return;
-    const names = view.action_names;
-    const gesture = view.strokes.gestures.find((g) => g.gesture === reading.gesture);
-    const meaning = gesture && gesture.meaning >= 0 ? names[gesture.meaning] : null;
-    box.dataset.seq = reading.seq;
-    box.dataset.gesture = reading.gesture;
-    box.dataset.new = reading.new;
-    box.innerHTML = reading.new
-      ? `${thumbnail(reading.thumbnail, 40, null, false)} <span>Read as <strong>a new gesture</strong> (gesture ${reading.gesture + 1}).</span>`
-      : `${gesture ? gestureThumb(gesture, 40, null) : ""} <span>Read as <strong>gesture ${reading.gesture + 1}</strong>` +
-        `${meaning ? `, which the robot believes means ${meaning}` : ", whose meaning the robot does not know yet"}.</span>`;
+    return;
   }
+  if (shown === reading.seq) return;
+  const names = view.action_names;
+  const gesture = strokes.gestures.find((g) => g.gesture === reading.gesture);
+  const meaning = gesture && gesture.meaning >= 0 ? names[gesture.meaning] : null;
+  box.dataset.seq = String(reading.seq);
+  box.dataset.gesture = String(reading.gesture);
+  box.dataset.new = String(reading.new);
+  setMarkup(box, reading.new
+    ? html`${thumbnail(reading.thumbnail, 40, null)} <span>Read as <strong>a new gesture</strong> (gesture ${reading.gesture + 1}).</span>`
+    : html`${gesture ? gestureThumb(gesture, 40, null) : ""} <span>Read as <strong>gesture ${reading.gesture + 1}</strong>${meaning ? `, which the robot believes means ${meaning}` : ", whose meaning the robot does not know yet"}.</span>`);
+}
 
-  function drawGestures(view) {
-    const names = view.action_names;
-    $("stroke-gestures").innerHTML = view.strokes.gestures.map((g) => {
-      const meaning = g.meaning >= 0 ? names[g.meaning] : "not yet known";
-      const label = `gesture ${g.gesture + 1}, drawn ${g.strokes} time${g.strokes === 1 ? "" : "s"}, believed meaning: ${meaning}`;
-      return `<li data-gesture="${g.gesture}" data-action="${g.meaning}">${gestureThumb(g, 48, label)}` +
-        `<span aria-hidden="true">${g.gesture + 1}: ${g.meaning >= 0 ? meaning : "<span class=unknown>not yet known</span>"}</span></li>`;
-    }).join("");
-    // The Teaching-Model table's rows: the gesture's thumbnail instead of a palette symbol.
-    const byId = new Map(view.strokes.gestures.map((g) => [g.gesture, g]));
-    document.querySelectorAll("#heatmap tr[data-gesture]").forEach((row) => {
-      const g = byId.get(+row.dataset.gesture);
-      const head = row.querySelector("th");
-      head.setAttribute("aria-label", `gesture ${+row.dataset.gesture + 1}`);
-      head.innerHTML = g ? gestureThumb(g, 28, null) : `<span class="unknown">${+row.dataset.gesture + 1}</span>`;
-      row.hidden = !g;  // merged into another gesture: its row means nothing now
-    });
-    const recalled = $("recalled");
-    const r = +recalled.dataset.gesture;
-    if (r >= 0) recalled.innerHTML = `${byId.has(r) ? gestureThumb(byId.get(r), 24, null) : ""} gesture ${r + 1}`;
-  }
+/**
+ * The robot's gestures, the Teaching-Model rows and the recalled gesture as thumbnails.
+ * @param {View} view
+ * @param {import("./state.js").Strokes} strokes
+ */
+function drawGestures(view, strokes) {
+  const names = view.action_names;
+  setMarkup(element("stroke-gestures"), html`${strokes.gestures.map((g) => {
+    const meaning = g.meaning >= 0 ? names[g.meaning] : "not yet known";
+    const label = `gesture ${g.gesture + 1}, drawn ${g.strokes} time${g.strokes === 1 ? "" : "s"}, believed meaning: ${meaning}`;
+    const shown = g.meaning >= 0 ? html`${meaning}` : html`<span class="unknown">not yet known</span>`;
+    return html`<li data-gesture="${g.gesture}" data-action="${g.meaning}">${gestureThumb(g, 48, label)}<span aria-hidden="true">${g.gesture + 1}: ${shown}</span></li>`;
+  })}`);
+  // The Teaching-Model table's rows: the gesture's thumbnail instead of a palette symbol.
+  const byId = new Map(strokes.gestures.map((g) => [g.gesture, g]));
+  all("#heatmap tr[data-gesture]").forEach((row) => {
+    const id = Number(row.dataset.gesture);
+    const g = byId.get(id);
+    const head = row.querySelector("th");
+    if (!head) return;
+    head.setAttribute("aria-label", `gesture ${id + 1}`);
+    setMarkup(head, g ? gestureThumb(g, 28, null) : html`<span class="unknown">${id + 1}</span>`);
+    row.hidden = !g;  // merged into another gesture: its row means nothing now
+  });
+  const recalled = element("recalled");
+  const r = Number(recalled.dataset.gesture);
+  const known = byId.get(r);
+  if (r >= 0) setMarkup(recalled, html`${known ? gestureThumb(known, 24, null) : ""} gesture ${r + 1}`);
+}
 
-  window.strokePad = {
-    draw(view) {
-      const strokes = !!view.strokes;
-      $("stroke-pad-panel").hidden = !strokes;
-      $("stroke-gestures-panel").hidden = !strokes;
-      document.body.dataset.signals = strokes ? "strokes" : "palette";
-      if (!strokes) return;
-      if (pad.builtFor !== view.session) build(view);
-      $("stroke-pad").classList.toggle("waiting", view.phase === "guidance" && view.uses_guidance);
-      drawReading(view);
-      drawGestures(view);
-    },
-  };
-})();
+/**
+ * The pad's state, the latest reading and the robot's gestures.
+ * @param {View} view
+ */
+export function draw(view) {
+  const strokes = view.strokes;
+  if (!strokes) return;
+  element("stroke-pad").classList.toggle("waiting", view.phase === "guidance" && view.uses_guidance);
+  drawReading(view, strokes);
+  drawGestures(view, strokes);
+}

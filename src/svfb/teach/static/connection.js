@@ -1,0 +1,62 @@
+// @ts-check
+// The page's WebSocket to the server: it reconnects by itself, and every message the
+// teacher sends waits for its acknowledgement (or its one-line refusal).
+import { element } from "./dom.js";
+import { state } from "./state.js";
+
+/**
+ * Show a one-line message to the teacher ("" clears it).
+ * @param {string} text
+ * @param {"info" | "warning" | "error"} [kind]
+ */
+export function say(text, kind = "info") {
+  const box = element("message");
+  box.textContent = text || "";
+  box.className = text ? kind : "";
+}
+
+/**
+ * Open the connection; `receive` gets every message the server sends.
+ * @param {(message: import("./state.js").ServerMessage) => void} receive
+ */
+export function connect(receive) {
+  const scheme = location.protocol === "https:" ? "wss" : "ws";
+  const was = state.lastRole ? `?was=${state.lastRole}` : "";
+  const socket = new WebSocket(`${scheme}://${location.host}/ws${was}`);
+  state.socket = socket;
+  socket.onopen = () => { state.retryDelay = 500; };
+  socket.onmessage = (event) => receive(JSON.parse(event.data));
+  socket.onclose = () => {
+    // The server may be restarting: try again by itself, a little slower each time. A
+    // viewer waits a little longer, so that the teaching tab gets its role back.
+    if (state.role) state.lastRole = state.role;
+    const wasTeacher = state.lastRole === "teacher";
+    state.role = null;
+    state.pending.clear();
+    document.body.dataset.role = "disconnected";
+    say("Connection to the server lost; reconnecting… Every acknowledged event is saved.", "error");
+    setTimeout(() => connect(receive), state.retryDelay + (wasTeacher ? 0 : 300));
+    state.retryDelay = Math.min(state.retryDelay * 2, 5000);
+  };
+}
+
+/**
+ * Send one teacher message; its reply carries the id it is given here.
+ * @param {{type: string} & Record<string, unknown>} message
+ */
+export function send(message) {
+  const socket = state.socket;
+  if (!socket || socket.readyState !== WebSocket.OPEN) {
+    say("Not connected to the server.", "error");
+    return;
+  }
+  if (state.role !== "teacher") {
+    say("This tab is a read-only view: the session is being taught in another tab.", "error");
+    return;
+  }
+  const id = state.nextId++;
+  state.pending.add(id);
+  document.body.dataset.busy = "true";
+  element("saved").textContent = "saving…";
+  socket.send(JSON.stringify({ ...message, id }));
+}
