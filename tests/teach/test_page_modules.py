@@ -14,6 +14,7 @@ import pytest
 from conftest import CHROMIUM, Server, have_chromium
 from test_browser import CHROMIUM_ARGS, TIMEOUT_MS, settle
 
+import svfb.lab
 import svfb.teach
 
 needs_chromium = pytest.mark.skipif(
@@ -118,8 +119,11 @@ def test_the_favicon_is_served(tmp_path):
 
 def test_every_page_module_is_type_checked_and_only_the_dom_module_writes_markup():
     static = Path(svfb.teach.__file__).parent / "static"
-    modules = sorted(static.glob("*.js"))
-    assert {m.name for m in modules} >= {"console.js", "dom.js", "palette.js", "stroke_pad.js"}
+    lab = Path(svfb.lab.__file__).parent / "static"
+    modules = sorted([*static.glob("*.js"), *lab.glob("*.js")])
+    assert {m.name for m in modules} >= {"console.js", "dom.js", "palette.js", "participant.js"}
+    for page in (static / "index.html", lab / "participant.html", lab / "admin.html"):
+        assert re.search(r"<script(?! type=\"module\")", page.read_text()) is None, page.name
     for module in modules:
         text = module.read_text()
         assert text.startswith("// @ts-check\n"), module.name

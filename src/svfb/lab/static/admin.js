@@ -1,8 +1,27 @@
+// @ts-check
 // The admin page: every participant's live progress, refreshed every two seconds.
-"use strict";
 
-const $ = (id) => document.getElementById(id);
+/**
+ * @typedef {object} ParticipantProgress  One row of api/progress.
+ * @property {string} participant
+ * @property {string} state
+ * @property {number} position
+ * @property {string[]} conditions
+ * @property {string | null} condition
+ * @property {number | null} presentations
+ * @property {number} placed
+ * @property {number | null} steps
+ * @property {string | null} code
+ */
 
+/** @param {string} id */
+function $(id) {
+  const found = document.getElementById(id);
+  if (!found) throw new Error(`the page has no #${id}`);
+  return found;
+}
+
+/** @param {string | number | null | undefined} text */
 function cell(text) {
   const td = document.createElement("td");
   td.textContent = text === null || text === undefined ? "–" : String(text);
@@ -12,10 +31,13 @@ function cell(text) {
 async function refresh() {
   try {
     const response = await fetch("api/progress", { credentials: "same-origin" });
+    /** @type {{title: string, participants: ParticipantProgress[], error?: string}} */
     const data = await response.json();
     if (!response.ok) throw new Error(data.error || `the server answered ${response.status}`);
     $("title").textContent = `${data.title}: participants`;
-    const body = $("participants").tBodies[0];
+    const table = $("participants");
+    if (!(table instanceof HTMLTableElement)) throw new Error("#participants is not a table");
+    const body = table.tBodies[0];
     body.replaceChildren(...data.participants.map((p) => {
       const row = document.createElement("tr");
       row.dataset.participant = p.participant;
@@ -27,7 +49,7 @@ async function refresh() {
     $("updated").textContent = `${data.participants.length} participants; updated ${new Date().toLocaleTimeString()}`;
     $("message").textContent = "";
   } catch (error) {
-    $("message").textContent = error.message;
+    $("message").textContent = error instanceof Error ? error.message : String(error);
   }
   setTimeout(refresh, 2000);
 }
