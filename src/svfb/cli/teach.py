@@ -186,7 +186,9 @@ def _settings(flags: TeachFlags) -> SessionSettings:
             grounding=flags.grounding,
             gestures=flags.gestures if mode.gestures is None else mode.gestures,
         )
-        settings.validate()
+        # The task's pictures are drawn for a new session only (LiveSession.start): a
+        # resumed one is never refused for a picture, which falls back to names instead.
+        settings.validate(pictures=False)
     except ConfigError as error:
         raise CommandError(str(error)) from None
     return settings

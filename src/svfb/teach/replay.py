@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from svfb.engine import STEP_COLUMNS, StepRecord
+from svfb.engine import CONTINUES, STEP_COLUMNS, StepRecord
 from svfb.errors import ConfigError, StoreError
 from svfb.session import ActResult, InteractiveRun, SessionError
 from svfb.tasks.finite import FiniteTask
@@ -131,7 +131,7 @@ def replay(events: list[Event]) -> Replayed:
         raise ReplayError("the session's log does not start with its settings")
     try:
         settings = SessionSettings.from_dict(events[0].payload)
-        settings.validate()
+        settings.validate(pictures=False)
     except (ConfigError, TypeError) as error:
         raise ReplayError(f"the session's stored settings are unusable: {error}") from None
     run = settings.make_run()
@@ -215,6 +215,38 @@ def training_minutes(events: list[Event]) -> float:
         if after.kind != OPEN:
             total += max(0.0, after.time - before.time)
     return total / 60.0
+
+
+@dataclass(frozen=True)
+class TrialCount:
+    """A session's trials, as every count of them says it (``svfb sessions``, ``svfb
+    report``, the end-of-session summary): those ended, and one still under way."""
+
+    finished: int
+    unfinished: int  # 0 or 1: the trial started last, if its last step has not ended it
+
+    @property
+    def started(self) -> int:
+        return self.finished + self.unfinished
+
+    def __str__(self) -> str:
+        words = f"{self.finished} trial{'' if self.finished == 1 else 's'}"
+        return f"{words} and 1 unfinished" if self.unfinished else words
+
+
+def trial_count(events: list[Event]) -> TrialCount:
+    """Count a stored session's trials: a trial ends with the feedback on the step that
+    ended it (goal, failure or time limit); undone signals are left out."""
+    started, under_way = 0, False
+    outcome = CONTINUES
+    for event in effective_events(events):
+        if event.kind == OBJECT:
+            started, under_way = started + 1, True
+        elif event.kind == ACT:
+            outcome = int(event.payload["outcome"])
+        elif event.kind == FEEDBACK and outcome != CONTINUES:
+            under_way, outcome = False, CONTINUES
+    return TrialCount(started - under_way, int(under_way))
 
 
 def step_record(

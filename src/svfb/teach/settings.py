@@ -59,7 +59,10 @@ class SessionSettings:
     signals: str = "palette"
     grounding: Grounding = "feedback"
 
-    def validate(self) -> None:
+    def validate(self, pictures: bool = True) -> None:
+        """Check every setting; with ``pictures``, draw the task on every state a trial can
+        reach too (a new session's check; a stored one replays without it, for a picture
+        that fails later falls back to the generic panel and never breaks a session)."""
         teachable = teachable_learners()
         if self.learner not in teachable:
             raise ConfigError(
@@ -84,7 +87,9 @@ class SessionSettings:
         if not isinstance(self.task, str) or not isinstance(self.task_kwargs, dict):
             raise ConfigError("task must be a task spec and task_kwargs a mapping")
         try:
-            self.make_view().check()
+            view = self.make_view()
+            if pictures:
+                view.check()
         except TaskError as error:
             raise ConfigError(str(error)) from None
 

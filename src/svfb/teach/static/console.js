@@ -344,6 +344,7 @@ function drawEnd(view) {
   const sorting = isSorting(view);
   element("summary-title").textContent = `Session ${view.session} summary: Table I (${view.learner}, ` +
     `${sorting && !view.task.spec ? `${view.condition} condition` : view.task.name})`;
+  element("summary-trials").textContent = `${view.summary.trials_text}, ${view.counters.steps} steps.`;
   // The paper's column only where the paper has one (the sorting task, a learner it tested).
   const paper = rows.some((r) => r.paper !== null);
   setMarkup(element("summary-table"), html`<tr><th scope="col"></th><th scope="col">this session</th>${paper ? html`<th scope="col">paper (mean of 4)</th>` : ""}</tr>${
@@ -381,7 +382,9 @@ function drawFrame(view) {
     const outcome = view.last ? view.last.outcome : null;
     setMarkup(box, html`<p class="state-name">state: ${f.state}</p><p>actions:</p><ul class="actions">${
       names.map((n, a) => html`<li data-last="${last !== null && last.action === a}">${n}</li>`)}</ul>${
-      view.last ? html`<p>last outcome: <strong>${outcome}</strong> · the task's reward: <strong>${view.last.task_reward}</strong></p>` : ""}`);
+      view.last ? html`<p>last outcome: <strong>${outcome}</strong> · the task's reward: <strong>${view.last.task_reward}</strong></p>` : ""}${
+      // A picture that failed mid-session: this panel stands in for it, and says so.
+      f.note ? html`<p class="note" id="frame-note">${f.note}</p>` : ""}`);
   }
   const did = last ? ` The robot did ${last.action_name}.` : "";
   element("table-text").textContent = `The world is in state ${worldName}.${did}`;
@@ -494,7 +497,8 @@ function drawRobot(view) {
   else setMarkup(recalled, html`<span class="unknown">none</span>`);
   const chosen = element("chosen");
   const action = element("robot-action");
-  const last = view.last;
+  // The last step belongs to this trial (or to the one just ended, before the next starts).
+  const last = view.last && view.last.trial === view.counters.trial - 1 ? view.last : null;
   if (last) {
     chosen.dataset.action = String(last.action);
     chosen.textContent = last.action_name;
@@ -507,7 +511,9 @@ function drawRobot(view) {
     chosen.textContent = "–";
     action.dataset.action = "-1";
     action.textContent = view.phase === "object"
-      ? (isSorting(view) ? "Place an object on z2 to start a trial." : "Start a trial.") : "The robot is about to act.";
+      ? (isSorting(view) ? "Place an object on z2 to start a trial." : "Start a trial.")
+      : view.phase === "ended" ? "This session has ended."
+      : "The robot is about to act: guide it, or let it act.";
     element("reward").textContent = "–";
   }
   const acting = view.phase === "feedback" && last !== null;

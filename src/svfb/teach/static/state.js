@@ -36,7 +36,8 @@
  * @typedef {{kind: "sorting"}
  *   | {kind: "image", src: string}
  *   | {kind: "text", html: string}
- *   | {kind: "generic", state: string, actions: string[] | null}} Frame
+ *   | {kind: "generic", state: string, actions: string[] | null, note?: string}} Frame
+ *   A generic frame's note: why it stands in for the task's picture (which failed mid-session).
  *
  * @typedef {object} LastStep  The robot's latest act, and the feedback it got.
  * @property {number} trial
@@ -113,7 +114,7 @@
  * @property {Progress[]} progress
  * @property {boolean} learned
  * @property {boolean} ended
- * @property {{rows: SummaryRow[], trials: number} | null} summary
+ * @property {{rows: SummaryRow[], trials: number, unfinished_trials: number, trials_text: string} | null} summary
  * @property {string} digest
  * @property {number | null} [deadline_in]
  * @property {string | null} [broken]
