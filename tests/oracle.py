@@ -79,28 +79,74 @@ class Robot:
         return sum(v != self.init for row in self.q for v in row)
 
 
-class FB(Robot):
-    pass
+class CreditedRobot(Robot):
+    """FB and SVFB: feedback credited to the step it lands on, or ("auto") to the step each
+    candidate delay says, the robot acting on the candidate with the fewest conflicts."""
 
-
-class SVFB(Robot):
     def __init__(self, settings, n_s, n_a, n_g, meaning):
         super().__init__(settings, n_s, n_a, n_g, meaning)
         self.teach = table(max(n_g, 1), n_a, self.init)
+        self.auto = settings.get("feedback_credit", "none") == "auto"
+        window = int(settings.get("credit_window", 1)) if self.auto else 0
+        # One Task and Teaching Model per candidate delay d: feedback now is about d steps back.
+        self.q_by_delay = [table(n_s, n_a, self.init) for _ in range(window)]
+        self.teach_by_delay = [table(max(n_g, 1), n_a, self.init) for _ in range(window)]
+        self.last_sign = [{} for _ in range(window)]  # (s, a) -> the sign last credited
+        self.conflicts = [0] * window
+        self.best = 0
+        self.history: list[tuple[int, int, int]] = []  # (s, g, a), newest last
+        if window:
+            self.q, self.teach = self.q_by_delay[0], self.teach_by_delay[0]
 
+    def transfer(self, q, teach, s, g):
+        for a in range(len(q[s])):
+            q[s][a] += self.alpha * (teach[g][a] - q[s][a])
+
+    def perceive(self, s, given):
+        return -1
+
+    def learn(self, s, g, a, r, has_reward, s_next, ends):
+        if not self.auto:
+            if has_reward:
+                self.q[s][a] += self.alpha * (r - self.q[s][a])
+                if g >= 0:
+                    self.teach[g][a] += self.alpha * (r - self.teach[g][a])
+            return
+        self.history.append((s, g, a))
+        if not has_reward:
+            return
+        sign = 1 if r > 0 else -1
+        for d in range(len(self.conflicts)):
+            if d >= len(self.history):
+                continue
+            s_d, g_d, a_d = self.history[-1 - d]
+            q, teach = self.q_by_delay[d], self.teach_by_delay[d]
+            q[s_d][a_d] += self.alpha * (r - q[s_d][a_d])
+            if g_d >= 0:
+                teach[g_d][a_d] += self.alpha * (r - teach[g_d][a_d])
+            if self.last_sign[d].get((s_d, a_d)) == -sign:
+                self.conflicts[d] += 1
+            self.last_sign[d][(s_d, a_d)] = sign
+        self.best = min(range(len(self.conflicts)), key=lambda d: (self.conflicts[d], d))
+        self.q, self.teach = self.q_by_delay[self.best], self.teach_by_delay[self.best]
+
+
+class FB(CreditedRobot):
+    pass
+
+
+class SVFB(CreditedRobot):
     def perceive(self, s, given):
         self.count(s, given)
         g = self.recalled_signal[s]
         if g >= 0:
-            for a in range(len(self.q[s])):
-                self.q[s][a] += self.alpha * (self.teach[g][a] - self.q[s][a])
+            if self.auto:
+                for q, teach in zip(self.q_by_delay, self.teach_by_delay, strict=True):
+                    self.transfer(q, teach, s, g)
+                self.q = self.q_by_delay[self.best]
+            else:
+                self.transfer(self.q, self.teach, s, g)
         return g
-
-    def learn(self, s, g, a, r, has_reward, s_next, ends):
-        if has_reward:
-            self.q[s][a] += self.alpha * (r - self.q[s][a])
-            if g >= 0:
-                self.teach[g][a] += self.alpha * (r - self.teach[g][a])
 
 
 class QLearning(Robot):
@@ -126,7 +172,13 @@ class SVRL(QLearning):
         super().__init__(settings, n_s, n_a, n_g, meaning)
         self.teach = table(max(n_g, 1), n_a, self.init)
 
-    perceive = SVFB.perceive
+    def perceive(self, s, given):
+        self.count(s, given)
+        g = self.recalled_signal[s]
+        if g >= 0:
+            for a in range(len(self.q[s])):
+                self.q[s][a] += self.alpha * (self.teach[g][a] - self.q[s][a])
+        return g
 
     def learn(self, s, g, a, r, has_reward, s_next, ends):
         super().learn(s, g, a, r, has_reward, s_next, ends)

@@ -30,8 +30,8 @@ TEACHERS = {
 }
 
 
-def compare_with_oracle(task, learner_name, teacher, n_runs=3, n_trials=30, seed=7):
-    learner = make_learner(learner_name)
+def compare_with_oracle(task, learner_name, teacher, n_runs=3, n_trials=30, seed=7, **settings):
+    learner = make_learner(learner_name, **settings)
     experiment = Experiment(task, learner, teacher, n_trials=n_trials)
     record = simulate(experiment, n_runs, seed=seed, workers=2, chunk_size=1)
     setup = deal_runs(task, teacher, n_runs, n_trials, seed)
@@ -55,6 +55,24 @@ def compare_with_oracle(task, learner_name, teacher, n_runs=3, n_trials=30, seed
 @pytest.mark.parametrize("teacher_name", list(TEACHERS))
 def test_engine_matches_oracle_large(large_task, learner_name, teacher_name):
     compare_with_oracle(large_task, learner_name, TEACHERS[teacher_name])
+
+
+CREDIT_TEACHERS = {
+    "on time": TeacherConfig(),
+    "one step late": TeacherConfig(late_feedback=1),
+    "two steps late, erring": TeacherConfig(
+        late_feedback=2, wrong_feedback=0.1, missing_feedback=0.2, wrong_guidance=0.1
+    ),
+    "beyond the window": TeacherConfig(late_feedback=5, synonyms=2),
+}
+
+
+@pytest.mark.parametrize("learner_name", ["svfb", "fb"])
+@pytest.mark.parametrize("teacher_name", list(CREDIT_TEACHERS))
+def test_engine_matches_oracle_with_feedback_credit(large_task, learner_name, teacher_name):
+    compare_with_oracle(
+        large_task, learner_name, CREDIT_TEACHERS[teacher_name], n_trials=40, feedback_credit="auto"
+    )
 
 
 @pytest.mark.parametrize("learner_name", LEARNERS)

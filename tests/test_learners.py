@@ -70,7 +70,9 @@ def test_feedback_learner_two_punishments():
     assert st.task_values[0, 1] == pytest.approx(0.05)
     dispatch.learn(params, st, 0, -1, 1, -1.0, True, 0, False)
     assert st.task_values[0, 1] == pytest.approx(-0.265)
-    assert type(st)._fields == ("task_values",)  # FB keeps no signal tables at all
+    # FB keeps no signal tables at all, and with the paper's credit rule no candidate delays.
+    assert not any(name.startswith(("teaching", "signal")) for name in type(st)._fields)
+    assert st.credit_task.shape[0] == 0
 
 
 def test_q_learning_three_step_trace():

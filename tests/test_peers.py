@@ -90,13 +90,23 @@ def test_preprogrammed_takes_the_guided_action_until_feedback_overrules_it():
     assert preprogrammed.choose(params, state, 0, STREAM) == 0
 
 
-def test_tabular_tamer_is_fb():
+def test_tabular_tamer_is_fb_with_its_credit_window():
     """Knox & Stone's update with one-hot features, Ĥ(s,a) += α (h - Ĥ(s,a)), acting greedily
-    on Ĥ, replayed on FB's own trace: every action FB took is greedy on that Ĥ."""
+    on Ĥ, replayed on FB's own trace: every action FB took is greedy on that Ĥ. TAMER's
+    credit window is all that tells it from FB: with the paper's credit rule it is FB step
+    for step, and under an on-time, consistent teacher so is its own rule."""
     task = make_sorting_task()
     teacher = TeacherConfig(wrong_feedback=0.2)  # disagreeing labels, so values are not just signs
     fb = simulate(Experiment(task, make_learner("fb"), teacher, n_trials=30), 4, seed=3)
-    tamer = simulate(Experiment(task, make_learner("tamer"), teacher, n_trials=30), 4, seed=3)
+    tamer = simulate(
+        Experiment(task, make_learner("tamer", feedback_credit="none"), teacher, n_trials=30),
+        4,
+        seed=3,
+    )
+    consistent = simulate(Experiment(task, make_learner("fb"), n_trials=30), 4, seed=3)
+    windowed = simulate(Experiment(task, make_learner("tamer"), n_trials=30), 4, seed=3)
+    np.testing.assert_array_equal(consistent.action, windowed.action)
+    np.testing.assert_array_equal(consistent.q_values_learned, windowed.q_values_learned)
     np.testing.assert_array_equal(fb.action, tamer.action)
     np.testing.assert_array_equal(fb.feedback, tamer.feedback)
     alpha = make_learner("tamer").alpha

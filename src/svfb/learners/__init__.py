@@ -7,6 +7,8 @@ functions and a :class:`~svfb.learners.base.LearnerSpec` naming them (see
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from svfb.errors import ConfigError
@@ -91,15 +93,16 @@ def fresh_state(
     return dispatch.new_state(config.params(), n_states, n_actions, n_signals, meanings)
 
 
-def make_learner(name: str, **settings: float) -> LearnerConfig:
+def make_learner(name: str, **settings: float | str) -> LearnerConfig:
     """The config of learner ``name`` with its paper defaults, some replaced by ``settings``."""
     try:
         cls = LEARNERS[name]
     except KeyError:
         known = ", ".join(LEARNERS)
         raise ConfigError(f"unknown learner {name!r}; known learners: {known}") from None
+    given: dict[str, Any] = dict(settings)  # numbers, or a choice's name (feedback_credit)
     try:
-        config = cls(**settings)
+        config = cls(**given)
     except TypeError as error:
         raise ConfigError(f"{name}: {error}") from None
     config.validate()

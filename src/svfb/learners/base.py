@@ -26,8 +26,9 @@ from svfb.seeding import below, uniform
 class LearnerConfig:
     """Settings every learner has. Subclasses set the class attributes below.
 
-    Every field is a number; :meth:`params` hands them to the compiled code as a
-    NamedTuple derived from the fields, so no setting is declared twice.
+    Every field is a number, or one of the names its entry in ``choices`` lists;
+    :meth:`params` hands them to the compiled code as a NamedTuple derived from the
+    fields (a name as its index among the choices), so no setting is declared twice.
     """
 
     name: ClassVar[str]
@@ -37,6 +38,8 @@ class LearnerConfig:
     """The teacher gives guidance signals."""
     told_signal_meanings: ClassVar[bool] = False
     """The learner is told which action each signal means (preprogrammed guidance)."""
+    choices: ClassVar[dict[str, tuple[str, ...]]] = {}
+    """Settings that name one of a few choices; the compiled code gets the choice's index."""
 
     if TYPE_CHECKING:
         # Every learner has a field of this name: the value its tables start at.
@@ -70,8 +73,13 @@ class LearnerConfig:
         return derived
 
     def params(self) -> tuple:
-        """The settings as :meth:`params_type`, every one a float."""
-        return self.params_type()(*(float(getattr(self, f.name)) for f in fields(self)))
+        """The settings as :meth:`params_type`, every one a float (a choice: its index)."""
+        return self.params_type()(*(self._number(f.name) for f in fields(self)))
+
+    def _number(self, setting: str) -> float:
+        value = getattr(self, setting)
+        named = self.choices.get(setting)
+        return float(named.index(value)) if named is not None else float(value)
 
     def validate(self) -> None:
         """Raise :class:`ConfigError` naming the first setting out of range.
@@ -81,6 +89,13 @@ class LearnerConfig:
         """
         for f in fields(self):
             value = getattr(self, f.name)
+            named = self.choices.get(f.name)
+            if named is not None:
+                if value not in named:
+                    raise ConfigError(
+                        f"{self.name}: {f.name} must be one of {', '.join(named)}, got {value!r}"
+                    )
+                continue
             try:
                 finite = math.isfinite(float(value))
             except (TypeError, ValueError):

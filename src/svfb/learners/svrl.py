@@ -76,7 +76,7 @@ def new_state(params, n_states, n_actions, n_signals, meanings):
 
 
 # Lines 2-8 of Algorithm 1 are exactly SVFB's.
-perceive = svfb.perceive
+perceive = svfb.recall_and_transfer
 
 
 @step_function
