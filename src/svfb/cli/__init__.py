@@ -25,7 +25,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     ),
     "study": (
         "svfb.cli.study",
-        "Run one study by name (the paper's two, robustness, relearning, cost, wrong-feedback, raw-signals).",
+        "Run one study by name (the paper's two, robustness, relearning, cost, wrong-feedback, raw-signals, late-feedback).",
     ),
     "teach": ("svfb.cli.teach", "Open the teaching console: teach the robot in a browser."),
     "sessions": ("svfb.cli.sessions", "List the teaching sessions stored in a database."),

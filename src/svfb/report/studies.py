@@ -18,7 +18,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from svfb.metrics import Summary  # noqa: E402
-from svfb.report import raw_signals  # noqa: E402
+from svfb.report import late_feedback, raw_signals  # noqa: E402
 from svfb.report.paper_report import (  # noqa: E402
     robot_figure,
     robot_section,
@@ -118,8 +118,10 @@ def robustness_markdown(result: RobustnessResult) -> str:
         f"Large condition without TakePicture, {s.runs} runs × {s.trials} trials per cell, seed {s.seed}.",
         "Steps and teaching signals are medians to convergence with 95% bootstrap CIs; a run that",
         "did not converge counts as infinite, so a median is '—' when half the runs or more did not.",
-        "FB also stands for tabular TAMER, which is the same learner under γ = 0. Q-learning gets no",
-        "teaching signals and SVRL no feedback, so only the imperfections they can notice change them.",
+        "FB also stands for tabular TAMER, the same learner under γ = 0 but for TAMER's credit window,",
+        "which only late or wrong feedback brings into play (the late-feedback study measures it).",
+        "Q-learning gets no teaching signals and SVRL no feedback, so only the imperfections they",
+        "can notice change them.",
         "",
     ]
     verdicts = []
@@ -417,6 +419,7 @@ RENDERERS: dict[str, StudyRenderer] = {
     "cost": StudyRenderer(cost_markdown, cost_figures),
     "wrong-feedback": StudyRenderer(wrong_feedback_markdown, wrong_feedback_figures),
     "raw-signals": StudyRenderer(raw_signals.report_text, raw_signals.figures_of),
+    "late-feedback": StudyRenderer(late_feedback.markdown, late_feedback.figures),
 }
 """The renderer of every study in :data:`svfb.studies.STUDIES`, under the same name."""
 

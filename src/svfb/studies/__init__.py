@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from svfb.studies.base import Study, StudyResult, StudySettings
 from svfb.studies.cost import CostStudy
+from svfb.studies.late_feedback import LateFeedbackStudy
 from svfb.studies.paper import RobotProtocolStudy, SimulationStudy
 from svfb.studies.raw_signals import RawSignalsStudy
 from svfb.studies.relearning import RelearningStudy
@@ -25,6 +26,7 @@ STUDIES: dict[str, type[Study]] = {
         CostStudy,
         WrongFeedbackStudy,
         RawSignalsStudy,
+        LateFeedbackStudy,
     )
 }
 """Every study by the name ``svfb study NAME`` takes."""

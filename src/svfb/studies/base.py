@@ -220,7 +220,7 @@ class CellStudy(Study[StudySettings, ResultT]):
 
 
 FEEDBACK_LEARNERS = ("svfb", "fb", "advise", "advise-guided", "coach", "preprogrammed")
-"""Every learner taught by feedback. TAMER is FB under γ = 0 (tests/test_peers.py), so FB stands for it."""
+"""Every learner taught by feedback. TAMER is FB under γ = 0 but for its credit window, which changes nothing with on-time, consistent feedback (tests/test_peers.py): FB stands for it here, and the late-feedback study measures both."""
 
 EVERY_LEARNER = (*FEEDBACK_LEARNERS, "svrl", "q-learning")
 """The feedback learners and the two that learn from the goal-based reward."""
