@@ -74,7 +74,11 @@ def test_the_study_is_reproducible_and_does_not_depend_on_workers(tmp_path):
         runs=3,
         trials=15,
         noise_levels=(0.0, 1.0),
+        default_noise=1.0,
+        sloppy_noise=0.0,
         quality_sessions=2,
+        quality_many_sessions=1,
+        quality_many_strokes_per_action=4,
         check_runs=2,
         workers=1,
     )
@@ -94,7 +98,16 @@ def test_the_report_is_written(tmp_path):
     from svfb.report.raw_signals import write_report
 
     config = RawSignalsConfig(
-        runs=2, trials=10, noise_levels=(1.0,), quality_sessions=2, check_runs=1, workers=1
+        runs=2,
+        trials=10,
+        noise_levels=(1.0,),
+        default_noise=1.0,
+        sloppy_noise=1.0,
+        quality_sessions=2,
+        quality_many_sessions=1,
+        quality_many_strokes_per_action=4,
+        check_runs=1,
+        workers=1,
     )
     path = write_report(run_raw_signals(config), tmp_path)
     text = path.read_text()
@@ -115,7 +128,16 @@ def test_run_and_report_at_a_tiny_budget(tmp_path):
     from svfb.report.raw_signals import run_and_report
 
     config = RawSignalsConfig(
-        runs=2, trials=5, noise_levels=(1.0,), quality_sessions=1, check_runs=1, workers=1
+        runs=2,
+        trials=5,
+        noise_levels=(1.0,),
+        default_noise=1.0,
+        sloppy_noise=1.0,
+        quality_sessions=1,
+        quality_many_sessions=1,
+        quality_many_strokes_per_action=4,
+        check_runs=1,
+        workers=1,
     )
     path = run_and_report(config, tmp_path / "out", figures=False)
     assert path.name == "report.md" and "## Figures" not in path.read_text()

@@ -156,3 +156,26 @@ def test_the_reading_distance_widens_to_the_spread_feedback_reveals():
     assert grounding.n_gestures == 1  # each new gesture merged into the first
     assert grounding.read(13.5 + 1.4).new_gesture is False  # 1.4 > 1.0, within the spread
     assert grounding.read(30.0).new_gesture is True
+
+
+@pytest.mark.parametrize(("reading", "expected"), [("nearest", 1), ("evidence", 0)])
+def test_reading_by_evidence_weighs_every_signal_of_a_gesture(reading, expected):
+    # Three signals of gesture 0 near 0 (action 0) and one of gesture 1 at 1.8 (action 1).
+    # A signal at 0.96 is nearest to 1.8 (0.84 away), but with sigma = 0.5 the evidence for
+    # gesture 0 is exp(-0.96²/0.5) + exp(-0.86²/0.5) + exp(-1.06²/0.5) = 0.492 against
+    # exp(-0.84²/0.5) = 0.244 for gesture 1.
+    grounding = FeedbackGrounding(
+        PointKind(), 3, threshold=1.0, merge_threshold=0.01, adaptive=False, reading=reading
+    )
+    for i, (x, action) in enumerate([(0.0, 0), (0.1, 0), (-0.1, 0), (1.8, 1)]):
+        grounding.read(x)
+        grounding.feedback(i, action, +1.0)
+    assert grounding.labels.tolist() == [0, 0, 0, 1]
+    assert grounding.read(0.96).gesture == expected
+    # Far from everything (evidence below one signal at the reading distance): a new gesture.
+    assert grounding.read(5.0).new_gesture
+
+
+def test_an_unknown_reading_is_refused():
+    with pytest.raises(SignalError, match="reading"):
+        FeedbackGrounding(PointKind(), 3, reading="psychic")

@@ -38,6 +38,18 @@ def _median_ci(summary: dict) -> str:
     return f"{_number(summary['median'])} [{_number(low)}, {_number(high)}]"
 
 
+def _share(summary: dict) -> str:
+    return f"{100 * summary['mean']:.1f}%"
+
+
+def _quality(c: ConditionResult) -> str:
+    if c.condition == "symbolic":
+        return "exact"
+    if c.quality is None:
+        return "—"
+    return f"{100 * c.quality:.1f}% / {100 * (c.quality_many or 0):.1f}%"
+
+
 def _grounded(result: RawSignalsResult, name: str) -> list[ConditionResult]:
     return sorted(
         (c for c in result.conditions if c.condition == name), key=lambda c: c.noise or 0.0
@@ -69,10 +81,10 @@ def plot_against_quality(result: RawSignalsResult, measure: str, path: Path) -> 
             ax.axhline(value, color=_COLOURS[name], ls="--", label=_LABELS[name])
     ax.set_xticks(levels)
     ax.set_xticklabels(
-        [f"{level:g}\n{100 * result.quality[level]['accuracy']:.0f}%" for level in levels],
+        [f"{level:g}\n{100 * result.quality[level]['accuracy_many']:.0f}%" for level in levels],
         fontsize=8,
     )
-    ax.set_xlabel("drawing-noise level / signal quality (1-NN accuracy)")
+    ax.set_xlabel("drawing-noise level / signal quality (1-NN accuracy, 50 strokes per action)")
     ax.set_ylabel(
         "steps to convergence (median)" if measure == "steps" else "teaching signals (median)"
     )
@@ -162,31 +174,46 @@ def report_text(result: RawSignalsResult) -> str:
         f"Large sorting condition without TakePicture, {config.runs} runs x {config.trials} trials, "
         f"seed {config.seed}; the teacher guides the first time each state is met and gives "
         "perfect feedback. Medians with 95% bootstrap CIs; runs that did not converge count as "
-        "infinite.",
+        "infinite. Steps are to strict convergence (every action of every later trial intended); "
+        "*settled* steps forgive an incorrect trial with no other in the 20 trials before it (one "
+        "late misread alone does not decide them); *correct* is the mean share of a run's trials "
+        "done right.",
         "",
         f"The Python-stepped runner with exact glyphs reproduces the engine's symbolic SVFB runs "
         f"step for step ({config.check_runs} runs checked): **{'yes' if result.runner_matches_engine else 'NO'}**.",
         "",
         "## Steps and teaching signals to convergence",
         "",
-        "| condition | noise | signal quality | converged | steps | teaching signals | gestures found / used | final ARI |",
-        "|---|---|---|---|---|---|---|---|",
+        f"| condition | noise | signal quality ({config.quality_strokes_per_action} / "
+        f"{config.quality_many_strokes_per_action} per action) | converged | steps | settled steps "
+        "| correct trials | teaching signals | gestures found / used | final ARI |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for c in result.conditions:
-        quality = (
-            "exact"
-            if c.condition == "symbolic"
-            else ("—" if c.quality is None else f"{100 * c.quality:.1f}%")
-        )
+        quality = _quality(c)
         gestures = (
             "—" if c.gestures_found is None else f"{c.gestures_found:.1f} / {c.gestures_used:.1f}"
         )
         lines.append(
             f"| {_LABELS[c.condition]} | {'—' if c.noise is None else f'{c.noise:g}'} | {quality} "
-            f"| {100 * c.converged_share:.0f}% | {_median_ci(c.steps)} | {_median_ci(c.teaching_signals)} "
+            f"| {100 * c.converged_share:.0f}% | {_median_ci(c.steps)} | {_median_ci(c.settled_steps)} "
+            f"| {_share(c.correct_share)} | {_median_ci(c.teaching_signals)} "
             f"| {gestures} | {_number(c.final_ari, 3)} |"
         )
-    lines += ["", f"## Targets at the default noise ({config.default_noise:g})", ""]
+    lines += [
+        "",
+        f"## Targets at the default noise ({config.default_noise:g})",
+        "",
+        f"Noise {config.default_noise:g} is where drawing is realistic: 1-NN accuracy "
+        f"{_percent(result, config.default_noise, 'accuracy_many')} with "
+        f"{config.quality_many_strokes_per_action} strokes per action, "
+        f"{_percent(result, config.default_noise, 'accuracy')} with "
+        f"{config.quality_strokes_per_action}. At noise {config.sloppy_noise:g} "
+        f"({_percent(result, config.sloppy_noise, 'accuracy_many')} / "
+        f"{_percent(result, config.sloppy_noise, 'accuracy')}) a grounding should still need "
+        "fewer teaching signals than FB.",
+        "",
+    ]
     for name, verdict in result.targets.items():
         steps_ratio = verdict["steps_ratio_to_symbolic"]
         signals_ratio = verdict["signals_ratio_to_fb"]
@@ -195,7 +222,10 @@ def report_text(result: RawSignalsResult) -> str:
             f"median steps {_number(steps_ratio, 2)}x symbolic (target <= 1.5): "
             f"**{'met' if verdict['steps_within_1.5x_symbolic'] else 'not met'}**; "
             f"median teaching signals {_number(signals_ratio, 2)}x FB's (target <= 0.5): "
-            f"**{'met' if verdict['signals_at_most_half_fb'] else 'not met'}**."
+            f"**{'met' if verdict['signals_at_most_half_fb'] else 'not met'}**; "
+            f"at noise {verdict['sloppy']['noise']:g}, teaching signals "
+            f"{_number(verdict['sloppy']['signals_ratio_to_fb'], 2)}x FB's (target < 1): "
+            f"**{'met' if verdict['sloppy']['fewer_signals_than_fb'] else 'not met'}**."
         )
     lines += [
         "",
@@ -238,12 +268,18 @@ def report_text(result: RawSignalsResult) -> str:
         "Signal quality is Grizou's measure: the leave-one-out accuracy of a nearest-neighbour "
         "classifier given the true meanings, over "
         f"{config.quality_sessions} simulated sessions of {config.quality_strokes_per_action} "
-        "strokes per action. He found no task learnt below 60% and fast learning above 90%.",
+        "strokes per action (about what one run draws), and over "
+        f"{config.quality_many_sessions} of {config.quality_many_strokes_per_action}. "
+        "He found no task learnt below 60% and fast learning above 90%.",
         "",
         f"Study time: {result.seconds:.1f} s.",
         "",
     ]
     return "\n".join(lines)
+
+
+def _percent(result: RawSignalsResult, noise: float, key: str) -> str:
+    return f"{100 * result.quality[noise][key]:.1f}%"
 
 
 def figures_of(result: RawSignalsResult, out: Path) -> list[Path]:

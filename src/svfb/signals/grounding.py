@@ -105,14 +105,20 @@ class OnlineClustering:
     def _join_distance(self) -> float:
         return self.threshold
 
+    def _choose(self, features: np.ndarray) -> tuple[int, float]:
+        """The known gesture a signal reads as (-1: a new one), and its nearest past signal's distance."""
+        nearest, distance = self._nearest(features)
+        if nearest >= 0 and distance <= self._join_distance():
+            return int(self._gesture[nearest]), distance
+        return -1, distance
+
     def read(self, raw: Any, state: int = -1) -> Reading:
         """Read one raw signal given in task state ``state``; nothing is stored if it is bad."""
         features = self.kind.features(raw)  # raises SignalError before anything is stored
-        nearest, distance = self._nearest(features)
-        if nearest >= 0 and distance <= self._join_distance():
-            gesture, new = int(self._gesture[nearest]), False
-        else:
-            gesture, new = self._new_gesture_id(), True
+        gesture, distance = self._choose(features)
+        new = gesture < 0
+        if new:
+            gesture = self._new_gesture_id()
         index = self._append(features, gesture)
         self._after_read(index, state)
         return Reading(gesture, index, new, distance)
@@ -123,6 +129,9 @@ class OnlineClustering:
     def feedback(self, signal_index: int, action: int, value: float) -> None:
         """The teacher's feedback on ``action`` in the state signal ``signal_index`` was given in."""
 
+
+READINGS = ("nearest", "evidence")
+"""How :class:`FeedbackGrounding` reads a new signal."""
 
 _CALIBRATION_PAIRS = 8
 """Confirmed same-meaning gaps needed before the reading distance adapts to them."""
@@ -145,6 +154,10 @@ class FeedbackGrounding(OnlineClustering):
         max_threshold: the widest the reading distance may become.
         n_actions: the task's number of actions.
         max_gestures: as for :class:`OnlineClustering`.
+        reading: ``"nearest"``: a new signal is its nearest past signal's gesture, if within
+            the reading distance; ``"evidence"``: every past signal is evidence, weighed by
+            its distance, and gestures of one confirmed meaning pool theirs
+            (:meth:`_choose_by_evidence`).
     """
 
     name = "feedback"
@@ -158,8 +171,12 @@ class FeedbackGrounding(OnlineClustering):
         max_gestures: int = 64,
         adaptive: bool = True,
         max_threshold: float = 1.2,
+        reading: str = "nearest",
     ) -> None:
         super().__init__(kind, threshold, max_gestures)
+        if reading not in READINGS:
+            raise SignalError(f"a reading must be one of {', '.join(READINGS)}, got {reading!r}")
+        self.reading = reading
         self.n_actions = int(n_actions)
         self.merge_threshold = float(merge_threshold)
         self.adaptive = adaptive
@@ -175,6 +192,46 @@ class FeedbackGrounding(OnlineClustering):
 
     def _join_distance(self) -> float:
         return self._join
+
+    def _choose(self, features: np.ndarray) -> tuple[int, float]:
+        if self.reading == "nearest" or self.n_signals == 0:
+            return super()._choose(features)
+        return self._choose_by_evidence(features)
+
+    def _choose_by_evidence(self, features: np.ndarray) -> tuple[int, float]:
+        """Every past signal is evidence for its gesture, ``exp(-d^2 / 2 sigma^2)`` at distance
+        ``d`` (``sigma``: half the reading distance); gestures that mean one confirmed action
+        pool their evidence, since the teacher meant that action either way. A new gesture
+        has the evidence of one signal at the reading distance. The best pool wins; within
+        it, its gesture with the most evidence.
+        """
+        n = self.n_signals
+        d = self.kind.distances(features, self.features)
+        nearest = float(d.min())
+        sigma = 0.5 * self._join_distance()
+        with np.errstate(over="ignore", invalid="ignore"):
+            weight = np.where(np.isfinite(d), np.exp(-0.5 * (d / sigma) ** 2), 0.0)
+        labels = self._gesture[:n]
+        evidence = np.bincount(labels, weights=weight, minlength=self.n_gestures_made)
+        meaning = self._gesture_meanings()
+        # A pool per confirmed meaning, and one per gesture that has none yet.
+        pool = np.where(meaning >= 0, meaning, self.n_actions + np.arange(meaning.size))
+        pooled = np.bincount(pool, weights=evidence)
+        best_pool = int(np.argmax(pooled))
+        if not pooled[best_pool] > np.exp(-2.0):  # one signal at the reading distance
+            return -1, nearest
+        members = np.flatnonzero(pool == best_pool)
+        return int(members[np.argmax(evidence[members])]), nearest
+
+    def _gesture_meanings(self) -> np.ndarray:
+        """``int [gestures made]``: the action most of each gesture's signals confirm, -1 if none."""
+        n = self.n_signals
+        confirmed = self._confirmed[:n]
+        known = confirmed >= 0
+        counts = np.zeros((self.n_gestures_made, self.n_actions), np.int64)
+        np.add.at(counts, (self._gesture[:n][known], confirmed[known]), 1)
+        meaning = np.argmax(counts, axis=1)
+        return np.where(counts.max(axis=1) > 0, meaning, -1)
 
     def _calibrate(self, i: int) -> None:
         """Widen the reading distance to what the feedback shows one gesture's spread to be.

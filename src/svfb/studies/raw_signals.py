@@ -26,6 +26,7 @@ import numpy as np
 from svfb.engine import Experiment, StepRecord, deal_runs, simulate
 from svfb.errors import ConfigError
 from svfb.learners import make_learner
+from svfb.learning_curve import correct_share, steps_to_settled
 from svfb.metrics import RunMetrics, bootstrap_ci, run_metrics, summarize
 from svfb.signals.drawing_teacher import DrawingNoise, DrawingTeacher
 from svfb.signals.grounded_run import CHECKPOINTS, GroundedRun, concatenate_records, grounded_run
@@ -51,10 +52,14 @@ class RawSignalsConfig:
     """Trials per run."""
     seed: int = 0
     """The seed every run's randomness comes from."""
-    noise_levels: tuple[float, ...] = (0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0)
+    noise_levels: tuple[float, ...] = (0.0, 1.0, 2.0, 3.0, 3.5, 4.25, 5.0)
     """Drawing-noise levels swept: each knob of DrawingNoise is scaled by the level."""
-    default_noise: float = 1.0
-    """The level the targets are judged at (DrawingNoise's defaults)."""
+    default_noise: float = 3.0
+    """The level the targets are judged at: where drawing is realistic, about 90% 1-NN
+    accuracy with 50 strokes per action (DrawingNoise's defaults are level 1)."""
+    sloppy_noise: float = 4.25
+    """A sloppier level (about 75% with 50 strokes per action), where the grounding should
+    still need fewer teaching signals than FB."""
     groundings: tuple[str, ...] = GROUNDINGS
     """Groundings compared: clustering, feedback."""
     synonyms: int = 1
@@ -65,12 +70,18 @@ class RawSignalsConfig:
     """Feedback-informed grounding: the same, for reading a new stroke."""
     merge_threshold: float = 1.2
     """Feedback-informed grounding: how near two gestures of one meaning must be to merge."""
+    feedback_reading: str = "nearest"
+    """Feedback-informed grounding: how a new stroke is read (nearest, evidence)."""
     max_gestures: int = 64
     """The learner's Teaching Model rows: the most gestures a run may find."""
     quality_sessions: int = 20
     """Simulated sessions whose strokes estimate each level's signal quality."""
     quality_strokes_per_action: int = 5
-    """Strokes per action in each such session."""
+    """Strokes per action in each such session (about what one run draws)."""
+    quality_many_sessions: int = 4
+    """Sessions for the second estimate of signal quality, with many strokes per action."""
+    quality_many_strokes_per_action: int = 50
+    """Strokes per action in each session of the second estimate."""
     check_runs: int = 10
     """Runs stepped in Python with exact glyphs to check them against the engine."""
     workers: int = 2
@@ -81,15 +92,26 @@ class RawSignalsConfig:
             raise ConfigError("runs and trials must be at least 1")
         if not self.noise_levels or any(not level >= 0 for level in self.noise_levels):
             raise ConfigError("noise_levels must be one or more non-negative numbers")
-        if self.default_noise not in self.noise_levels:
-            raise ConfigError(f"default_noise {self.default_noise} is not among noise_levels")
+        for name in ("default_noise", "sloppy_noise"):
+            if getattr(self, name) not in self.noise_levels:
+                raise ConfigError(f"{name} {getattr(self, name)} is not among noise_levels")
         unknown = set(self.groundings) - set(GROUNDINGS)
         if unknown or not self.groundings:
             raise ConfigError(f"groundings must be among {', '.join(GROUNDINGS)}")
         if self.synonyms < 1 or self.max_gestures < 1 or self.workers < 1:
             raise ConfigError("synonyms, max_gestures and workers must be at least 1")
-        if self.quality_sessions < 1 or self.quality_strokes_per_action < 1:
-            raise ConfigError("quality_sessions and quality_strokes_per_action must be at least 1")
+        if (
+            min(
+                self.quality_sessions,
+                self.quality_strokes_per_action,
+                self.quality_many_sessions,
+                self.quality_many_strokes_per_action,
+            )
+            < 1
+        ):
+            raise ConfigError(
+                "the quality sessions and their strokes per action must be at least 1"
+            )
         if self.check_runs < 0:
             raise ConfigError("check_runs must be non-negative")
 
@@ -100,9 +122,11 @@ class ConditionResult:
 
     condition: str  # "symbolic", "fb", or a grounding's name
     noise: float | None
-    quality: float | None
+    quality: float | None  # 1-NN accuracy, quality_strokes_per_action per action
     converged_share: float
     steps: dict
+    settled_steps: dict  # steps to convergence, forgiving isolated slips (svfb.learning_curve)
+    correct_share: dict  # share of each run's trials done right
     teaching_signals: dict
     guidance: dict
     feedback: dict
@@ -112,6 +136,7 @@ class ConditionResult:
     gestures_found: float | None = None  # mean over runs
     gestures_used: float | None = None
     regroundings: float | None = None
+    quality_many: float | None = None  # 1-NN accuracy, quality_many_strokes_per_action per action
 
 
 @dataclass(frozen=True)
@@ -119,7 +144,7 @@ class RawSignalsResult:
     """What the study found."""
 
     config: RawSignalsConfig
-    quality: dict[float, dict]  # noise level -> {"accuracy", "ci95"}
+    quality: dict[float, dict]  # noise level -> {"accuracy", "ci95", "accuracy_many", "ci95_many"}
     conditions: list[ConditionResult]
     runner_matches_engine: bool
     targets: dict
@@ -168,7 +193,12 @@ def _make_grounding(config: RawSignalsConfig, name: str, n_actions: int) -> Onli
     if name == "clustering":
         return OnlineClustering(kind, config.clustering_threshold, config.max_gestures)
     return FeedbackGrounding(
-        kind, n_actions, config.feedback_threshold, config.merge_threshold, config.max_gestures
+        kind,
+        n_actions,
+        config.feedback_threshold,
+        config.merge_threshold,
+        config.max_gestures,
+        reading=config.feedback_reading,
     )
 
 
@@ -243,25 +273,51 @@ def symbolic_runs_match_engine(
 
 
 def signal_quality(config: RawSignalsConfig, noise: float, n_actions: int) -> dict:
-    """Nearest-neighbour accuracy given true meanings, over simulated sessions of strokes."""
+    """Leave-one-out 1-nearest-neighbour accuracy given true meanings, over simulated
+    sessions of strokes: with about a run's strokes per action ("accuracy") and with many
+    ("accuracy_many"), each with a bootstrap 95% CI over sessions."""
+    few = _nearest_neighbour_quality(
+        config, noise, n_actions, config.quality_sessions, config.quality_strokes_per_action, 0
+    )
+    many = _nearest_neighbour_quality(
+        config,
+        noise,
+        n_actions,
+        config.quality_many_sessions,
+        config.quality_many_strokes_per_action,
+        500_000,
+    )
+    return {"accuracy": few[0], "ci95": few[1], "accuracy_many": many[0], "ci95_many": many[1]}
+
+
+def _nearest_neighbour_quality(
+    config: RawSignalsConfig,
+    noise: float,
+    n_actions: int,
+    sessions: int,
+    per_action: int,
+    first_session: int,
+) -> tuple[float, list[float]]:
     kind = StrokeKind()
     level = DrawingNoise().at_level(noise)
     accuracies = []
-    for session in range(config.quality_sessions):
+    for session in range(first_session, first_session + sessions):
         rng = np.random.default_rng([config.seed, 1_000_000 + session, int(round(noise * 1000))])
         teacher = DrawingTeacher(n_actions, rng, level, config.synonyms)
-        meanings = np.tile(np.arange(n_actions), config.quality_strokes_per_action)
+        meanings = np.tile(np.arange(n_actions), per_action)
         features = np.array([kind.features(teacher.draw_for(int(a))[0]) for a in meanings])
         accuracies.append(nearest_neighbour_accuracy(kind, features, meanings))
     values = np.array(accuracies)
     low, high = bootstrap_ci(values, np.mean, np.random.default_rng(config.seed))
-    return {"accuracy": float(values.mean()), "ci95": [low, high]}
+    return float(values.mean()), [low, high]
 
 
-def _summaries(metrics: RunMetrics, seed: int) -> dict:
+def _summaries(metrics: RunMetrics, record: StepRecord, seed: int) -> dict:
     return {
         "converged_share": float(np.mean(metrics.converged)),
         "steps": summarize(metrics.steps_to_convergence, seed=seed).as_dict(),
+        "settled_steps": summarize(steps_to_settled(record), seed=seed).as_dict(),
+        "correct_share": summarize(correct_share(record), seed=seed).as_dict(),
         "teaching_signals": summarize(metrics.teaching_signals, seed=seed).as_dict(),
         "guidance": summarize(metrics.guidance, seed=seed).as_dict(),
         "feedback": summarize(metrics.feedback, seed=seed).as_dict(),
@@ -269,7 +325,7 @@ def _summaries(metrics: RunMetrics, seed: int) -> dict:
 
 
 def _grounded_condition(
-    name: str, noise: float, quality: float, runs: list[GroundedRun], task: FiniteTask, seed: int
+    name: str, noise: float, quality: dict, runs: list[GroundedRun], task: FiniteTask, seed: int
 ) -> ConditionResult:
     record = concatenate_records([r.record for r in runs])
     ari: dict[int, float] = {}
@@ -283,8 +339,9 @@ def _grounded_condition(
     return ConditionResult(
         condition=name,
         noise=noise,
-        quality=quality,
-        **_summaries(run_metrics(record, task.undesired), seed),
+        quality=quality["accuracy"],
+        quality_many=quality["accuracy_many"],
+        **_summaries(run_metrics(record, task.undesired), record, seed),
         ari_by_strokes=ari,
         gestures_by_strokes=gestures,
         final_ari=float(np.mean([r.final_ari for r in runs])),
@@ -313,6 +370,68 @@ def _meets(condition: ConditionResult, symbolic: ConditionResult, fb: ConditionR
         "signals_ratio_to_fb": _ratio(signals, fb_signals),
         "signals_at_most_half_fb": signals is not None and signals <= 0.5 * fb_signals,
     }
+
+
+def _verdicts(
+    config: RawSignalsConfig,
+    conditions: list[ConditionResult],
+    symbolic: ConditionResult,
+    fb: ConditionResult,
+) -> tuple[dict, dict]:
+    """Each grounding's targets (at the default and the sloppy noise) and where it breaks down."""
+    targets = {}
+    breakdown = {}
+    fb_signals = fb.teaching_signals["median"] or np.inf
+    for name in config.groundings:
+        mine = [c for c in conditions if c.condition == name]
+        at = {c.noise: c for c in mine}
+        sloppy = at[config.sloppy_noise]
+        sloppy_signals = sloppy.teaching_signals["median"]
+        targets[name] = {
+            **_meets(at[config.default_noise], symbolic, fb),
+            "noise": config.default_noise,
+            "quality": at[config.default_noise].quality,
+            "quality_many": at[config.default_noise].quality_many,
+            "sloppy": {
+                "noise": config.sloppy_noise,
+                "quality": sloppy.quality,
+                "quality_many": sloppy.quality_many,
+                "signals_ratio_to_fb": _ratio(sloppy_signals, fb_signals),
+                "fewer_signals_than_fb": sloppy_signals is not None and sloppy_signals < fb_signals,
+            },
+        }
+        breakdown[name] = _breakdown(mine, symbolic, fb, fb_signals)
+    return targets, breakdown
+
+
+def _breakdown(
+    mine: list[ConditionResult], symbolic: ConditionResult, fb: ConditionResult, fb_signals: float
+) -> dict:
+    holds, breaks = None, None
+    for c in mine:
+        verdict = _meets(c, symbolic, fb)
+        failed = [
+            k
+            for k in (
+                "every_run_converges",
+                "steps_within_1.5x_symbolic",
+                "signals_at_most_half_fb",
+            )
+            if not verdict[k]
+        ]
+        if failed and breaks is None:
+            breaks = {"noise": c.noise, "quality": c.quality, "fails": failed}
+        if not failed and breaks is None:
+            holds = {"noise": c.noise, "quality": c.quality}
+    no_better = next(
+        (
+            {"noise": c.noise, "quality": c.quality}
+            for c in mine
+            if c.teaching_signals["median"] is None or c.teaching_signals["median"] >= fb_signals
+        ),
+        None,
+    )
+    return {"holds_up_to": holds, "breaks_at": breaks, "no_better_than_fb_at": no_better}
 
 
 def run_raw_signals(
@@ -353,10 +472,13 @@ def run_raw_signals(
         "symbolic",
         None,
         None,
-        **_summaries(run_metrics(symbolic_record, task.undesired), config.seed),
+        **_summaries(run_metrics(symbolic_record, task.undesired), symbolic_record, config.seed),
     )
     fb = ConditionResult(
-        "fb", None, None, **_summaries(run_metrics(fb_record, task.undesired), config.seed)
+        "fb",
+        None,
+        None,
+        **_summaries(run_metrics(fb_record, task.undesired), fb_record, config.seed),
     )
     checked = min(config.check_runs, config.runs)
     # The check replays one glyph per action: the engine's synonym draws are its own.
@@ -400,50 +522,10 @@ def run_raw_signals(
     for name, noise in stroke_cells:
         conditions.append(
             _grounded_condition(
-                name, noise, quality[noise]["accuracy"], results[(name, noise)], task, config.seed
+                name, noise, quality[noise], results[(name, noise)], task, config.seed
             )
         )
-    targets = {}
-    breakdown = {}
-    for name in config.groundings:
-        targets[name] = _meets(
-            next(c for c in conditions if c.condition == name and c.noise == config.default_noise),
-            symbolic,
-            fb,
-        )
-        holds, breaks = None, None
-        for c in (c for c in conditions if c.condition == name):
-            verdict = _meets(c, symbolic, fb)
-            failed = [
-                k
-                for k in (
-                    "every_run_converges",
-                    "steps_within_1.5x_symbolic",
-                    "signals_at_most_half_fb",
-                )
-                if not verdict[k]
-            ]
-            if failed and breaks is None:
-                breaks = {"noise": c.noise, "quality": c.quality, "fails": failed}
-            if not failed and breaks is None:
-                holds = {"noise": c.noise, "quality": c.quality}
-        no_better = next(
-            (
-                {"noise": c.noise, "quality": c.quality}
-                for c in conditions
-                if c.condition == name
-                and (
-                    c.teaching_signals["median"] is None
-                    or c.teaching_signals["median"] >= (fb.teaching_signals["median"] or np.inf)
-                )
-            ),
-            None,
-        )
-        breakdown[name] = {
-            "holds_up_to": holds,
-            "breaks_at": breaks,
-            "no_better_than_fb_at": no_better,
-        }
+    targets, breakdown = _verdicts(config, conditions, symbolic, fb)
     return RawSignalsResult(
         config=config,
         quality=quality,
