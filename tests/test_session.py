@@ -17,9 +17,12 @@ from svfb.tasks.sorting import make_sorting_task
 from svfb.teacher import TeacherConfig
 
 
-def replay_engine_run(task, learner, seed=4, n_trials=12):
-    """Drive an InteractiveRun with an engine run's objects and signals; check it acts alike."""
-    experiment = Experiment(task, learner, n_trials=n_trials)
+def replay_engine_run(task, learner, seed=4, n_trials=12, teacher=None):
+    """Drive an InteractiveRun with an engine run's objects and signals; check it acts alike.
+
+    The record's feedback is what landed on each step, so a late teacher replays too.
+    """
+    experiment = Experiment(task, learner, teacher or TeacherConfig(), n_trials=n_trials)
     record = simulate(experiment, 1, seed=seed)
     setup = deal_runs(task, experiment.teacher, 1, n_trials, seed)
     session = InteractiveRun(task, learner, n_signals=experiment.n_signals, seed=0)
@@ -50,6 +53,15 @@ def replay_engine_run(task, learner, seed=4, n_trials=12):
 @pytest.mark.parametrize("name", [n for n, c in LEARNERS.items() if c.teachable_by_person()])
 def test_session_replays_an_engine_run_exactly(small_picture_task, name):
     replay_engine_run(small_picture_task, make_learner(name))
+
+
+@pytest.mark.parametrize("name", ["svfb", "fb", "tamer"])
+def test_session_credits_late_feedback_as_the_engine_does(small_picture_task, name):
+    learner = make_learner(name, feedback_credit="auto")
+    record = replay_engine_run(
+        small_picture_task, learner, n_trials=25, teacher=TeacherConfig(late_feedback=2)
+    )
+    assert np.any(record.feedback != 0)
 
 
 def test_session_of_svfb_counts_task_model_values(small_picture_task):
