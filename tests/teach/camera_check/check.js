@@ -1,0 +1,127 @@
+// @ts-nocheck -- a test page; the modules it drives are the checked ones.
+import { HeadGestures, calibrate, noseOffset } from "/camera/head_gestures.js";
+
+const params = new URLSearchParams(location.search);
+const fps = Number(params.get("fps"));
+const bits = Number(params.get("bits"));
+const total = Number(params.get("frames"));
+const windows = JSON.parse(params.get("calibration")); // frame ranges
+const from = Number(params.get("from"));
+const lead = Number(params.get("lead")); // a start this early in the clip needs no wait
+
+const state = {
+  phase: "starting",
+  samples: [],
+  events: [],
+  lost: 0,
+  processed: 0,
+  seconds: 0,
+  initSeconds: 0,
+  error: null,
+  done: false,
+};
+window.cameraCheck = state;
+
+const video = document.getElementById("video");
+const canvas = document.getElementById("canvas");
+const context = canvas.getContext("2d", { willReadFrequently: true });
+
+function readBarcode() {
+  // The bottom band: `bits` blocks across, white for 1, most significant first.
+  const w = canvas.width;
+  const h = canvas.height;
+  const y = Math.round(h - h / 45);
+  let value = 0;
+  for (let b = 0; b < bits; b++) {
+    const x = Math.round(((b + 0.5) * w) / bits);
+    const [r, g, bl] = context.getImageData(x, y, 1, 1).data;
+    value = value * 2 + (r + g + bl > 3 * 128 ? 1 : 0);
+  }
+  return value;
+}
+
+function within(frame, [a, b]) {
+  return frame >= a && frame <= b;
+}
+
+let gestures = null;
+let current = -1;
+let lastResult = null;
+
+function record(frame, offset) {
+  if (offset === null) {
+    state.lost += 1;
+    return;
+  }
+  const sample = { t: frame / fps, x: offset.x, y: offset.y };
+  state.samples.push({ frame, ...sample });
+  if (gestures === null && frame >= from) {
+    const pick = (name) => state.samples.filter((s) => within(s.frame, windows[name]));
+    const fitted = calibrate({ still: pick("still"), nods: pick("nods"), shakes: pick("shakes") });
+    state.calibration = fitted;
+    gestures = new HeadGestures(fitted.settings);
+  }
+  if (gestures !== null) {
+    const event = gestures.push(sample);
+    if (event) state.events.push({ frame, value: event.value, start: event.start * fps });
+  }
+}
+
+async function main() {
+  const faceMesh = new window.FaceMesh({
+    locateFile: (file) => `/vendor/mediapipe/face_mesh/${file}`,
+  });
+  faceMesh.setOptions({
+    maxNumFaces: 1,
+    refineLandmarks: false,
+    selfieMode: false,
+    useCpuInference: true,
+    minDetectionConfidence: 0.5,
+    minTrackingConfidence: 0.5,
+  });
+  faceMesh.onResults((results) => {
+    const face = results.multiFaceLandmarks && results.multiFaceLandmarks[0];
+    lastResult = face ? noseOffset(face, canvas.width / canvas.height) : null;
+  });
+  const started = performance.now();
+  await faceMesh.initialize();
+  state.initSeconds = (performance.now() - started) / 1000;
+  const stream = await navigator.mediaDevices.getUserMedia({ video: true });
+  video.srcObject = stream;
+  await video.play();
+  canvas.width = video.videoWidth;
+  canvas.height = video.videoHeight;
+  state.phase = "waiting";
+  let previous = -1;
+  let recordingSince = 0;
+  while (!state.done) {
+    context.drawImage(video, 0, 0, canvas.width, canvas.height);
+    const frame = readBarcode();
+    if (frame === previous) {
+      await new Promise((r) => setTimeout(r, 5));
+      continue;
+    }
+    const wrapped = frame < previous;
+    previous = frame;
+    if (state.phase === "waiting") {
+      if (!wrapped && !(state.processed === 0 && frame < lead)) continue;
+      state.phase = "recording";
+      recordingSince = performance.now();
+    } else if (wrapped || frame >= total - 1) {
+      state.done = true;
+      break;
+    }
+    current = frame;
+    lastResult = null;
+    await faceMesh.send({ image: canvas });
+    state.processed += 1;
+    record(current, lastResult);
+    state.seconds = (performance.now() - recordingSince) / 1000;
+  }
+  stream.getTracks().forEach((t) => t.stop());
+}
+
+main().catch((error) => {
+  state.error = String(error && error.stack ? error.stack : error);
+  state.done = true;
+});
