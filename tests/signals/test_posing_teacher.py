@@ -123,7 +123,7 @@ def test_the_robot_learns_what_each_pose_means_from_feedback(large_task):
 
 def test_feedback_grounding_beats_clustering_on_sloppy_poses(large_task):
     """At noise level 2 clustering splits gestures it cannot reunite; feedback re-grounds.
-    Mean final ARI over 4 runs; measured at the time of writing: 0.75 against 0.06."""
+    Mean final ARI over 4 runs; measured at the time of writing: 0.75 against 0.03."""
     kind = HandPoseKind()
     feedback = [
         pose_run(large_task, s, FeedbackGrounding(kind, large_task.n_actions), 2.0).final_ari
