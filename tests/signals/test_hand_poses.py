@@ -21,6 +21,7 @@ from svfb.signals.hand_poses import (
     HandPoseKind,
     HoldSegmenter,
     frame_motion,
+    palm_radius,
 )
 from svfb.signals.posing_teacher import GESTURES, STATES, PosingNoise, PosingTeacher, mirror
 
@@ -245,14 +246,9 @@ def test_a_pose_never_held_still_gives_no_signal(pose, steps, direction):
         for hand in pose.hands:
             hands.append(Hand(hand.side, hand.landmarks + offset))
         frames.append(hands)
-        radius = min(_palm_radius(h) for h in pose.hands)
+        radius = min(palm_radius(h.landmarks) for h in pose.hands)
         offset = offset + np.array(direction) * step * radius * 1.01
     assert segmenter.segment(frames) == []
-
-
-def _palm_radius(hand: Hand) -> float:
-    palm = hand.landmarks[list(PALM)]
-    return float(np.sqrt(np.mean(np.sum((palm - palm.mean(axis=0)) ** 2, axis=1))))
 
 
 @settings(max_examples=40, deadline=None)

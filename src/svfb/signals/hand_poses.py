@@ -103,8 +103,7 @@ def _landmarks(points: Any) -> np.ndarray:
         raise SignalError("a hand's landmarks must be finite numbers (no NaN or infinity)")
     if np.max(np.abs(xyz)) > MAX_COORDINATE:
         raise SignalError(f"a hand's landmarks must lie within ±{MAX_COORDINATE:g}")
-    spread = _rms_radius(xyz)
-    if not _rms_radius(xyz[list(PALM)]) > _MIN_PALM_SHARE * spread:
+    if not palm_radius(xyz) > _MIN_PALM_SHARE * _rms_radius(xyz):
         raise SignalError("a hand's palm is degenerate: its landmarks (nearly) coincide")
     return xyz
 
@@ -112,6 +111,11 @@ def _landmarks(points: Any) -> np.ndarray:
 def _rms_radius(points: np.ndarray) -> float:
     centred = points - points.mean(axis=0)
     return float(np.sqrt(np.mean(np.sum(centred * centred, axis=1))))
+
+
+def palm_radius(landmarks: np.ndarray) -> float:
+    """The root-mean-square radius of a hand's palm: the unit of its normalised shape."""
+    return _rms_radius(landmarks[list(PALM)])
 
 
 @dataclass(frozen=True)
@@ -145,11 +149,8 @@ class HandPose:
 
 def normalise_hand(hand: Hand, depth_weight: float = 1.0) -> np.ndarray:
     """``hand``'s landmarks centred on its palm, in palm radii, as a right hand (``[21, 3]``)."""
-    palm = hand.landmarks[list(PALM)]
-    centre = palm.mean(axis=0)
-    centred = hand.landmarks - centre
-    radius = np.sqrt(np.mean(np.sum((palm - centre) ** 2, axis=1)))
-    shape = centred / radius
+    centre = hand.landmarks[list(PALM)].mean(axis=0)
+    shape = (hand.landmarks - centre) / palm_radius(hand.landmarks)
     if hand.side == "left":
         shape[:, 0] = -shape[:, 0]
     shape[:, 2] *= depth_weight
@@ -229,11 +230,9 @@ def frame_motion(before: Sequence[Hand], after: Sequence[Hand]) -> float:
         return float("inf")
     worst = 0.0
     for old, new in zip(first, second, strict=True):
-        palm = new.landmarks[list(PALM)]
-        radius = float(np.sqrt(np.mean(np.sum((palm - palm.mean(axis=0)) ** 2, axis=1))))
         step = new.landmarks - old.landmarks
         moved = float(np.sqrt(np.mean(np.sum(step * step, axis=1))))
-        worst = max(worst, moved / radius)
+        worst = max(worst, moved / palm_radius(new.landmarks))
     return worst
 
 

@@ -72,15 +72,10 @@ _STATE_TURN = {  # state -> (bends, in-plane turn in degrees, tilt towards the c
 }
 
 
-def _single_gestures() -> list[tuple[str, ...]]:
-    return [(state,) for state in STATES]
-
-
-def _pair_gestures() -> list[tuple[str, ...]]:
-    return [pair for pair in combinations_with_replacement(STATES, 2)]
-
-
-GESTURES: tuple[tuple[str, ...], ...] = tuple(_single_gestures() + _pair_gestures())
+GESTURES: tuple[tuple[str, ...], ...] = (
+    *((state,) for state in STATES),
+    *combinations_with_replacement(STATES, 2),
+)
 """Every distinct gesture: one hand in a state, or two hands in two states (in either order:
 a two-hand pose is its own mirror image). 5 + 15 = 20."""
 
