@@ -8,18 +8,30 @@ import sys
 import webbrowser
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Literal
+from typing import TYPE_CHECKING, Annotated, Literal, Protocol
+
+import tyro
 
 from svfb.cli import CommandError
 from svfb.cli.args import parse
 from svfb.cli.database_lock import hold
 from svfb.cli.listening import listen
+from svfb.teach.modes import MODES
 
 if TYPE_CHECKING:
     from svfb.teach.live import LiveSession
-    from svfb.teach.replay import SessionSettings
+    from svfb.teach.settings import SessionSettings
     from svfb.teach.store import EventStore
-    from svfb.teach.strokes import TeachingSessions
+
+    SignalName = str
+else:
+    SignalName = Literal[tuple(MODES)]  # the registry's names are the flag's choices
+
+SIGNALS_HELP = "How the teacher gives guidance. " + "; ".join(
+    f"{name}: {mode.summary}" for name, mode in MODES.items()
+)
+
+DEFAULT_SIGNALS: str = next(iter(MODES))  # the first registered mode, the palette
 
 
 @dataclass(frozen=True)
@@ -60,12 +72,9 @@ class TeachFlags:
     """Continue the database's latest session: ask (on a terminal; otherwise resume), yes, or no (start a new one)."""
     session: int | None = None
     """Resume this session instead of the latest."""
-    # --- drawn guidance ---
-    signals: Literal["palette", "strokes"] = "palette"
-    """palette: guidance is a press of a gesture symbol; strokes: the teacher draws gestures on a pad and the robot grounds what they mean (the palette then draws built-in shapes, for the keyboard)."""
+    signals: Annotated[SignalName, tyro.conf.arg(help=SIGNALS_HELP)] = DEFAULT_SIGNALS
     grounding: Literal["feedback", "clustering"] = "feedback"
-    """How drawn strokes become gestures (--signals strokes): feedback lets the feedback re-ground misread strokes; clustering joins the nearest known gesture or starts a new one."""
-    # --- end drawn guidance ---
+    """How a mode's raw signals (drawn strokes) become gestures: feedback lets the feedback re-ground misread ones; clustering joins the nearest known gesture or starts a new one."""
 
 
 def main(argv: list[str]) -> int:
@@ -78,15 +87,23 @@ def main(argv: list[str]) -> int:
     # The web stack is imported only here, so the rest of svfb stays free of it.
     import uvicorn
 
-    from svfb.teach.access import AccessPolicy
+    from svfb.teach import modes
+    from svfb.teach.access import AccessPolicy, is_loopback, new_token
     from svfb.teach.replay import ReplayError
     from svfb.teach.server import create_app
     from svfb.teach.store import EventStore, StoreError
-    from svfb.teach.strokes import TeachingSessions
 
     # Everything a flag can get wrong is refused before any file is created.
-    settings = _flag_settings(flags)
-    token = _token(flags)
+    settings = _settings(flags)
+    if flags.session is not None and flags.resume == "no":
+        raise CommandError(
+            "--session names a session to resume; it cannot be combined with --resume no"
+        )
+    if flags.token is not None and len(flags.token) < 16:
+        raise CommandError("--token must be at least 16 characters")
+    token = flags.token
+    if token is None and not is_loopback(flags.host):
+        token = new_token()
     policy = AccessPolicy.for_binding(flags.host, token)
     listener = listen(flags.host, flags.port)
     created = [p for p in (flags.db,) if not p.exists()]
@@ -102,10 +119,28 @@ def main(argv: list[str]) -> int:
     try:
         try:
             store = EventStore(flags.db)
-            live = _open_session(store, flags, settings, TeachingSessions)
+            live = _open_session(store, flags, settings, modes)
         except (StoreError, ReplayError) as error:
             raise CommandError(str(error)) from None
-        address = _announce(flags, listener, token)
+        host, port = listener.getsockname()[:2]
+        if host in ("0.0.0.0", "::"):
+            # Every interface: this machine reaches it on loopback, others by its name.
+            print(
+                f"svfb teach: from other machines: http://{socket.gethostname()}:{port}/?token={token}",
+                flush=True,
+            )
+            host = "127.0.0.1" if host == "0.0.0.0" else "::1"
+        shown = f"[{host}]" if ":" in host else host
+        address = f"http://{shown}:{port}/" + (f"?token={token}" if token else "")
+        if not is_loopback(flags.host):
+            print(
+                f"svfb teach: serving beyond this machine ({flags.host}); only the link with its token gets in",
+                flush=True,
+            )
+        print(
+            f"svfb teach: console at {address}  (Ctrl+C stops; every event is already saved in {flags.db})",
+            flush=True,
+        )
         if flags.open:
             webbrowser.open(address)
         server = uvicorn.Server(
@@ -131,88 +166,51 @@ def main(argv: list[str]) -> int:
     return 0
 
 
-def _flag_settings(flags: TeachFlags) -> SessionSettings:
-    """The settings a new session would have, from the flags, checked (refused in one line)."""
+def _settings(flags: TeachFlags) -> SessionSettings:
+    """The new session's settings from the flags, checked (one line for what is wrong)."""
     from svfb.errors import ConfigError
     from svfb.tasks.specs import absolute_spec, parse_task_kwargs
-    from svfb.teach.replay import MAX_GESTURES, SessionSettings
+    from svfb.teach.modes import mode_named
+    from svfb.teach.settings import SessionSettings
 
     if flags.task is None and flags.task_kwargs:
         raise CommandError(
             "--task-kwargs needs --task (the sorting task's flags are --condition, --picture)"
         )
-    settings = SessionSettings(
-        task=absolute_spec(flags.task) if flags.task else "",
-        task_kwargs=parse_task_kwargs(flags.task_kwargs),
-        learner=flags.learner,
-        condition=flags.condition,
-        picture=flags.picture,
-        seed=secrets.randbelow(2**31) if flags.seed is None else flags.seed,
-        pace=flags.pace,
-        guidance_window=flags.guidance_window,
-        feedback_window=flags.feedback_window,
-        signals=flags.signals,
-        grounding=flags.grounding,
-        # A stroke session's gesture ids come from its grounding; the learner's tables
-        # hold as many as the page can show.
-        gestures=MAX_GESTURES if flags.signals == "strokes" else flags.gestures,
-    )
     try:
+        mode = mode_named(flags.signals)
+        settings = SessionSettings(
+            task=absolute_spec(flags.task) if flags.task else "",
+            task_kwargs=parse_task_kwargs(flags.task_kwargs),
+            learner=flags.learner,
+            condition=flags.condition,
+            picture=flags.picture,
+            seed=secrets.randbelow(2**31) if flags.seed is None else flags.seed,
+            pace=flags.pace,
+            guidance_window=flags.guidance_window,
+            feedback_window=flags.feedback_window,
+            signals=mode.name,
+            grounding=flags.grounding,
+            gestures=flags.gestures if mode.gestures is None else mode.gestures,
+        )
         # The task's pictures are drawn for a new session only (LiveSession.start): a
         # resumed one is never refused for a picture, which falls back to names instead.
         settings.validate(pictures=False)
     except ConfigError as error:
         raise CommandError(str(error)) from None
-    if flags.session is not None and flags.resume == "no":
-        raise CommandError(
-            "--session names a session to resume; it cannot be combined with --resume no"
-        )
     return settings
 
 
-def _token(flags: TeachFlags) -> str | None:
-    """The access token: the one given, or a new one where the binding reaches beyond loopback."""
-    from svfb.teach.access import is_loopback, new_token
+class _Sessions(Protocol):
+    """What starts and resumes sessions: :mod:`svfb.teach.modes`."""
 
-    if flags.token is not None and len(flags.token) < 16:
-        raise CommandError("--token must be at least 16 characters")
-    token = flags.token
-    if token is None and not is_loopback(flags.host):
-        token = new_token()
-    return token
+    def start(self, store: EventStore, settings: SessionSettings) -> LiveSession: ...
 
-
-def _announce(flags: TeachFlags, listener: socket.socket, token: str | None) -> str:
-    """Print where the console is served, and return the address this machine opens it at."""
-    from svfb.teach.access import is_loopback
-
-    host, port = listener.getsockname()[:2]
-    if host in ("0.0.0.0", "::"):
-        # Every interface: this machine reaches it on loopback, others by its name.
-        print(
-            f"svfb teach: from other machines: http://{socket.gethostname()}:{port}/?token={token}",
-            flush=True,
-        )
-        host = "127.0.0.1" if host == "0.0.0.0" else "::1"
-    shown = f"[{host}]" if ":" in host else host
-    address = f"http://{shown}:{port}/" + (f"?token={token}" if token else "")
-    if not is_loopback(flags.host):
-        print(
-            f"svfb teach: serving beyond this machine ({flags.host}); only the link with its token gets in",
-            flush=True,
-        )
-    print(
-        f"svfb teach: console at {address}  (Ctrl+C stops; every event is already saved in {flags.db})",
-        flush=True,
-    )
-    return address
+    def resume(self, store: EventStore, session: int) -> LiveSession: ...
 
 
 def _open_session(
-    store: EventStore,
-    flags: TeachFlags,
-    settings: SessionSettings,
-    session_type: type[TeachingSessions],
+    store: EventStore, flags: TeachFlags, settings: SessionSettings, session_type: _Sessions
 ) -> LiveSession:
     """Resume the session the flags name (or the latest, unless it ended), or start one."""
     session = flags.session if flags.session is not None else store.latest_session()
