@@ -12,10 +12,12 @@ from pathlib import Path
 
 import pytest
 
+import svfb.cli
 import svfb.report.session_report
 import svfb.studies.cost
 import svfb.tasks.specs
 from svfb.cli import CommandError, main
+from svfb.cli.args import tyro_message
 from svfb.errors import UserError
 from svfb.teach.store import EventStore
 
@@ -28,18 +30,69 @@ def one_line_error(capsys, argv: list[str], command: str) -> str:
     return error
 
 
-def test_command_error_is_a_user_error():
+def test_command_error_is_a_user_error_and_the_only_one():
+    import svfb.errors
+    import svfb.teach.live
+
     assert issubclass(CommandError, UserError)
+    assert svfb.errors.CommandError is CommandError is svfb.teach.live.CommandError
+
+
+@pytest.mark.parametrize("argv", [[], ["lab"]])
+def test_no_command_prints_the_usage_and_exits_2(capsys, argv):
+    assert main(argv) == 2
+    captured = capsys.readouterr()
+    assert captured.out == "" and captured.err.startswith("usage: svfb ")
+
+
+@pytest.mark.parametrize("argv", [["--help"], ["lab", "--help"]])
+def test_help_prints_the_usage_and_exits_0(capsys, argv):
+    assert main(argv) == 0
+    assert capsys.readouterr().out.startswith("usage: svfb ")
+
+
+def test_a_number_flag_takes_none_where_it_may_be_none(tmp_path):
+    # int | None: the integer rule refuses "None", and tyro takes it as None.
+    argv = ["run", "--task", "sorting:small", "--time-limit", "None", "--runs", "1"]
+    assert main([*argv, "--trials", "2", "--out", str(tmp_path)]) == 0
+
+
+def test_the_command_line_uses_no_private_part_of_tyro():
+    cli = Path(svfb.cli.__file__).parent
+    sources = {path.name: path.read_text() for path in cli.glob("*.py")}
+    assert not [name for name, text in sources.items() if "tyro._" in text]
+
+
+@pytest.mark.parametrize(
+    ("printed", "message"),
+    [
+        (
+            "╭─ Value error ───╮\n│ Error parsing --runs: expected an integer │\n"
+            "│ ─────────────── │\n│ Argument helptext: │\n╰─────────────────╯\n",
+            "--runs: expected an integer",
+        ),
+        (
+            " Invalid choice \n ---------- \n  invalid choice 'c'  \n  for '--mode'  \n"
+            "  ----------\n  For full helptext, run svfb study --help  \n",
+            "invalid choice 'c' for '--mode'",
+        ),
+        ("", ""),
+    ],
+)
+def test_the_message_is_taken_out_of_tyros_box(printed, message):
+    assert tyro_message(printed) == message
 
 
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
-        (["run", "--runs", "many"], "--runs: invalid literal for int()"),
-        (["run", "--runs"], "--runs needs a value"),
-        (["run", "--no-such-flag"], "unrecognized arguments: --no-such-flag"),
-        (["report"], "missing argument: session"),
-        (["study"], "missing argument: name"),
+        (["run", "--runs", "many"], "--runs: expected an integer, got 'many'"),
+        (["run", "--runs=many"], "--runs: expected an integer, got 'many'"),
+        (["run", "--runs"], "Missing value for argument '--runs'"),
+        (["run", "--no-such-flag"], "Unrecognized options: --no-such-flag"),
+        (["report"], "Missing from svfb report: INT The session to report"),
+        (["study"], "Missing from svfb study: {simulation,robot-protocol,"),
+        (["study", "cost", "--figures", "maybe"], "Unrecognized options: maybe"),
         (["study", "nope"], "unknown study 'nope'; choose from simulation, robot-protocol"),
         (["run", "--task", "python:no_such_module_here:make"], "cannot import"),
         (["run", "--task", "python:json:no_function"], "there is no function 'no_function'"),

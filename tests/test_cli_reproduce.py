@@ -82,11 +82,11 @@ def test_reproduce_is_deterministic(tmp_path):
     "args,message",
     [
         (["--runs", "-3"], "--runs must be a positive integer"),
-        (["--runs", "many"], "--runs"),
+        (["--runs", "many"], "--runs: expected an integer, got 'many'"),
         (["--seed", "-1"], "--seed"),
-        (["--bogus"], "unrecognized arguments: --bogus"),
+        (["--bogus"], "Unrecognized options: --bogus"),
         (["--models", "svfb", "sarsa"], "unknown model 'sarsa'"),
-        (["--convergence", "soon"], "--convergence: invalid choice 'soon'"),
+        (["--convergence", "soon"], "invalid choice 'soon' for argument '--convergence'"),
         (["--convergence"], "--convergence"),
     ],
 )

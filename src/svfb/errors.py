@@ -13,6 +13,11 @@ class UserError(Exception):
     """Something the user gave (a flag, a file, a setting, a message) cannot be used."""
 
 
+class CommandError(UserError):
+    """A command that cannot be carried out as given, and changed nothing: a flag or argument
+    on the command line, or a teacher's message to the console that does not fit now."""
+
+
 class ConfigError(UserError, ValueError):
     """A setting of a learner, teacher, experiment or study is out of range."""
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 import importlib
 import sys
 
-from svfb.errors import UserError
+from svfb.errors import CommandError, UserError
 
 # name -> (module, one-line description). Modules are imported only when their
 # subcommand runs, so ``svfb --help`` and each command stay quick.
@@ -25,7 +25,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     ),
     "study": (
         "svfb.cli.study",
-        "Run one study by name (the paper's two, robustness, relearning, cost, wrong-feedback, raw-signals).",
+        "Run one study of svfb.studies.STUDIES by name ('svfb study --help' lists them).",
     ),
     "teach": ("svfb.cli.teach", "Open the teaching console: teach the robot in a browser."),
     "sessions": ("svfb.cli.sessions", "List the teaching sessions stored in a database."),
@@ -37,8 +37,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
 }
 
 
-class CommandError(UserError):
-    """A user error the command line itself finds: printed as one line, exit status 2."""
+__all__ = ["SUBCOMMANDS", "CommandError", "main"]
 
 
 def _usage() -> str:
@@ -57,7 +56,11 @@ def _usage() -> str:
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
-    if not argv or argv[0] in ("-h", "--help"):
+    if not argv:
+        # No command is a usage error: the usage goes to stderr, and the status says so.
+        print(_usage(), file=sys.stderr)
+        return 2
+    if argv[0] in ("-h", "--help"):
         print(_usage())
         return 0
     if argv[0] == "--version":

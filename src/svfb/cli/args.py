@@ -1,24 +1,59 @@
 """Turning a flags dataclass into a parsed instance, with one-line errors.
 
-Tyro reports a rejected command line through its parse-error hook
-(``tyro._errors.on_parse_error``) as a structured event; :func:`parse` turns that event
-into a :class:`svfb.cli.CommandError`, which the ``svfb`` command prints as one line. ``--help`` is
-tyro's own, so every field's docstring explains its flag.
+Only tyro's public API is used: :func:`tyro.cli`, and a
+:class:`tyro.constructors.ConstructorRegistry` whose number rules say what a number flag
+expected (``--runs: expected an integer, got 'abc'``). A rejected command line is one
+:class:`svfb.errors.CommandError` line: tyro's own message, taken out of the box tyro
+prints it in. ``--help`` is tyro's own, so every field's docstring explains its flag.
 """
 
 from __future__ import annotations
 
 import contextlib
+import io
+import os
+import re
+import sys
 from collections.abc import Iterator
 from pathlib import Path
 from typing import TypeVar
 
 import tyro
-import tyro._errors as tyro_errors
+from tyro.constructors import ConstructorRegistry, PrimitiveConstructorSpec, PrimitiveTypeInfo
 
-from svfb.cli import CommandError
+from svfb.errors import CommandError
 
 T = TypeVar("T")
+
+
+def _number_spec(kind: type, metavar: str, expected: str) -> PrimitiveConstructorSpec:
+    def from_str(args: list[str]) -> int | float:
+        try:
+            return kind(args[0])
+        except ValueError:
+            # A ValueError still, so tyro tries the other types of a union (int | None).
+            raise ValueError(f"expected {expected}, got {args[0]!r}") from None
+
+    return PrimitiveConstructorSpec(
+        nargs=1,
+        metavar=metavar,
+        instance_from_str=from_str,
+        is_instance=lambda value: isinstance(value, kind) and not isinstance(value, bool),
+        str_from_instance=lambda value: [str(value)],
+    )
+
+
+NUMBERS = ConstructorRegistry()
+"""tyro's rules for int and float flags, with a message that names what was expected."""
+
+
+@NUMBERS.primitive_rule
+def _numbers(info: PrimitiveTypeInfo) -> PrimitiveConstructorSpec | None:
+    if info.type is int:
+        return _number_spec(int, "INT", "an integer")
+    if info.type is float:
+        return _number_spec(float, "FLOAT", "a number")
+    return None
 
 
 def parse(config_type: type[T], argv: list[str], prog: str, description: str) -> T:
@@ -28,48 +63,62 @@ def parse(config_type: type[T], argv: list[str], prog: str, description: str) ->
         CommandError: one line naming the flag and what is wrong with it.
     """
     if any(a in ("-h", "--help") for a in argv):
-        return tyro.cli(config_type, args=argv, prog=prog, description=description)
+        return tyro.cli(
+            config_type, args=argv, prog=prog, description=description, registry=NUMBERS
+        )
+    printed = io.StringIO()
     try:
-        with tyro_errors.on_parse_error(_raise_flag_error):
-            return tyro.cli(
-                config_type, args=argv, prog=prog, description=description, console_outputs=False
+        with _wide_terminal(), contextlib.redirect_stderr(printed):
+            parsed = tyro.cli(
+                config_type, args=argv, prog=prog, description=description, registry=NUMBERS
             )
     except SystemExit as exit_:
-        # An event kind this tyro added after ours: tyro exited without printing.
         if exit_.code in (0, None):
             raise
-        raise CommandError(f"invalid arguments {' '.join(argv)!r}; see {prog} --help") from None
+        message = tyro_message(printed.getvalue())
+        if not message:
+            message = f"invalid arguments {' '.join(argv)!r}"
+        raise CommandError(f"{message}; see {prog} --help") from None
+    sys.stderr.write(printed.getvalue())  # a warning tyro printed on the way
+    return parsed
 
 
-def _raise_flag_error(event: tyro_errors.ParseErrorEvent) -> None:
-    """Tyro's hook: raise the one-line error for ``event`` (unknown kinds fall through)."""
-    message = flag_error_message(event)
-    if message is not None:
-        raise CommandError(message)
+_ANSI = re.compile(r"\x1b\[[0-9;]*m")
+_EDGE = re.compile(r"^[\s│┃|]+|[\s│┃|]+$")
+_RULE = re.compile(r"^[-─━═\s]+$")
 
 
-def flag_error_message(event: tyro_errors.ParseErrorEvent) -> str | None:
-    """One line saying what tyro rejected, or None for an event kind it does not know."""
-    if isinstance(event, tyro_errors.MissingArgs):
-        names = ", ".join(a.arg.display_name() for a in event.missing_arguments)
-        return f"missing argument: {names}; see {event.prog} --help"
-    if isinstance(event, tyro_errors.UnrecognizedArgs):
-        return f"unrecognized arguments: {' '.join(event.tokens)}"
-    if isinstance(event, tyro_errors.InvalidChoice):
-        return (
-            f"{event.argument.display_name()}: invalid choice {event.value!r};"
-            f" choose from {', '.join(event.choices)}"
-        )
-    if isinstance(event, tyro_errors.BadValue):
-        if event.offending_value is None:
-            return f"{event.argument.display_name()} needs a value"
-        return f"{event.argument.display_name()}: unexpected value {event.offending_value!r}"
-    if isinstance(event, tyro_errors.InstantiationFailure):
-        where = f"{event.argument.display_name()}: " if event.argument is not None else ""
-        return f"{where}{' '.join(event.message.split())}"
-    if isinstance(event, tyro_errors.MutexConflict):
-        return f"{event.first_token} and {event.second_token} cannot be given together"
-    return None
+def tyro_message(printed: str) -> str:
+    """The message of the error box tyro printed, on one line.
+
+    The box is a title line, the message (after a rule, in plain text), then a rule
+    before the help. Text that is no such box gives "".
+    """
+    lines = [_EDGE.sub("", line) for line in _ANSI.sub("", printed).splitlines()]
+    lines = [line for line in lines if line]
+    message: list[str] = []
+    for line in lines[1:]:  # after the title
+        if _RULE.match(line):
+            if message:
+                break
+            continue
+        message.append(line)
+    text = " ".join(message).removeprefix("Error parsing ")
+    return " ".join(text.split())
+
+
+@contextlib.contextmanager
+def _wide_terminal() -> Iterator[None]:
+    """Let tyro lay its message out on one line: it wraps at the terminal's width."""
+    saved = os.environ.get("COLUMNS")
+    os.environ["COLUMNS"] = "10000"
+    try:
+        yield
+    finally:
+        if saved is None:
+            del os.environ["COLUMNS"]
+        else:
+            os.environ["COLUMNS"] = saved
 
 
 def require_positive(**counts: int | None) -> None:

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from svfb.engine import CONTINUES, SUCCEEDED
-from svfb.errors import ConfigError, SessionError
+from svfb.errors import CommandError, ConfigError, SessionError
 from svfb.session import ActResult, Phase
 from svfb.tasks.finite import FiniteTask
 from svfb.tasks.sorting import SortingTask
@@ -32,10 +32,6 @@ from svfb.teach.replay import (
     undo_target,
 )
 from svfb.teach.store import ACT, CLOSE, FEEDBACK, OBJECT, OPEN, PACE, UNDO, Event, EventStore
-
-
-class CommandError(SessionError):
-    """A teacher's command that cannot be carried out now; nothing was changed or stored."""
 
 
 def _is_int(value: Any) -> bool:
