@@ -73,13 +73,13 @@ def values_learned(params, state):
 
 
 SPEC = LearnerSpec(
-    AverageFeedbackConfig,
-    new_state,
-    perceive,
-    choose,
-    learn,
-    values_learned,
-    "(state, action) pairs that received feedback",
+    config=AverageFeedbackConfig,
+    new_state=new_state,
+    perceive=perceive,
+    choose=choose,
+    learn=learn,
+    values_learned=values_learned,
+    value_meaning="(state, action) pairs that received feedback",
 )
 
 if __name__ == "__main__":

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from svfb.learners import dispatch, fresh_state, make_learner
+from svfb.learners import LearnerSpec, dispatch, fresh_state, make_learner
 from svfb.learners.contingency import get_contingency, update_contingency
 
 
@@ -136,3 +136,15 @@ def test_ties_are_broken_uniformly():
     assert picks[0] == 0
     # Each of three tied actions: 2000 expected, sd ~ 36.5; 5 sd margins.
     assert np.all(np.abs(picks[1:] - 2000) < 185)
+
+
+def test_a_spec_names_its_fields_and_takes_compiled_functions_only():
+    from dataclasses import replace
+
+    from svfb.learners import feedback
+
+    with pytest.raises(TypeError):
+        LearnerSpec(feedback.FeedbackConfig, *([feedback.learn] * 5), "values")  # type: ignore[misc]
+    with pytest.raises(TypeError, match="FeedbackConfig's learn is not compiled"):
+        replace(feedback.SPEC, learn=feedback.learn.py_func)
+    assert replace(feedback.SPEC, value_meaning="moved").learn is feedback.SPEC.learn

@@ -216,20 +216,20 @@ def values_learned(params, state):
 
 
 SPEC = LearnerSpec(
-    AdviseConfig,
-    new_state,
-    perceive,
-    choose,
-    learn,
-    values_learned,
-    "feedback label counts Δ(s,a) no longer at 0 (Advise learns no Q-values)",
+    config=AdviseConfig,
+    new_state=new_state,
+    perceive=perceive,
+    choose=choose,
+    learn=learn,
+    values_learned=values_learned,
+    value_meaning="feedback label counts Δ(s,a) no longer at 0 (Advise learns no Q-values)",
 )
 GUIDED_SPEC = LearnerSpec(
-    AdviseGuidedConfig,
-    new_state,
-    perceive,
-    choose,
-    learn,
-    values_learned,
-    SPEC.value_meaning,
+    config=AdviseGuidedConfig,
+    new_state=new_state,
+    perceive=perceive,
+    choose=choose,
+    learn=learn,
+    values_learned=values_learned,
+    value_meaning=SPEC.value_meaning,
 )

@@ -12,9 +12,10 @@ import math
 from collections import namedtuple
 from collections.abc import Callable
 from dataclasses import dataclass, fields
-from typing import TYPE_CHECKING, Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar, Protocol, TypeAlias
 
 import numpy as np
+from numba import config as numba_config
 from numba import njit
 
 from svfb.compiled import step_function
@@ -99,33 +100,126 @@ class LearnerConfig:
             raise ConfigError(f"{self.name}: {setting}={value} is out of range ({expected})")
 
 
-@dataclass(frozen=True)
+LearnerParams: TypeAlias = tuple[float, ...]
+"""A learner's settings as its compiled code takes them: ``config.params()``, a NamedTuple of floats."""
+LearnerState: TypeAlias = tuple[np.ndarray, ...]
+"""A learner's state in one run: a NamedTuple of its tables (the learner module's own)."""
+
+
+class Compiled(Protocol):
+    """A function compiled by numba: ``py_func`` is the Python function it was compiled from.
+
+    :mod:`svfb.learners.dispatch` inlines ``py_func`` into the engine.
+    """
+
+    py_func: Callable[..., Any]
+
+
+class NewState(Compiled, Protocol):
+    """``new_state(params, n_states, n_actions, n_signals, meanings) -> state``, once per run.
+
+    ``meanings`` is int32 ``[G]``, the action each signal means (-1 where the learner is
+    not told). It may allocate (:func:`state_builder`).
+    """
+
+    def __call__(
+        self,
+        params: LearnerParams,
+        n_states: int,
+        n_actions: int,
+        n_signals: int,
+        meanings: np.ndarray,
+        /,
+    ) -> LearnerState: ...
+
+
+class Perceive(Compiled, Protocol):
+    """``perceive(params, state, s, guidance) -> recalled signal`` (lines 1-8 of Algorithm 1).
+
+    ``guidance`` is the signal given in state ``s`` (-1 for none); the result is the
+    signal the learner recalls for ``s`` (-1 for none).
+    """
+
+    def __call__(
+        self, params: LearnerParams, state: LearnerState, s: int, guidance: int, /
+    ) -> int: ...
+
+
+class Choose(Compiled, Protocol):
+    """``choose(params, state, s, stream) -> action`` (line 9); draws only from ``stream``."""
+
+    def __call__(
+        self, params: LearnerParams, state: LearnerState, s: int, stream: np.ndarray, /
+    ) -> int: ...
+
+
+class Learn(Compiled, Protocol):
+    """``learn(params, state, s, g, a, r, has_reward, s_next, terminal)`` (lines 10-14).
+
+    ``r`` is the feedback for a learner that uses feedback, the task's goal reward
+    otherwise; ``has_reward`` is false on a step without feedback; ``g`` is the signal
+    :class:`Perceive` recalled.
+    """
+
+    def __call__(
+        self,
+        params: LearnerParams,
+        state: LearnerState,
+        s: int,
+        g: int,
+        a: int,
+        r: float,
+        has_reward: bool,
+        s_next: int,
+        terminal: bool,
+        /,
+    ) -> None: ...
+
+
+class ValuesLearned(Compiled, Protocol):
+    """``values_learned(params, state) -> int``: how many values moved from their start."""
+
+    def __call__(self, params: LearnerParams, state: LearnerState, /) -> int: ...
+
+
+@dataclass(frozen=True, kw_only=True)
 class LearnerSpec:
-    """Everything the engine and the interactive session need of one learner.
+    """Everything the engine and the interactive session need of one learner, by name.
+
+    Every function is compiled (``@state_builder`` for ``new_state``, ``@step_function``
+    for the others); each field's type says its signature.
 
     Attributes:
-        config: the config class; ``config.name`` is the learner's registry name.
-        new_state: compiled ``(params, n_states, n_actions, n_signals, meanings) -> state``;
-            ``meanings`` is int32 ``[G]``, the action each signal means (-1 where the
-            learner is not told).
-        perceive: compiled ``(params, state, s, guidance) -> recalled signal`` (lines 1-8
-            of Algorithm 1; -1 for none).
-        choose: compiled ``(params, state, s, stream) -> action`` (line 9).
-        learn: compiled ``(params, state, s, g, a, r, has_reward, s_next, terminal)``
-            (lines 10-14).
-        values_learned: compiled ``(params, state) -> int``: how many of the learner's
-            state-action values moved from their initial value. What counts as a value is
-            the learner's to say; ``value_meaning`` says it in words.
-        value_meaning: what ``values_learned`` counts, for readers of the results.
+        config: the config class; ``config.name`` is the learner's registry name and its
+            class attributes are the learner's flags.
+        new_state: a run's fresh state.
+        perceive: lines 1-8 of Algorithm 1.
+        choose: line 9.
+        learn: lines 10-14.
+        values_learned: how many of the learner's state-action values moved from their
+            initial value. What counts as a value is the learner's to say.
+        value_meaning: what ``values_learned`` counts, in words, for readers of the results.
     """
 
     config: type[LearnerConfig]
-    new_state: Callable[..., Any]
-    perceive: Callable[..., Any]
-    choose: Callable[..., Any]
-    learn: Callable[..., Any]
-    values_learned: Callable[..., Any]
+    new_state: NewState
+    perceive: Perceive
+    choose: Choose
+    learn: Learn
+    values_learned: ValuesLearned
     value_meaning: str
+
+    def __post_init__(self) -> None:
+        # A function left uncompiled would fail deep inside numba's overload resolution.
+        # (With NUMBA_DISABLE_JIT, nothing is compiled and the engine runs as Python.)
+        if numba_config.DISABLE_JIT:  # type: ignore[attr-defined]
+            return
+        for name in ("new_state", "perceive", "choose", "learn", "values_learned"):
+            if not callable(getattr(getattr(self, name), "py_func", None)):
+                raise TypeError(
+                    f"{self.config.__name__}'s {name} is not compiled:"
+                    " decorate it with @state_builder (new_state) or @step_function"
+                )
 
 
 def state_builder(function):

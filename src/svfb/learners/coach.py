@@ -129,11 +129,11 @@ def values_learned(params, state):
 
 
 SPEC = LearnerSpec(
-    CoachConfig,
-    new_state,
-    perceive,
-    choose,
-    learn,
-    values_learned,
-    "preferences θ[s,a] moved from their initial value (COACH learns no Q-values)",
+    config=CoachConfig,
+    new_state=new_state,
+    perceive=perceive,
+    choose=choose,
+    learn=learn,
+    values_learned=values_learned,
+    value_meaning="preferences θ[s,a] moved from their initial value (COACH learns no Q-values)",
 )

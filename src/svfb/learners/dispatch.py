@@ -12,10 +12,11 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
 from numba.extending import overload
 
 from svfb.compiled import STEP_FUNCTION_OPTIONS
-from svfb.learners.base import LearnerSpec
+from svfb.learners.base import LearnerParams, LearnerSpec, LearnerState
 
 _SPECS: dict[type, LearnerSpec] = {}
 _STEP_OPTIONS: Any = STEP_FUNCTION_OPTIONS  # numba's stubs know no _nrt option
@@ -39,27 +40,39 @@ def spec_of(params_type: type) -> LearnerSpec:
         raise TypeError(f"no learner is registered for {params_type.__qualname__}") from None
 
 
-def new_state(params, n_states, n_actions, n_signals, meanings):
+def new_state(
+    params: LearnerParams, n_states: int, n_actions: int, n_signals: int, meanings: np.ndarray
+) -> LearnerState:
     """A run's fresh learner state; ``meanings[g]`` is the action signal ``g`` means, or -1."""
     return spec_of(type(params)).new_state(params, n_states, n_actions, n_signals, meanings)
 
 
-def perceive(params, state, s, guidance):
+def perceive(params: LearnerParams, state: LearnerState, s: int, guidance: int) -> int:
     """Before acting: take the guidance signal (-1 for none); return the recalled signal (-1 for none)."""
     return spec_of(type(params)).perceive(params, state, s, guidance)
 
 
-def choose(params, state, s, stream):
+def choose(params: LearnerParams, state: LearnerState, s: int, stream: np.ndarray) -> int:
     """Pick the action for perceived state ``s``."""
     return spec_of(type(params)).choose(params, state, s, stream)
 
 
-def learn(params, state, s, g, a, r, has_reward, s_next, terminal):
+def learn(
+    params: LearnerParams,
+    state: LearnerState,
+    s: int,
+    g: int,
+    a: int,
+    r: float,
+    has_reward: bool,
+    s_next: int,
+    terminal: bool,
+) -> None:
     """After acting: learn from the reward (feedback or goal-based) of action ``a`` in ``s``."""
-    return spec_of(type(params)).learn(params, state, s, g, a, r, has_reward, s_next, terminal)
+    spec_of(type(params)).learn(params, state, s, g, a, r, has_reward, s_next, terminal)
 
 
-def values_learned(params, state):
+def values_learned(params: LearnerParams, state: LearnerState) -> int:
     """How many of the learner's values moved from their start (the spec says which)."""
     return spec_of(type(params)).values_learned(params, state)
 
@@ -92,13 +105,14 @@ def _values_learned_compiled(params, state):
     return spec_of(params.instance_class).values_learned.py_func
 
 
-def recalled_signal(state, s):
+def recalled_signal(state: LearnerState, s: int) -> int:
     """The signal the learner's Contingency Model recalls for ``s``; -1 for a learner without one.
 
     The teacher's robot protocol reads it to decide whether guidance is due.
     """
+    # A NamedTuple of the learner module's own: its fields are known only by name.
     if "recalled_signal" in getattr(type(state), "_fields", ()):
-        return int(state.recalled_signal[s])
+        return int(state.recalled_signal[s])  # type: ignore[attr-defined]
     return -1
 
 

@@ -76,11 +76,11 @@ def learn(params, state, s, g, a, r, has_reward, s_next, terminal):
 
 
 SPEC = LearnerSpec(
-    QLearningConfig,
-    new_state,
-    perceive,
-    choose,
-    learn,
-    task_values_learned,
-    "Q-values moved from their initial value",
+    config=QLearningConfig,
+    new_state=new_state,
+    perceive=perceive,
+    choose=choose,
+    learn=learn,
+    values_learned=task_values_learned,
+    value_meaning="Q-values moved from their initial value",
 )

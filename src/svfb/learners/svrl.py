@@ -102,11 +102,11 @@ def learn(params, state, s, g, a, r, has_reward, s_next, terminal):
 
 
 SPEC = LearnerSpec(
-    SVRLConfig,
-    new_state,
-    perceive,
-    choose,
-    learn,
-    task_values_learned,
-    "Task Model Q-values moved from their initial value",
+    config=SVRLConfig,
+    new_state=new_state,
+    perceive=perceive,
+    choose=choose,
+    learn=learn,
+    values_learned=task_values_learned,
+    value_meaning="Task Model Q-values moved from their initial value",
 )
