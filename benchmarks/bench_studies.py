@@ -34,7 +34,7 @@ def main() -> None:
     print(
         f"robustness (warm): {seconds:.1f} s; budget 120 s; {'ok' if seconds < 120 else 'OVER BUDGET'}"
     )
-    assert result.to_json()["study"] == "robustness"
+    assert set(result.to_json()["learners"]) == set(STUDIES["robustness"].learners())
 
 
 if __name__ == "__main__":

@@ -3,11 +3,16 @@
 Everything here is written again, as simply as possible and in pure Python: the random
 stream, the teacher's policy and every registered learner. Only the per-run setup (start
 states, signal meanings, stream seeds) is taken from the engine's ``deal_runs``.
+
+A learner's oracle is a :class:`Robot` subclass naming the learners it writes again in
+``learners``; writing that class is all a new learner needs here (an alias, such as
+TAMER of FB, is checked against its original's).
 """
 
 from __future__ import annotations
 
 import math
+from typing import ClassVar
 
 from svfb.learners import LEARNERS
 
@@ -45,6 +50,9 @@ def table(n_rows: int, n_columns: int, value: float) -> list[list[float]]:
 class Robot:
     """A learner's tables and its three steps; this base keeps the Contingency Model."""
 
+    learners: ClassVar[tuple[str, ...]] = ()
+    """The registered learners this class writes again (each subclass names its own)."""
+
     def __init__(self, settings: dict, n_s: int, n_a: int, n_g: int, meaning: list[int]):
         self.settings = settings
         self.init = settings["initial_value"]
@@ -80,10 +88,12 @@ class Robot:
 
 
 class FB(Robot):
-    pass
+    learners = ("fb",)
 
 
 class SVFB(Robot):
+    learners = ("svfb",)
+
     def __init__(self, settings, n_s, n_a, n_g, meaning):
         super().__init__(settings, n_s, n_a, n_g, meaning)
         self.teach = table(max(n_g, 1), n_a, self.init)
@@ -104,6 +114,8 @@ class SVFB(Robot):
 
 
 class QLearning(Robot):
+    learners = ("q-learning",)
+
     def __init__(self, settings, n_s, n_a, n_g, meaning):
         super().__init__(settings, n_s, n_a, n_g, meaning)
         self.epsilon = settings["epsilon"]
@@ -122,6 +134,8 @@ class QLearning(Robot):
 
 
 class SVRL(QLearning):
+    learners = ("svrl",)
+
     def __init__(self, settings, n_s, n_a, n_g, meaning):
         super().__init__(settings, n_s, n_a, n_g, meaning)
         self.teach = table(max(n_g, 1), n_a, self.init)
@@ -143,6 +157,8 @@ class SVRL(QLearning):
 
 class Coach(Robot):
     """q holds the preferences θ; the policy is their softmax."""
+
+    learners = ("coach",)
 
     def policy_terms(self, s):
         top = max(self.q[s])
@@ -168,6 +184,8 @@ class Coach(Robot):
 
 class Advise(Robot):
     """q holds the feedback labels Δ; advice holds the labels from told signals."""
+
+    learners = ("advise", "advise-guided")
 
     def __init__(self, settings, n_s, n_a, n_g, meaning):
         super().__init__(settings, n_s, n_a, n_g, meaning)
@@ -198,6 +216,8 @@ class Advise(Robot):
 
 
 class Preprogrammed(Robot):
+    learners = ("preprogrammed",)
+
     def perceive(self, s, given):
         self.count(s, given)
         return self.recalled_signal[s]
@@ -209,18 +229,51 @@ class Preprogrammed(Robot):
         return greedy(self.q[s], stream)
 
 
-ROBOTS = {
-    "svfb": SVFB,
-    "fb": FB,
-    "q-learning": QLearning,
-    "svrl": SVRL,
-    "tamer": FB,
-    "advise": Advise,
-    "advise-guided": Advise,
-    "coach": Coach,
-    "preprogrammed": Preprogrammed,
-}
-"""Every registered learner, written again."""
+class AverageFeedback(Robot):
+    """The learner of examples/average_feedback_learner.py (registered by its tests)."""
+
+    learners = ("average-feedback",)
+
+    def __init__(self, settings, n_s, n_a, n_g, meaning):
+        super().__init__(settings, n_s, n_a, n_g, meaning)
+        self.counts_fed = table(n_s, n_a, 0.0)
+
+    def learn(self, s, g, a, r, has_reward, s_next, ends):
+        if has_reward:
+            self.counts_fed[s][a] += 1.0
+            self.q[s][a] += (r - self.q[s][a]) / self.counts_fed[s][a]
+
+    def values_learned(self):
+        return sum(n != 0.0 for row in self.counts_fed for n in row)
+
+
+class _WrittenAgain(dict):
+    """Each learner an oracle class writes again, by name; an alias finds its original's."""
+
+    def __missing__(self, learner: str) -> type[Robot]:
+        original = LEARNERS[learner].alias_of
+        if original is not None and original in self:
+            return self[original]
+        raise LookupError(
+            f"tests/oracle.py writes no oracle of {learner!r}: add a Robot subclass with"
+            f" learners = ({learner!r},)"
+        )
+
+
+def _written_again() -> _WrittenAgain:
+    found = _WrittenAgain()
+    classes = list(Robot.__subclasses__())
+    while classes:
+        cls = classes.pop(0)
+        classes += cls.__subclasses__()
+        for name in cls.__dict__.get("learners", ()):
+            assert name not in found, f"{name} is written again twice"
+            found[name] = cls
+    return found
+
+
+ROBOTS = _written_again()
+"""The oracle class of every learner, by name (derived from the classes' ``learners``)."""
 
 
 def reference_run(

@@ -2,16 +2,12 @@
 
 from __future__ import annotations
 
-import importlib.util
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 from svfb.engine import SUCCEEDED, Experiment, deal_runs, run_stream, simulate
 from svfb.errors import ConfigError
-from svfb.learners import LEARNERS, make_learner, register_learner
+from svfb.learners import LEARNERS, make_learner
 from svfb.session import InteractiveRun, Phase, SessionError
 from svfb.tasks.sorting import make_sorting_task
 from svfb.teacher import TeacherConfig
@@ -58,23 +54,6 @@ def test_session_of_svfb_counts_task_model_values(small_picture_task):
     session.act(None)
     session.give_feedback(-1)
     assert int((session.learner_state.task_values != 0.5).sum()) == session.values_learned() == 1
-
-
-@pytest.fixture
-def example_learner():
-    """The learner of examples/, registered for one test and forgotten after it."""
-    path = Path(__file__).parents[1] / "examples" / "average_feedback_learner.py"
-    spec = importlib.util.spec_from_file_location("average_feedback_learner", path)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # numba's cache finds the config's params by module name
-    spec.loader.exec_module(module)
-    saved = dict(LEARNERS)
-    register_learner(module.SPEC)
-    yield module
-    LEARNERS.clear()
-    LEARNERS.update(saved)
-    sys.modules.pop(spec.name, None)
 
 
 def test_the_example_learner_runs_in_the_engine_and_the_session(

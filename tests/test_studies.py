@@ -11,8 +11,9 @@ import svfb.cli
 from svfb.engine import Experiment, simulate
 from svfb.learners import make_learner
 from svfb.metrics import run_metrics, trials_between
-from svfb.report.studies import RENDERERS
-from svfb.studies import STUDIES, StudySettings
+from svfb.report.studies import StudyRenderer, renderer_of
+from svfb.studies import STUDIES, StudySettings, study_json
+from svfb.studies.base import CellStudy, StudyResult
 from svfb.tasks.sorting import make_sorting_task
 
 SMALL = StudySettings(runs=4, trials=30, seed=1)
@@ -63,7 +64,7 @@ def test_svfb_study_user_errors_are_one_line(argv, capsys):
 )
 def test_study_reports_have_every_section(name, sections):
     result = STUDIES[name](SMALL).run()
-    report = RENDERERS[name].markdown(result)
+    report = renderer_of(STUDIES[name]).markdown(result)
     for section in sections:
         assert section in report
 
@@ -89,7 +90,7 @@ def test_robustness_covers_every_imperfection_and_learner():
             "q-learning",
         }
         assert set(entry["learners"]) == expected
-    report = RENDERERS["robustness"].markdown(result)
+    report = renderer_of(STUDIES["robustness"]).markdown(result)
     for imperfection in IMPERFECTIONS:
         assert f"## {imperfection}" in report
     assert "## Where the paper's advantage held" in report
@@ -110,8 +111,44 @@ def test_trials_between_counts_from_the_first_trial_kept():
     assert np.all(run_metrics(tail).steps_to_convergence[early] == 0)
 
 
-def test_every_registered_study_has_a_renderer():
-    assert set(RENDERERS) == set(STUDIES)
+@pytest.mark.parametrize("name", list(STUDIES))
+def test_every_registered_study_names_a_renderer_that_names_it_back(name):
+    study = STUDIES[name]
+    assert study.name == name
+    assert renderer_of(study).study is study
+
+
+def test_a_renderer_bound_to_another_study_is_refused():
+    class Misbound(CellStudy):
+        name = "misbound"
+        summary = "a study whose renderer is another's"
+        renderer = "svfb.report.studies:COST"
+
+    with pytest.raises(TypeError, match="the renderer of CostStudy"):
+        renderer_of(Misbound)
+    Misbound.renderer = "svfb.report.studies:number"
+    with pytest.raises(TypeError, match="no StudyRenderer"):
+        renderer_of(Misbound)
+    assert isinstance(renderer_of(STUDIES["cost"]), StudyRenderer)
+
+
+def test_the_study_name_is_stamped_on_the_json_not_kept_by_the_result():
+    class Result:
+        def to_json(self) -> dict[str, object]:
+            return {"study": "its own"}
+
+    result: StudyResult = Result()
+    with pytest.raises(ValueError, match="'study' key of its own"):
+        study_json(STUDIES["cost"], result)
+
+
+def test_studies_take_learners_by_their_flags():
+    feedback = ("svfb", "fb", "advise", "advise-guided", "coach", "preprogrammed")
+    assert STUDIES["relearning"].learners() == feedback
+    assert STUDIES["wrong-feedback"].learners() == feedback
+    # Those taught by feedback first; TAMER is FB's code under another name, so FB stands for it.
+    assert STUDIES["robustness"].learners() == (*feedback, "svrl", "q-learning")
+    assert all(not STUDIES[n].learners() for n in ("simulation", "robot-protocol", "cost"))
 
 
 @pytest.mark.parametrize("name", list(STUDIES))
@@ -120,9 +157,9 @@ def test_every_study_runs_from_a_budget_and_counts_its_runs(name, tmp_path):
     finished = []
     result = study.run(progress=finished.append)
     assert sum(finished) == study.total_runs() > 0
-    data = json.loads(json.dumps(result.to_json()))
-    assert data["study"] == name
-    report = RENDERERS[name].markdown(result)
-    assert report.startswith("# ")
-    paths = RENDERERS[name].figures(result, tmp_path)
+    data = json.loads(json.dumps(study_json(STUDIES[name], result)))
+    assert data["study"] == name and "study" not in result.to_json()
+    renderer = renderer_of(STUDIES[name])
+    assert renderer.markdown(result).startswith("# ")
+    paths = renderer.figures(result, tmp_path)
     assert paths and all(p.parent == tmp_path and p.stat().st_size > 0 for p in paths)

@@ -13,6 +13,8 @@ from typing import Literal, get_args
 import numpy as np
 
 from svfb.engine import FAILED, SUCCEEDED, StepRecord
+from svfb.errors import ConfigError
+from svfb.learners import LEARNERS
 from svfb.metrics import RunMetrics, run_metrics, trial_correctness
 from svfb.tasks.finite import FiniteTask
 from svfb.teacher import plan_intended_actions
@@ -85,7 +87,7 @@ def state_reading(name: str, record: StepRecord, task: FiniteTask) -> np.ndarray
         return states_acted_in(record)
     if name == "perceived":
         return states_perceived(record, task)
-    raise ValueError(f"unknown #states reading {name!r}; known: {', '.join(STATE_READINGS)}")
+    raise ConfigError(f"unknown #states reading {name!r}; known: {', '.join(STATE_READINGS)}")
 
 
 # --- #Q-values -------------------------------------------------------------------------
@@ -103,12 +105,6 @@ Q_VALUE_DEFINITIONS = {
     ),
 }
 
-# Learners whose Task Model takes Algorithm 1's line-8 transfer of a recalled signal's
-# values (every action of the state), and learners whose every step writes one entry
-# whatever the teacher does (a goal-based reward is always given).
-TRANSFERS = frozenset({"svfb", "svrl"})
-REWARDED_EVERY_STEP = frozenset({"q-learning", "svrl"})
-
 
 def q_values_moved(record: StepRecord) -> np.ndarray:
     """``int [R]``: Task Model entries moved from their initial value, as the engine counts them.
@@ -122,22 +118,23 @@ def q_values_moved(record: StepRecord) -> np.ndarray:
 def q_values_written(record: StepRecord, learner: str, n_actions: int) -> np.ndarray:
     """``int [R]``: Task Model entries some update wrote during the run.
 
-    Semantics of the learners (``svfb.learners``): a step writes ``Q^S[s, a]`` for the
-    action taken when it has a reward (feedback given, for fb and svfb; always, for the
-    goal-based learners), and, for svfb and svrl, ``Q^S[s, ·]`` for every action when
-    the state has a recalled signal (line 8 of Algorithm 1).
+    Semantics of the learners, by their flags (``svfb.learners``): a step writes
+    ``Q^S[s, a]`` for the action taken when it has a reward (feedback given, for a learner
+    that uses feedback; always, for one that learns from the goal-based reward), and, for
+    a learner that ``transfers_recalled_values`` (svfb, svrl), ``Q^S[s, ·]`` for every
+    action when the state has a recalled signal (line 8 of Algorithm 1).
 
     Args:
         record: the step record.
-        learner: the learner's name (``"svfb"``, ``"fb"``, ...).
+        learner: the learner's registered name (``"svfb"``, ``"fb"``, ...).
         n_actions: the task's number of actions.
     """
+    config = LEARNERS[learner]
     run_of_step = _run_of_step(record).astype(np.int64)
-    rewarded = (
-        np.ones(record.n_steps, bool) if learner in REWARDED_EVERY_STEP else record.feedback != 0
-    )
+    # A goal-based reward is given on every step, whatever the teacher does.
+    rewarded = record.feedback != 0 if config.uses_feedback else np.ones(record.n_steps, bool)
     cells = [(run_of_step[rewarded], record.state[rewarded], record.action[rewarded])]
-    if learner in TRANSFERS:
+    if config.transfers_recalled_values:
         transferred = record.recalled >= 0
         runs, states = run_of_step[transferred], record.state[transferred]
         for a in range(n_actions):
@@ -156,7 +153,7 @@ def q_value_reading(name: str, record: StepRecord, learner: str, n_actions: int)
         return q_values_moved(record)
     if name == "written":
         return q_values_written(record, learner, n_actions)
-    raise ValueError(f"unknown #Q-values reading {name!r}; known: {', '.join(Q_VALUE_READINGS)}")
+    raise ConfigError(f"unknown #Q-values reading {name!r}; known: {', '.join(Q_VALUE_READINGS)}")
 
 
 # --- convergence -----------------------------------------------------------------------
@@ -272,7 +269,7 @@ def trials_done_right(record: StepRecord, reading: str, task: FiniteTask | None 
             raise ValueError("the shortest-placement reading needs the task")
         shortest = shortest_steps(task)
         return succeeded & (length <= shortest[np.maximum(first, 0)]) & (first >= 0)
-    raise ValueError(
+    raise ConfigError(
         f"unknown convergence reading {reading!r}; known: {', '.join(CONVERGENCE_READINGS)}"
     )
 

@@ -82,7 +82,13 @@ def _line(text: str, needle: str, occurrence: int = 1) -> int:
 @pytest.mark.parametrize(
     ("old", "new", "key", "needle", "occurrence"),
     [
-        ('learner = "fb"', 'learner = "tamer"', "conditions[1].learner", 'learner = "tamer"', 1),
+        (
+            'learner = "fb"',
+            'learner = "preprogrammed"',
+            "conditions[1].learner",
+            'learner = "preprogrammed"',
+            1,
+        ),
         ('learner = "svfb"', "learner = 3", "conditions[0].learner", "learner = 3", 1),
         ('kind = "within"', 'kind = "crossover"', "design.kind", 'kind = "crossover"', 1),
         ("gestures = 10", "gestures = 99", "study.gestures", "gestures = 99", 1),
@@ -146,7 +152,7 @@ def test_task_spec_sets_the_state_space():
 
 def test_svfb_lab_check_is_one_line_and_exit_2(tmp_path):
     bad = tmp_path / "bad.toml"
-    bad.write_text(SMALL_STUDY.replace('learner = "fb"', 'learner = "tamer"'))
+    bad.write_text(SMALL_STUDY.replace('learner = "fb"', 'learner = "preprogrammed"'))
     for path in (bad, tmp_path / "missing.toml", tmp_path):
         done = subprocess.run(
             [sys.executable, "-m", "svfb.cli", "lab", "check", str(path)],

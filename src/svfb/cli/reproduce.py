@@ -14,6 +14,7 @@ from svfb.cli.args import (
     writing_into,
 )
 from svfb.readings import DEFAULT_CONVERGENCE_READING, ConvergenceReading
+from svfb.studies.paper import SIMULATION_MODELS
 
 DESCRIPTION = (
     "Reproduce the paper's results: the simulation of its Section IV (Fig. 5 and the"
@@ -35,8 +36,8 @@ class ReproduceFlags:
     """Seed every run's randomness comes from; the same seed gives the same results."""
     trials: int = 200
     """Trials per run in the simulation."""
-    models: tuple[str, ...] = ("q-learning", "svrl", "fb", "svfb")
-    """Learners of the simulation study (Fig. 5): the paper's four, or any others of svfb's (e.g. coach). The robot protocol always compares svfb and fb."""
+    models: tuple[str, ...] = SIMULATION_MODELS
+    """Learners of the simulation study (Fig. 5): the paper's four, or any others of svfb.learners.LEARNERS (e.g. coach). The robot protocol always compares svfb and fb."""
     convergence: ConvergenceReading = DEFAULT_CONVERGENCE_READING
     """When a simulation run has converged (Fig. 5 and its tables): after its last trial not done right, where a trial is done right under
     every-action-intended: when every action was the teacher's intended one;

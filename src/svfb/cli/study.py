@@ -17,6 +17,7 @@ from svfb.cli.args import (
     writing_into,
 )
 from svfb.studies import STUDIES, study_named
+from svfb.studies.base import study_json
 
 DESCRIPTION = (
     "Run one study and write NAME.json, its PNG figures and report.md. Studies: "
@@ -66,9 +67,9 @@ def main(argv: list[str]) -> int:
     ) as bar:
         job = bar.add_task(flags.name, total=study.total_runs())
         result = study.run(progress=lambda n: bar.advance(job, n))
-    data = {**result.to_json(), "seconds": round(time.perf_counter() - started, 2)}
+    data = {**study_json(study_type, result), "seconds": round(time.perf_counter() - started, 2)}
     with writing_into(out):
         write_json(out / f"{flags.name}.json", data)
-        write_text(out / "report.md", render_study(flags.name, result, out, figures=flags.figures))
+        write_text(out / "report.md", render_study(study_type, result, out, figures=flags.figures))
     print(f"study {flags.name}: {data['seconds']} s; wrote {out / 'report.md'}")
     return 0

@@ -591,7 +591,8 @@ def _table_one(analysis: Analysis, conditions: list[Condition]) -> list[str]:
 def _paper_value(condition: Condition, metric: str) -> float | None:
     if not condition.sorting or not condition.take_picture or metric not in TABLE_ONE_LABELS:
         return None
-    return PAPER_TABLE_ONE[condition.state_space][condition.learner][metric]
+    paper = PAPER_TABLE_ONE[condition.state_space].get(condition.learner)  # svfb and fb only
+    return None if paper is None else paper[metric]
 
 
 def _number(value: float, decimals: int) -> str:

@@ -18,7 +18,6 @@ from svfb.errors import ConfigError
 from svfb.lab.questionnaires import BUILT_IN, LikertItem, LikertScale, Questionnaire
 from svfb.lab.toml_positions import key_lines, line_of
 
-LEARNERS = ("svfb", "fb")
 STATE_SPACES = ("small", "large")
 SIGNAL_KINDS = ("gesture",)  # the console's gesture palette; a stroke pad will be one more
 PACES = ("teacher", "timed")
@@ -28,6 +27,14 @@ MAX_GESTURES = 24  # symbols the console's palette can draw
 _ID = re.compile(r"[a-z0-9][a-z0-9_-]{0,39}")
 
 Design = Literal["within", "between"]
+
+
+def lab_learners() -> tuple[str, ...]:
+    """The learners a condition may name: those a person can teach (``teachable_by_person``),
+    from the learner registry, so a learner registered later is a condition too."""
+    from svfb.learners import learners_where
+
+    return learners_where(lambda config: config.teachable_by_person())
 
 
 class ProtocolError(ConfigError):
@@ -319,7 +326,7 @@ class _Reader:
             result.append(
                 Condition(
                     id=condition_id,
-                    learner=self.choice(entry, path, "learner", LEARNERS),
+                    learner=self.choice(entry, path, "learner", lab_learners()),
                     state_space=state_space,
                     take_picture=True if picture is None else picture,
                     signal=self.choice(entry, path, "signal", SIGNAL_KINDS, "gesture"),

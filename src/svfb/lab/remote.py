@@ -33,6 +33,7 @@ from svfb.errors import UserError
 from svfb.lab.protocol import Protocol
 from svfb.lab.questionnaires import Questionnaire
 from svfb.lab.simulated import SimulatedParticipant, simulated_answers
+from svfb.learners import LEARNERS
 from svfb.tasks.finite import FiniteTask
 from svfb.tasks.sorting import make_sorting_task
 from svfb.tasks.specs import load_task_spec
@@ -182,7 +183,11 @@ class RemoteParticipant:
 
     def _answers(self, q: Questionnaire, state: dict[str, Any]) -> dict[str, Any]:
         condition = state["condition_id"]
-        guided = True if not condition else self.protocol.condition(condition).learner == "svfb"
+        guided = (
+            True
+            if not condition
+            else LEARNERS[self.protocol.condition(condition).learner].uses_guidance
+        )
         return {
             "questionnaire": q.id,
             "condition": condition,

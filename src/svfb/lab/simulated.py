@@ -13,8 +13,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from svfb.errors import ConfigError
 from svfb.lab.database import StudyDatabase
 from svfb.lab.questionnaires import LikertScale, NasaTlx, Questionnaire, SystemUsabilityScale
+from svfb.learners import LEARNERS
 from svfb.session import Phase
 from svfb.teach.live import LiveSession
 from svfb.teach.store import OPEN
@@ -36,7 +38,7 @@ class SimulatedParticipant:
         for name in ("wrong_feedback", "missing_guidance", "wrong_guidance"):
             value = getattr(self, name)
             if not 0.0 <= value <= 1.0:
-                raise ValueError(f"{name} must be a probability in [0, 1], got {value}")
+                raise ConfigError(f"{name} must be a probability in [0, 1], got {value}")
 
 
 def fill_study(
@@ -66,11 +68,11 @@ def fill_study(
             database.finish_condition(participant.id, position)
             for questionnaire in database.protocol.after_each_condition:
                 q = database.protocol.questionnaires[questionnaire]
-                learner = database.protocol.condition(condition_id).learner
+                learner = LEARNERS[database.protocol.condition(condition_id).learner]
                 database.record_answers(
                     participant.id,
                     questionnaire,
-                    simulated_answers(q, rng, learner == "svfb"),
+                    simulated_answers(q, rng, learner.uses_guidance),
                     condition_id,
                 )
             if progress is not None:

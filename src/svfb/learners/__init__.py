@@ -3,9 +3,13 @@
 A learner is one module with a config dataclass, a state NamedTuple, its compiled
 functions and a :class:`~svfb.learners.base.LearnerSpec` naming them (see
 ``docs/add-a-learner.md``); adding one is that module and one line in ``SPECS`` below.
+The registry is the only list of learners: the studies, the lab and the console take
+theirs from it by the learners' flags (:func:`learners_where`).
 """
 
 from __future__ import annotations
+
+from collections.abc import Callable
 
 import numpy as np
 
@@ -32,10 +36,12 @@ from svfb.learners.svrl import SVRLConfig
 from svfb.learners.tamer import TamerConfig
 
 SPECS: tuple[LearnerSpec, ...] = (
+    # SVFB, then the paper's baselines, each SVFB without a teaching signal: without
+    # guidance (FB), without feedback (SVRL), without either (Q-learning).
     svfb.SPEC,
     feedback.SPEC,
-    qlearning.SPEC,
     svrl.SPEC,
+    qlearning.SPEC,
     # Peers for the studies beyond the paper.
     tamer.SPEC,
     advise.SPEC,
@@ -45,7 +51,7 @@ SPECS: tuple[LearnerSpec, ...] = (
 )
 
 LEARNERS: dict[str, type[LearnerConfig]] = {}
-"""Every learner's config class, by name, in the order the studies list them."""
+"""Every learner's config class, by name, in registry order."""
 
 _SPEC_BY_NAME: dict[str, LearnerSpec] = {}
 
@@ -59,6 +65,9 @@ def register_learner(spec: LearnerSpec) -> None:
     known = _SPEC_BY_NAME.get(name)
     if known is not None and known is not spec:
         raise ConfigError(f"a learner named {name!r} is already registered")
+    alias_of = spec.config.alias_of
+    if alias_of is not None and alias_of not in _SPEC_BY_NAME:
+        raise ConfigError(f"{name} is an alias of {alias_of!r}, which is not registered")
     dispatch.register(spec)
     _SPEC_BY_NAME[name] = spec
     LEARNERS[name] = spec.config
@@ -66,6 +75,16 @@ def register_learner(spec: LearnerSpec) -> None:
 
 for _spec in SPECS:
     register_learner(_spec)
+
+
+def learners_where(select: Callable[[type[LearnerConfig]], bool]) -> tuple[str, ...]:
+    """The registered learners whose config class ``select`` takes, by name.
+
+    They come in registry order, those taught by feedback first: the order every study
+    and table lists learners in.
+    """
+    taken = [name for name, config in LEARNERS.items() if select(config)]
+    return tuple(sorted(taken, key=lambda name: not LEARNERS[name].uses_feedback))
 
 
 def spec_of(config: LearnerConfig) -> LearnerSpec:
@@ -121,6 +140,7 @@ __all__ = [
     "SVFBConfig",
     "SVRLConfig",
     "fresh_state",
+    "learners_where",
     "make_learner",
     "register_learner",
     "spec_of",

@@ -38,6 +38,12 @@ class LearnerConfig:
     """The teacher gives guidance signals."""
     told_signal_meanings: ClassVar[bool] = False
     """The learner is told which action each signal means (preprogrammed guidance)."""
+    transfers_recalled_values: ClassVar[bool] = False
+    """Algorithm 1's line 8: with a recalled signal, every action of the state takes that
+    signal's values (SVFB, SVRL). The ``written`` reading of Table I's #Q-values counts them."""
+    alias_of: ClassVar[str | None] = None
+    """The learner whose code and settings this one runs under another name (TAMER runs
+    FB's). The studies leave an alias out: its numbers would repeat the other's."""
 
     if TYPE_CHECKING:
         # Every learner has a field of this name: the value its tables start at.

@@ -32,6 +32,7 @@ class SVFBConfig(LearnerConfig):
     name: ClassVar[str] = "svfb"
     uses_feedback: ClassVar[bool] = True
     uses_guidance: ClassVar[bool] = True
+    transfers_recalled_values: ClassVar[bool] = True
 
     alpha: float = 0.3
     """Learning rate of the Task and Teaching Models."""

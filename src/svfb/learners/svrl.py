@@ -37,6 +37,7 @@ class SVRLConfig(LearnerConfig):
 
     name: ClassVar[str] = "svrl"
     uses_guidance: ClassVar[bool] = True
+    transfers_recalled_values: ClassVar[bool] = True
 
     alpha: float = 0.3
     """Learning rate of the Task and Teaching Models."""

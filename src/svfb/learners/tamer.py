@@ -23,6 +23,7 @@ class TamerConfig(FeedbackConfig):
     """Tabular TAMER: FB's settings and code under TAMER's name (Knox & Stone 2009)."""
 
     name: ClassVar[str] = "tamer"
+    alias_of: ClassVar[str | None] = "fb"
 
 
 SPEC = replace(feedback.SPEC, config=TamerConfig, value_meaning="Ĥ entries moved from 0.5")

@@ -25,7 +25,15 @@ from svfb.report.paper_tables import (
     simulation_tables,
     values_per_state_table,
 )
-from svfb.studies.paper import PAPER_MAX_STEPS, TABLE_ONE_LABELS, RobotResult, SimulationResult
+from svfb.studies.base import study_json
+from svfb.studies.paper import (
+    PAPER_MAX_STEPS,
+    TABLE_ONE_LABELS,
+    RobotProtocolStudy,
+    RobotResult,
+    SimulationResult,
+    SimulationStudy,
+)
 from svfb.teacher_time import PAPER_TIME_MODEL
 
 
@@ -69,8 +77,8 @@ def write_reproduction(
     out.mkdir(parents=True, exist_ok=True)
     fig5 = simulation_figure(sim, out)
     fig6 = robot_figure(robot, out)
-    write_json(out / "simulation.json", sim.to_json())
-    write_json(out / "robot.json", robot.to_json())
+    write_json(out / "simulation.json", study_json(SimulationStudy, sim))
+    write_json(out / "robot.json", study_json(RobotProtocolStudy, robot))
     report = write_text(out / "report.md", render_report(sim, robot, seconds))
     return [fig5, fig6, out / "simulation.json", out / "robot.json", report]
 

@@ -13,10 +13,12 @@ import numpy as np  # noqa: E402
 
 from svfb.signals.drawing_teacher import DrawingNoise, DrawingTeacher  # noqa: E402
 from svfb.signals.shapes import SHAPE_NAMES  # noqa: E402
+from svfb.studies.base import study_json  # noqa: E402
 from svfb.studies.raw_signals import (  # noqa: E402
     ConditionResult,
     RawSignalsConfig,
     RawSignalsResult,
+    RawSignalsStudy,
     run_with_progress,
 )
 
@@ -259,7 +261,7 @@ def figures_of(result: RawSignalsResult, out: Path) -> list[Path]:
 def write_report(result: RawSignalsResult, out: Path, figures: bool = True) -> Path:
     """Write ``raw-signals.json``, the PNG figures and ``report.md`` into ``out``; returns report.md."""
     out.mkdir(parents=True, exist_ok=True)
-    (out / "raw-signals.json").write_text(json.dumps(result.to_json(), indent=1))
+    (out / "raw-signals.json").write_text(json.dumps(study_json(RawSignalsStudy, result), indent=1))
     text = report_text(result)
     if figures:
         paths = figures_of(result, out)

@@ -1,11 +1,13 @@
 """What ``svfb study NAME`` writes beside the JSON: each study's report.md and PNG figures.
 
-``RENDERERS`` holds one :class:`StudyRenderer` per name of :data:`svfb.studies.STUDIES`;
-each reads the study's typed result. Figures use matplotlib's Agg backend.
+Each study names its :class:`StudyRenderer` here (``Study.renderer``, e.g.
+``"svfb.report.studies:COST"``), and the renderer names the study it renders back, so the
+two cannot drift apart (:func:`renderer_of`). Figures use matplotlib's Agg backend.
 """
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,18 +27,30 @@ from svfb.report.paper_report import (  # noqa: E402
     simulation_figure,
     simulation_section,
 )
-from svfb.studies.base import ConvergenceSummary, finite_or_none  # noqa: E402
-from svfb.studies.cost import CostResult  # noqa: E402
-from svfb.studies.paper import RobotResult, SimulationResult  # noqa: E402
-from svfb.studies.relearning import Relearned, RelearningResult  # noqa: E402
-from svfb.studies.robustness import RobustnessResult  # noqa: E402
-from svfb.studies.wrong_feedback import Recovery, WrongFeedbackResult  # noqa: E402
+from svfb.studies.base import ConvergenceSummary, Study, finite_or_none  # noqa: E402
+from svfb.studies.cost import CostResult, CostStudy  # noqa: E402
+from svfb.studies.paper import (  # noqa: E402
+    RobotProtocolStudy,
+    RobotResult,
+    SimulationResult,
+    SimulationStudy,
+)
+from svfb.studies.raw_signals import RawSignalsStudy  # noqa: E402
+from svfb.studies.relearning import Relearned, RelearningResult, RelearningStudy  # noqa: E402
+from svfb.studies.robustness import RobustnessResult, RobustnessStudy  # noqa: E402
+from svfb.studies.wrong_feedback import (  # noqa: E402
+    Recovery,
+    WrongFeedbackResult,
+    WrongFeedbackStudy,
+)
 
 
 @dataclass(frozen=True)
 class StudyRenderer:
     """How one study's result is shown: its markdown, and the figures it writes into a folder."""
 
+    study: type[Study]
+    """The study whose results it renders (the one whose ``renderer`` names it)."""
     markdown: Callable[[Any], str]
     figures: Callable[[Any, Path], list[Path]]
 
@@ -409,21 +423,38 @@ def wrong_feedback_figures(result: WrongFeedbackResult, out: Path) -> list[Path]
     ]
 
 
-RENDERERS: dict[str, StudyRenderer] = {
-    "simulation": StudyRenderer(simulation_markdown, lambda r, out: [simulation_figure(r, out)]),
-    "robot-protocol": StudyRenderer(robot_markdown, lambda r, out: [robot_figure(r, out)]),
-    "robustness": StudyRenderer(robustness_markdown, robustness_figures),
-    "relearning": StudyRenderer(relearning_markdown, relearning_figures),
-    "cost": StudyRenderer(cost_markdown, cost_figures),
-    "wrong-feedback": StudyRenderer(wrong_feedback_markdown, wrong_feedback_figures),
-    "raw-signals": StudyRenderer(raw_signals.report_text, raw_signals.figures_of),
-}
-"""The renderer of every study in :data:`svfb.studies.STUDIES`, under the same name."""
+SIMULATION = StudyRenderer(
+    SimulationStudy, simulation_markdown, lambda r, out: [simulation_figure(r, out)]
+)
+ROBOT_PROTOCOL = StudyRenderer(
+    RobotProtocolStudy, robot_markdown, lambda r, out: [robot_figure(r, out)]
+)
+ROBUSTNESS = StudyRenderer(RobustnessStudy, robustness_markdown, robustness_figures)
+RELEARNING = StudyRenderer(RelearningStudy, relearning_markdown, relearning_figures)
+COST = StudyRenderer(CostStudy, cost_markdown, cost_figures)
+WRONG_FEEDBACK = StudyRenderer(WrongFeedbackStudy, wrong_feedback_markdown, wrong_feedback_figures)
+RAW_SIGNALS = StudyRenderer(RawSignalsStudy, raw_signals.report_text, raw_signals.figures_of)
 
 
-def render_study(name: str, result: Any, out: Path, figures: bool = True) -> str:
+def renderer_of(study: type[Study]) -> StudyRenderer:
+    """The renderer ``study.renderer`` names; it must name ``study`` back."""
+    where = getattr(study, "renderer", None)
+    if not isinstance(where, str) or where.count(":") != 1:
+        raise TypeError(f"{study.__name__}.renderer must be 'module:attribute', got {where!r}")
+    module, attribute = where.split(":")
+    renderer = getattr(importlib.import_module(module), attribute, None)
+    if not isinstance(renderer, StudyRenderer):
+        raise TypeError(f"{study.__name__}.renderer names {where}, which is no StudyRenderer")
+    if renderer.study is not study:
+        raise TypeError(
+            f"{study.__name__}.renderer names {where}, the renderer of {renderer.study.__name__}"
+        )
+    return renderer
+
+
+def render_study(study: type[Study], result: Any, out: Path, figures: bool = True) -> str:
     """The study's report.md text; with ``figures``, its PNGs are written into ``out`` and linked."""
-    renderer = RENDERERS[name]
+    renderer = renderer_of(study)
     report = renderer.markdown(result)
     if figures:
         paths = renderer.figures(result, out)

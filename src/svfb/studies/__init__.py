@@ -1,13 +1,14 @@
 """The studies, by name: the paper's two and those beyond the paper.
 
-``STUDIES`` is the one registry ``svfb study NAME``, ``svfb reproduce`` and the reports
-read. Adding a study is one module here (a :class:`~svfb.studies.base.Study`), one line
-below, and its renderer in :mod:`svfb.report.studies`.
+``STUDIES`` is the one registry ``svfb study NAME``, ``svfb reproduce``, the reports and
+the golden tests read. Adding a study is one module here (a
+:class:`~svfb.studies.base.Study` naming its renderer), one line below, and its renderer
+in :mod:`svfb.report.studies`.
 """
 
 from __future__ import annotations
 
-from svfb.studies.base import Study, StudyResult, StudySettings
+from svfb.studies.base import Study, StudyResult, StudySettings, study_json
 from svfb.studies.cost import CostStudy
 from svfb.studies.paper import RobotProtocolStudy, SimulationStudy
 from svfb.studies.raw_signals import RawSignalsStudy
@@ -43,4 +44,12 @@ def study_named(name: str) -> type[Study]:
         raise ConfigError(f"unknown study {name!r}; choose from {', '.join(STUDIES)}") from None
 
 
-__all__ = ["PAPER_STUDIES", "STUDIES", "Study", "StudyResult", "StudySettings", "study_named"]
+__all__ = [
+    "PAPER_STUDIES",
+    "STUDIES",
+    "Study",
+    "StudyResult",
+    "StudySettings",
+    "study_json",
+    "study_named",
+]

@@ -2,8 +2,12 @@
 
 A :class:`Study` is built from its config (or from a plain budget of runs, trials and a
 seed, as ``svfb study`` gives it), says how many runs it will simulate, and runs them
-into a result whose ``to_json()`` is what ``svfb study``/``svfb reproduce`` write.
-Rendering a result (markdown, figures) belongs to :mod:`svfb.report`, never here.
+into a result whose ``to_json()`` is what ``svfb study``/``svfb reproduce`` write
+(:func:`study_json` stamps the study's name on it). A study takes the learners its
+:meth:`Study.takes` selects by their flags, from the learner registry; a study that
+compares learners the paper names says so in its config instead. Rendering a result
+(markdown, figures) belongs to :mod:`svfb.report`, never here: the study names its
+renderer (``Study.renderer``), which is imported only when a report is written.
 
 Most studies are grids of experiments: :class:`CellStudy` simulates each distinct
 :class:`Cell` once and hands the measured cells to the study's ``analyse``.
@@ -22,6 +26,7 @@ import numpy as np
 
 from svfb.engine import Experiment, StepRecord, compile_ahead, simulate
 from svfb.errors import ConfigError
+from svfb.learners import LearnerConfig, learners_where
 from svfb.metrics import RunMetrics, Summary, run_metrics, simulate_metrics, summarize_many
 from svfb.teacher import TeacherConfig
 
@@ -42,12 +47,32 @@ ResultT = TypeVar("ResultT", bound=StudyResult)
 class Study(ABC, Generic[ConfigT, ResultT]):
     """A study: its config in, its typed result out.
 
-    Subclasses set ``name`` (the ``svfb study NAME`` it answers to) and ``summary``
-    (one line for ``--help`` and the reports), and implement the three methods below.
+    Subclasses set ``name`` (the ``svfb study NAME`` it answers to), ``summary`` (one
+    line for ``--help`` and the reports) and ``renderer``, implement the three abstract
+    methods below, and override :meth:`takes` if they take learners by their flags.
     """
 
     name: ClassVar[str]
     summary: ClassVar[str]
+    renderer: ClassVar[str]
+    """Its renderer, as ``"module:attribute"``: a :class:`svfb.report.studies.StudyRenderer`
+    (its report.md and figures). A name, not an import, so a study never loads plotting."""
+
+    @classmethod
+    def takes(cls, learner: type[LearnerConfig]) -> bool:
+        """Whether the study runs ``learner``, by the learner's flags.
+
+        False by default: a study that compares the learners the paper names (Fig. 5's
+        four, Table I's two) lists them in its config, and takes no other.
+        """
+        return False
+
+    @classmethod
+    def learners(cls) -> tuple[str, ...]:
+        """The registered learners :meth:`takes` selects, in registry order, those taught by
+        feedback first. An alias (``alias_of``) is left out: its numbers would repeat its
+        original's."""
+        return learners_where(lambda config: config.alias_of is None and cls.takes(config))
 
     def __init__(self, config: ConfigT) -> None:
         self.config = config
@@ -219,11 +244,13 @@ class CellStudy(Study[StudySettings, ResultT]):
         return self.analyse(measured)
 
 
-FEEDBACK_LEARNERS = ("svfb", "fb", "advise", "advise-guided", "coach", "preprogrammed")
-"""Every learner taught by feedback. TAMER is FB under γ = 0 (tests/test_peers.py), so FB stands for it."""
-
-EVERY_LEARNER = (*FEEDBACK_LEARNERS, "svrl", "q-learning")
-"""The feedback learners and the two that learn from the goal-based reward."""
+def study_json(study: type[Study], result: StudyResult) -> dict[str, object]:
+    """What ``svfb study`` and ``svfb reproduce`` write for a result: its JSON, stamped with
+    the study's name under ``"study"``."""
+    data = result.to_json()
+    if "study" in data:
+        raise ValueError(f"{study.__name__}'s result has a 'study' key of its own")
+    return {"study": study.name, **data}
 
 
 @dataclass(frozen=True)

@@ -21,7 +21,10 @@ from svfb.metrics import Summary, summarize
 from svfb.studies.base import Cell, CellStudy, Measured, StudySettings
 from svfb.tasks.sorting import SortingObject, SortingTask, make_sorting_task
 
-LEARNERS = ("svfb", "fb")
+COMPARED = ("svfb", "fb")
+"""The paper's comparison (Section VI): SVFB, taught with guidance, against FB, taught by
+feedback alone. The claim is about these two, so the study names them rather than
+taking learners by their flags."""
 
 
 def _every_object(colours: Sequence[str], sizes: Sequence[str]) -> tuple[SortingObject, ...]:
@@ -118,7 +121,6 @@ class CostResult:
     def to_json(self) -> dict[str, object]:
         return {
             "conditions": {name: c.to_json() for name, c in self.conditions.items()},
-            "study": CostStudy.name,
             "settings": self.settings.to_json(),
         }
 
@@ -126,6 +128,7 @@ class CostResult:
 class CostStudy(CellStudy[CostResult]):
     name = "cost"
     summary = "worst-case and measured teaching signals as the state space grows"
+    renderer = "svfb.report.studies:COST"
 
     def cells(self) -> list[Cell]:
         return [
@@ -134,14 +137,14 @@ class CostStudy(CellStudy[CostResult]):
                 Experiment(task, make_learner(learner), n_trials=self.config.trials),
             )
             for name, task in conditions().items()
-            for learner in LEARNERS
+            for learner in COMPARED
         ]
 
     def analyse(self, measured: Mapping[tuple[object, ...], Measured]) -> CostResult:
         out = {}
         for name, task in conditions().items():
             learners = {}
-            for learner in LEARNERS:
+            for learner in COMPARED:
                 m = measured[(name, learner)].metrics
                 signals = m.teaching_signals
                 converged = ~np.isnan(signals)

@@ -37,7 +37,11 @@ from svfb.teacher_time import (
 )
 
 SIMULATION_MODELS = ("q-learning", "svrl", "fb", "svfb")
+"""Fig. 5's four models, in the paper's order. The paper compares these, so the simulation
+names them (``SimulationConfig.models``, ``svfb reproduce --models``) rather than taking
+learners by their flags."""
 ROBOT_MODELS = ("svfb", "fb")
+"""Table I's two models: the robot protocol compares SVFB with FB (``RobotConfig.models``)."""
 CONDITIONS = ("small", "large")
 
 # The paper's figures, Section IV (maximum over 100 runs).
@@ -283,7 +287,6 @@ class SimulationResult:
                 },
             }
         return {
-            "study": "simulation",
             "setup": {
                 "condition": "large",
                 "take_picture": False,
@@ -301,6 +304,7 @@ class SimulationStudy(Study[SimulationConfig, SimulationResult]):
 
     name = "simulation"
     summary = "the paper's simulation (Section IV, Fig. 5): steps and signals to convergence"
+    renderer = "svfb.report.studies:SIMULATION"
 
     def __init__(self, config: SimulationConfig) -> None:
         config.validate()
@@ -415,7 +419,6 @@ class RobotResult:
         with the other readings of #states and #Q-values, the minutes to convergence, each
         row's definition and the paper's figures beside them."""
         return {
-            "study": "robot-protocol",
             "setup": {
                 "orders": self.orders,
                 "replicates_per_order": self.config.replicates,
@@ -460,6 +463,7 @@ class RobotProtocolStudy(Study[RobotConfig, RobotResult]):
 
     name = "robot-protocol"
     summary = "the paper's robot protocol (Section V, Table I, Fig. 6), simulated"
+    renderer = "svfb.report.studies:ROBOT_PROTOCOL"
 
     def __init__(self, config: RobotConfig) -> None:
         config.validate()

@@ -135,7 +135,6 @@ class RawSignalsResult:
     def to_json(self) -> dict:
         """A JSON-ready dict of everything above."""
         return {
-            "study": "raw-signals",
             "config": asdict(self.config),
             "quality": {str(k): v for k, v in self.quality.items()},
             "conditions": [
@@ -482,6 +481,7 @@ class RawSignalsStudy(Study[RawSignalsConfig, RawSignalsResult]):
         "drawn gestures grounded from feedback: SVFB with each grounding against symbolic"
         " SVFB and FB, by signal quality"
     )
+    renderer = "svfb.report.studies:RAW_SIGNALS"
 
     @classmethod
     def from_budget(cls, runs: int, trials: int, seed: int) -> RawSignalsStudy:

@@ -14,9 +14,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from svfb.engine import Experiment
-from svfb.learners import make_learner
+from svfb.learners import LearnerConfig, make_learner
 from svfb.metrics import Summary, run_metrics, summarize_many, trials_between
-from svfb.studies.base import FEEDBACK_LEARNERS, Cell, CellStudy, Measured, StudySettings
+from svfb.studies.base import Cell, CellStudy, Measured, StudySettings
 from svfb.tasks.sorting import make_sorting_task
 from svfb.teacher import TeacherConfig, plan_intended_actions
 
@@ -59,7 +59,6 @@ class RelearningResult:
             "switch_trial": self.switch_trial,
             "n_actions": self.n_actions,
             "learners": {name: r.to_json() for name, r in self.learners.items()},
-            "study": RelearningStudy.name,
             "settings": self.settings.to_json(),
         }
 
@@ -67,6 +66,11 @@ class RelearningResult:
 class RelearningStudy(CellStudy[RelearningResult]):
     name = "relearning"
     summary = "the sorting rule swaps mid-run; the cost of relearning it"
+    renderer = "svfb.report.studies:RELEARNING"
+
+    @classmethod
+    def takes(cls, learner: type[LearnerConfig]) -> bool:
+        return learner.uses_feedback  # the teacher's feedback is what tells of the new rule
 
     @property
     def switch_trial(self) -> int:
@@ -87,7 +91,7 @@ class RelearningStudy(CellStudy[RelearningResult]):
                 ),
                 keep_record=True,
             )
-            for learner in FEEDBACK_LEARNERS
+            for learner in self.learners()
         ]
 
     def analyse(self, measured: Mapping[tuple[object, ...], Measured]) -> RelearningResult:

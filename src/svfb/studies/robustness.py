@@ -11,9 +11,8 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 from svfb.engine import Experiment
-from svfb.learners import make_learner
+from svfb.learners import LearnerConfig, make_learner
 from svfb.studies.base import (
-    EVERY_LEARNER,
     Cell,
     CellStudy,
     ConvergenceSummary,
@@ -77,7 +76,6 @@ class RobustnessResult:
                 for name, sweep in self.imperfections.items()
             },
             "descriptions": {name: sweep.description for name, sweep in self.imperfections.items()},
-            "study": RobustnessStudy.name,
             "settings": self.settings.to_json(),
         }
 
@@ -85,15 +83,21 @@ class RobustnessResult:
 class RobustnessStudy(CellStudy[RobustnessResult]):
     name = "robustness"
     summary = "every teacher imperfection at five levels, with every learner"
+    renderer = "svfb.report.studies:ROBUSTNESS"
+
+    @classmethod
+    def takes(cls, learner: type[LearnerConfig]) -> bool:
+        return True  # every learner: the teacher's imperfections reach each one differently
 
     def cells(self) -> list[Cell]:
         task = make_sorting_task()
+        learners = self.learners()
         out = []
         for imperfection, levels in IMPERFECTIONS.items():
             for level in levels:
                 overrides: dict[str, Any] = {imperfection: level}
                 teacher = replace(TeacherConfig(), **overrides)
-                for learner in EVERY_LEARNER:
+                for learner in learners:
                     experiment = Experiment(
                         task, make_learner(learner), teacher, n_trials=self.config.trials
                     )
@@ -110,4 +114,5 @@ class RobustnessStudy(CellStudy[RobustnessResult]):
         for (imperfection, _level, learner), m in measured.items():
             rows = sweeps[str(imperfection)].learners.setdefault(str(learner), [])
             rows.append(m.convergence(self.config.seed))
-        return RobustnessResult(self.config, EVERY_LEARNER, sweeps)
+        learners = tuple(dict.fromkeys(str(learner) for _, _, learner in measured))
+        return RobustnessResult(self.config, learners, sweeps)

@@ -13,9 +13,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 
 from svfb.engine import Experiment
-from svfb.learners import make_learner
+from svfb.learners import LearnerConfig, make_learner
 from svfb.studies.base import (
-    FEEDBACK_LEARNERS,
     Cell,
     CellStudy,
     ConvergenceSummary,
@@ -63,7 +62,6 @@ class WrongFeedbackResult:
     def to_json(self) -> dict[str, object]:
         return {
             "learners": {name: r.to_json() for name, r in self.learners.items()},
-            "study": WrongFeedbackStudy.name,
             "settings": self.settings.to_json(),
         }
 
@@ -71,6 +69,11 @@ class WrongFeedbackResult:
 class WrongFeedbackStudy(CellStudy[WrongFeedbackResult]):
     name = "wrong-feedback"
     summary = "the intended action punished the first time; the cost of recovering"
+    renderer = "svfb.report.studies:WRONG_FEEDBACK"
+
+    @classmethod
+    def takes(cls, learner: type[LearnerConfig]) -> bool:
+        return learner.uses_feedback  # the mistake is in the feedback
 
     def cells(self) -> list[Cell]:
         task = make_sorting_task()
@@ -80,7 +83,7 @@ class WrongFeedbackStudy(CellStudy[WrongFeedbackResult]):
                 Experiment(task, make_learner(learner), teacher, n_trials=self.config.trials),
             )
             for name, teacher in TEACHERS.items()
-            for learner in FEEDBACK_LEARNERS
+            for learner in self.learners()
         ]
 
     def analyse(self, measured: Mapping[tuple[object, ...], Measured]) -> WrongFeedbackResult:
@@ -93,7 +96,7 @@ class WrongFeedbackStudy(CellStudy[WrongFeedbackResult]):
                     measured[("perfect", learner)].convergence(seed),
                     measured[("punished", learner)].convergence(seed),
                 )
-                for learner in FEEDBACK_LEARNERS
+                for learner in dict.fromkeys(str(learner) for _, learner in measured)
             },
         )
 
