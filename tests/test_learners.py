@@ -148,3 +148,21 @@ def test_a_spec_names_its_fields_and_takes_compiled_functions_only():
     with pytest.raises(TypeError, match="FeedbackConfig's learn is not compiled"):
         replace(feedback.SPEC, learn=feedback.learn.py_func)
     assert replace(feedback.SPEC, value_meaning="moved").learn is feedback.SPEC.learn
+
+
+def test_an_alias_must_name_a_registered_learner():
+    from dataclasses import dataclass, replace
+    from typing import ClassVar
+
+    from svfb.errors import ConfigError
+    from svfb.learners import LEARNERS, feedback, register_learner
+
+    @dataclass(frozen=True)
+    class StrayConfig(feedback.FeedbackConfig):
+        name: ClassVar[str] = "stray"
+        alias_of: ClassVar[str | None] = "sarsa"
+
+    with pytest.raises(ConfigError, match="alias of 'sarsa', which is not registered"):
+        register_learner(replace(feedback.SPEC, config=StrayConfig))
+    assert "stray" not in LEARNERS
+    assert LEARNERS["tamer"].alias_of == "fb"
