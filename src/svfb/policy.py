@@ -39,7 +39,7 @@ def has_greedy_policy(experiment: Experiment) -> bool:
         return False
     meanings = np.full(1, -1, np.int32)
     state = dispatch.new_state(learner.params(), 1, experiment.task.n_actions, 1, meanings)
-    return "task_values" in type(state)._fields
+    return "task_values" in getattr(type(state), "_fields", ())  # a NamedTuple of its own
 
 
 def intended_path_states(task: FiniteTask, intended: np.ndarray) -> np.ndarray:

@@ -50,6 +50,7 @@ class SVFBConfig(LearnerConfig):
     uses_feedback: ClassVar[bool] = True
     uses_guidance: ClassVar[bool] = True
     choices: ClassVar[dict[str, tuple[str, ...]]] = {"feedback_credit": FEEDBACK_CREDITS}
+    transfers_recalled_values: ClassVar[bool] = True
 
     alpha: float = 0.3
     """Learning rate of the Task and Teaching Models."""
@@ -191,11 +192,11 @@ def learn(params, state, s, g, a, r, has_reward, s_next, terminal):
 
 
 SPEC = LearnerSpec(
-    SVFBConfig,
-    new_state,
-    perceive,
-    choose,
-    learn,
-    task_values_learned,
-    "Task Model Q-values moved from their initial value",
+    config=SVFBConfig,
+    new_state=new_state,
+    perceive=perceive,
+    choose=choose,
+    learn=learn,
+    values_learned=task_values_learned,
+    value_meaning="Task Model Q-values moved from their initial value",
 )

@@ -186,6 +186,7 @@ class LateFeedbackResult:
 
 class LateFeedbackStudy(CellStudy[LateFeedbackResult]):
     name = "late-feedback"
+    renderer = "svfb.report.studies:LATE_FEEDBACK"
     summary = (
         "feedback landing late, in steps and in seconds: svfb, fb and tamer with the paper's"
         " credit rule and with the delay worked out from the feedback"
