@@ -179,7 +179,6 @@ class LateFeedbackResult:
             },
             "timed_pace": {"guidance_window": GUIDANCE_WINDOW, "feedback_window": FEEDBACK_WINDOW},
             "convergence": "every-action-intended",
-            "study": LateFeedbackStudy.name,
             "settings": self.settings.to_json(),
         }
 
