@@ -13,7 +13,7 @@ import time
 
 import numpy as np
 
-from svfb.engine import CONTINUES, Experiment, deal_runs, simulate
+from svfb.engine import Experiment, deal_runs, simulate
 from svfb.learners import make_learner
 from svfb.session import InteractiveRun
 from svfb.signals import (
@@ -25,6 +25,7 @@ from svfb.signals import (
 )
 from svfb.studies.raw_signals import RawSignalsConfig, run_with_progress, study_task
 from svfb.teacher import TeacherConfig
+from svfb.world import Outcome
 
 SEEN = 500
 READS = 200
@@ -58,7 +59,7 @@ def time_step() -> float:
             result = run.act(None)
             run.give_feedback(1.0)
             steps += 1
-            if result.outcome != CONTINUES:
+            if result.outcome != Outcome.CONTINUES:
                 break
     return (time.perf_counter() - started) / steps * 1000
 

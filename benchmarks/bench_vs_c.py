@@ -34,9 +34,10 @@ sys.path.insert(0, str(Path(__file__).parent / "c_loop"))
 
 from c_loop import CLoop, build, compiler  # noqa: E402
 
-from svfb.engine import STEP_FIELDS, Experiment, deal_runs, simulate  # noqa: E402
+from svfb.engine import Experiment, deal_runs, simulate  # noqa: E402
 from svfb.learners import make_learner  # noqa: E402
 from svfb.metrics import run_metrics, summary_metrics  # noqa: E402
+from svfb.record import STEP_FIELDS  # noqa: E402
 from svfb.tasks.sorting import make_sorting_task  # noqa: E402
 
 

@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from svfb.engine import StepRecord
 from svfb.metrics import RunMetrics, Summary, bootstrap_ci, interquartile_mean
+from svfb.record import StepRecord
 
 
 def trial_correctness(record: StepRecord) -> np.ndarray:

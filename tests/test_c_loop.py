@@ -12,9 +12,10 @@ sys.path.insert(0, str(Path(__file__).parents[1] / "benchmarks" / "c_loop"))
 
 from c_loop import CLoop, build, compiler  # noqa: E402
 
-from svfb.engine import STEP_FIELDS, Experiment, simulate  # noqa: E402
+from svfb.engine import Experiment, simulate  # noqa: E402
 from svfb.learners import make_learner  # noqa: E402
 from svfb.metrics import run_metrics  # noqa: E402
+from svfb.record import STEP_FIELDS  # noqa: E402
 from svfb.teacher import TeacherConfig  # noqa: E402
 
 pytestmark = pytest.mark.skipif(compiler() is None, reason="no C compiler (cc) on this machine")

@@ -35,7 +35,7 @@ def test_every_module_with_compiled_code_and_what_it_reads_is_in_the_key():
         for value in vars(module).values():
             if isinstance(value, Dispatcher) and value.py_func.__module__.startswith("svfb."):
                 compiled_modules.add(value.py_func.__module__)
-    assert {"svfb.engine", "svfb.seeding", "svfb.learners.svfb"} <= compiled_modules
+    assert {"svfb.kernel", "svfb.run_counter", "svfb.learners.svfb"} <= compiled_modules
     for name in compiled_modules:
         module = sys.modules[name]
         assert Path(module.__file__).resolve() in keyed, f"{name} defines compiled code"

@@ -18,10 +18,11 @@ from svfb.dataframes import (
     to_polars,
     write_parquet,
 )
-from svfb.engine import STEP_FIELDS, Experiment, StepRecord, simulate
+from svfb.engine import Experiment, simulate
 from svfb.errors import RecordFileError, UserError
 from svfb.learners import make_learner
 from svfb.metrics import run_metrics
+from svfb.record import STEP_FIELDS, StepRecord
 from svfb.teacher import TeacherConfig
 
 pytest.importorskip("pyarrow")

@@ -12,9 +12,10 @@ import numpy as np
 import pytest
 from oracle import reference_run
 
-from svfb.engine import STEP_FIELDS, Experiment, deal_runs, simulate
+from svfb.engine import Experiment, deal_runs, simulate
 from svfb.learners import LEARNERS as REGISTERED
 from svfb.learners import make_learner
+from svfb.record import STEP_FIELDS
 from svfb.teacher import GuidanceProtocol, TeacherConfig
 
 LEARNERS = tuple(REGISTERED)  # the oracle writes every registered learner again
@@ -152,14 +153,15 @@ def test_bad_experiment_settings_are_refused(large_task):
         make_learner("svfb", alpha=1.5)
 
 
-def test_outcomes_are_an_enum_with_the_old_names():
-    from svfb.engine import CONTINUES, FAILED, SUCCEEDED, TRUNCATED, Outcome
+def test_outcomes_are_an_int_enum_stored_as_its_values():
+    from svfb.world import Outcome
 
-    assert [CONTINUES, SUCCEEDED, FAILED, TRUNCATED] == list(Outcome) == [0, 1, 2, 3]
+    assert [o.name for o in Outcome] == ["CONTINUES", "SUCCEEDED", "FAILED", "TRUNCATED"]
+    assert list(Outcome) == [0, 1, 2, 3]
 
 
 def test_step_columns_are_declared_once(large_task):
-    from svfb.engine import STEP_COLUMNS
+    from svfb.record import STEP_COLUMNS
 
     record = simulate(Experiment(large_task, make_learner("svfb"), n_trials=3), 2, seed=1)
     assert tuple(STEP_COLUMNS) == STEP_FIELDS

@@ -66,3 +66,30 @@ def test_core_modules_never_import_the_layers_above():
         for above in ("svfb.cli", "svfb.teach", "svfb.report", "matplotlib", "fastapi"):
             pattern = rf"^\s*(from|import) {re.escape(above)}\b"
             assert not re.search(pattern, text, re.MULTILINE), f"{path} imports {above}"
+
+
+def test_tasks_import_nothing_above_them():
+    """Tasks are the bottom layer, with the world step they define (``svfb.world``): they
+    may import each other, the error family and the compiled helpers, nothing else."""
+    import ast
+    import pathlib
+
+    import svfb
+
+    root = pathlib.Path(svfb.__file__).parent
+    allowed = ("svfb.tasks", "svfb.world", "svfb.errors", "svfb.compiled")
+    layer = [*sorted((root / "tasks").glob("*.py")), root / "world.py"]
+    assert len(layer) > 5
+    for path in layer:
+        for node in ast.walk(ast.parse(path.read_text())):  # lazy imports in functions too
+            if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module == "svfb":
+                imported = [f"svfb.{alias.name}" for alias in node.names]
+            elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                imported = [node.module]
+            elif isinstance(node, ast.Import):
+                imported = [alias.name for alias in node.names]
+            else:
+                continue
+            for name in imported:
+                if name == "svfb" or name.startswith("svfb."):
+                    assert name.startswith(allowed), f"{path.name} imports {name}"

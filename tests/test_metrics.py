@@ -7,7 +7,6 @@ import math
 import numpy as np
 import pytest
 
-from svfb.engine import STEP_COLUMNS, StepRecord
 from svfb.metrics import (
     interquartile_mean,
     run_metrics,
@@ -15,6 +14,7 @@ from svfb.metrics import (
     summarize,
     trial_correctness,
 )
+from svfb.record import STEP_COLUMNS, StepRecord
 
 
 def record_of(runs, n_trials):

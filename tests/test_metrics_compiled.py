@@ -8,7 +8,7 @@ import metrics_reference as reference
 import numpy as np
 import pytest
 
-from svfb.engine import STEP_COLUMNS, Experiment, StepRecord, simulate
+from svfb.engine import Experiment, simulate
 from svfb.learners import LEARNERS, make_learner
 from svfb.metrics import (
     Resamples,
@@ -19,6 +19,7 @@ from svfb.metrics import (
     trial_correctness,
     trials_between,
 )
+from svfb.record import STEP_COLUMNS, StepRecord
 from svfb.teacher import GuidanceProtocol, TeacherConfig
 
 TEACHERS = {

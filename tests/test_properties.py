@@ -8,11 +8,11 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from svfb.engine import STEP_COLUMNS, StepRecord
 from svfb.learners import fresh_state, make_learner
 from svfb.learners.base import argmax_random_ties
 from svfb.learners.contingency import get_contingency, update_contingency
 from svfb.metrics import steps_to_convergence
+from svfb.record import STEP_COLUMNS, StepRecord
 
 
 # No deadline: the first example may compile the function under test.

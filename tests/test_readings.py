@@ -6,11 +6,13 @@ import numpy as np
 import pytest
 
 from svfb import readings
-from svfb.engine import CONTINUES, FAILED, SUCCEEDED, Experiment, StepRecord, simulate
+from svfb.engine import Experiment, simulate
 from svfb.learners import make_learner
 from svfb.metrics import steps_to_convergence as engine_steps_to_convergence
+from svfb.record import StepRecord
 from svfb.tasks.sorting import Action, make_sorting_task
 from svfb.teacher import GuidanceProtocol, TeacherConfig
+from svfb.world import Outcome
 
 
 def record_of(runs: list[list[dict]], n_trials: int, learned: list[int] | None = None):
@@ -31,7 +33,7 @@ def record_of(runs: list[list[dict]], n_trials: int, learned: list[int] | None =
         intended=column("intended", 0, np.int8),
         feedback=column("feedback", 0, np.int8),
         reward=column("reward", 0.0, np.float32),
-        outcome=column("outcome", CONTINUES, np.int8),
+        outcome=column("outcome", Outcome.CONTINUES, np.int8),
         q_values_learned=np.array(learned or [0] * len(runs), np.int32),
         n_trials=n_trials,
     )
@@ -64,14 +66,14 @@ def sorting_trace(task):
         dict(state=reached, action=A.LeftHandPick, intended=A.RightHandPick, feedback=-1),
         dict(state=reached, action=A.RightHandPick, feedback=1),
         dict(state=picked, action=A.RightHandMoveRight, feedback=0),  # no feedback given
-        dict(state=back, action=A.RightHandPlace, feedback=1, outcome=SUCCEEDED),
+        dict(state=back, action=A.RightHandPlace, feedback=1, outcome=Outcome.SUCCEEDED),
     ]
     trial1 = [
         dict(state=start, recalled=5, action=A.TakePicture, feedback=1),
         dict(state=seen, recalled=2, action=A.RightHandMoveLeft, feedback=1),
         dict(state=reached, action=A.RightHandPick, feedback=1),
         dict(state=picked, action=A.RightHandMoveRight, feedback=1),
-        dict(state=back, action=A.RightHandPlace, feedback=1, outcome=SUCCEEDED),
+        dict(state=back, action=A.RightHandPlace, feedback=1, outcome=Outcome.SUCCEEDED),
     ]
     steps = [dict(s, trial=0) for s in trial0] + [dict(s, trial=1) for s in trial1]
     for s in steps:
@@ -145,13 +147,13 @@ def convergence_trace(task):
         return steps
 
     run0 = (
-        trial(0, 7, 1, FAILED)
-        + trial(1, 6, 1, SUCCEEDED)
-        + trial(2, 5, 0, SUCCEEDED)
-        + trial(3, 6, 1, SUCCEEDED)
-        + trial(4, 6, 1, SUCCEEDED)
+        trial(0, 7, 1, Outcome.FAILED)
+        + trial(1, 6, 1, Outcome.SUCCEEDED)
+        + trial(2, 5, 0, Outcome.SUCCEEDED)
+        + trial(3, 6, 1, Outcome.SUCCEEDED)
+        + trial(4, 6, 1, Outcome.SUCCEEDED)
     )
-    run1 = [s for i in range(5) for s in trial(i, 5, 1, FAILED)]
+    run1 = [s for i in range(5) for s in trial(i, 5, 1, Outcome.FAILED)]
     return record_of([run0, run1], n_trials=5)
 
 
@@ -289,7 +291,7 @@ def test_table_one_undesired_rows_on_a_trace_holding_an_unidentified_object(smal
         dict(state=named(small_picture, "lh=z3 rh=z2 object=rh D=Unknown"),
              action=A.RightHandMoveRight, intended=A.RightHandPlace),
         dict(state=named(small_picture, "lh=z3 rh=z1 object=rh D=Unknown"),
-             action=A.RightHandPlace, intended=A.RightHandMoveLeft, outcome=FAILED),
+             action=A.RightHandPlace, intended=A.RightHandMoveLeft, outcome=Outcome.FAILED),
     ]  # fmt: skip
     for s in steps:
         s.update(action=int(s["action"]), intended=int(s["intended"]), feedback=-1)

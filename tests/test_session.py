@@ -9,12 +9,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from svfb.engine import SUCCEEDED, Experiment, deal_runs, run_stream, simulate
+from svfb.engine import Experiment, deal_runs, simulate
 from svfb.errors import ConfigError
 from svfb.learners import LEARNERS, make_learner, register_learner
+from svfb.seeding import run_stream
 from svfb.session import InteractiveRun, Phase, SessionError
 from svfb.tasks.sorting import make_sorting_task
 from svfb.teacher import TeacherConfig
+from svfb.world import Outcome
 
 
 def replay_engine_run(task, learner, seed=4, n_trials=12):
@@ -132,7 +134,7 @@ def test_seed_streams_are_reproducible():
     assert a[0] == b[0] and a.dtype == np.uint64
     setup = deal_runs(make_sorting_task(), TeacherConfig(), 5, 1, 3)
     assert run_stream(3, 4)[0] == setup.streams[4]  # run 4 alone has run 4's stream
-    assert SUCCEEDED == 1
+    assert Outcome.SUCCEEDED == 1
 
 
 def test_learners_told_the_meanings_cannot_be_taught_by_a_person(small_picture_task):

@@ -134,7 +134,7 @@ def test_compile_ahead_fills_the_cache_once_per_learner(tmp_path, monkeypatch) -
 
     import numba
 
-    from svfb.engine import compile_ahead
+    from svfb.compiled import compile_ahead
 
     monkeypatch.setattr(numba.config, "CACHE_DIR", str(tmp_path))
     experiments = [Experiment(TASK, make_learner(name), n_trials=5) for name in ("fb", "svfb")]

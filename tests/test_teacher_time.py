@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from svfb.engine import CONTINUES, SUCCEEDED, StepRecord
+from svfb.record import StepRecord
 from svfb.teacher_time import (
     PAPER_TIME_MODEL,
     TeacherTimeModel,
@@ -14,6 +14,7 @@ from svfb.teacher_time import (
     minutes_to_convergence,
     paper_time_fit,
 )
+from svfb.world import Outcome
 
 
 def test_fit_recovers_an_exact_model():
@@ -51,7 +52,16 @@ def two_runs() -> StepRecord:
         intended=np.zeros(5, np.int8),
         feedback=np.ones(5, np.int8),
         reward=np.zeros(5, np.float32),
-        outcome=np.array([CONTINUES, CONTINUES, SUCCEEDED, CONTINUES, SUCCEEDED], np.int8),
+        outcome=np.array(
+            [
+                Outcome.CONTINUES,
+                Outcome.CONTINUES,
+                Outcome.SUCCEEDED,
+                Outcome.CONTINUES,
+                Outcome.SUCCEEDED,
+            ],
+            np.int8,
+        ),
         q_values_learned=np.zeros(2, np.int32),
         n_trials=1,
     )

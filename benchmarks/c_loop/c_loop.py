@@ -14,8 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
-from svfb.engine import STEP_COLUMNS, STEP_FIELDS, Experiment, RunSetup, StepRecord, deal_runs
+from svfb.engine import Experiment, RunSetup, deal_runs
 from svfb.learners.svfb import SVFBConfig
+from svfb.record import STEP_COLUMNS, STEP_FIELDS, StepRecord
 from svfb.teacher import TeacherConfig
 
 SOURCE = Path(__file__).with_name("svfb_loop.c")

@@ -17,7 +17,7 @@ __version__ = "0.1.0"
 
 _PUBLIC = {
     "Experiment": "svfb.engine",
-    "StepRecord": "svfb.engine",
+    "StepRecord": "svfb.record",
     "simulate": "svfb.engine",
     "LEARNERS": "svfb.learners",
     "make_learner": "svfb.learners",
@@ -42,8 +42,9 @@ __all__ = [
 ]
 
 if TYPE_CHECKING:
-    from svfb.engine import Experiment, StepRecord, simulate
+    from svfb.engine import Experiment, simulate
     from svfb.learners import LEARNERS, make_learner
+    from svfb.record import StepRecord
     from svfb.tasks import FiniteTask, SortingConfig, make_sorting_task
     from svfb.teacher import GuidanceProtocol, TeacherConfig
 

@@ -17,7 +17,12 @@ import os
 import re
 import shutil
 import time
+from collections.abc import Iterable
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from svfb.engine import Experiment
 
 _DEFINES_COMPILED_CODE = re.compile(r"@step_function\b|@njit\b|\bnjit\s*\(|@overload\s*\(")
 """What marks a module that defines compiled code: a decorator or a call that compiles."""
@@ -147,3 +152,60 @@ def step_function(function):
     from numba import njit
 
     return njit(cache=True, nogil=True, **STEP_FUNCTION_OPTIONS)(function)
+
+
+def compile_ahead(experiments: Iterable[Experiment]) -> None:
+    """Compile the engine for every distinct learner of ``experiments`` at once, in
+    processes side by side, into numba's cache, so that the first run of many learners
+    does not compile them one after another.
+
+    A learner compiled this way before (a marker beside the cache says so), one from
+    outside the package (never cached) and a single learner (as fast here) are skipped,
+    and so is a process running other threads that are not daemons (a server's), which
+    cannot fork safely (a progress display's refresh thread is a daemon and does no harm).
+    """
+    import multiprocessing
+    import threading
+    from dataclasses import replace
+
+    import numba
+
+    folder = numba.config.CACHE_DIR  # type: ignore[attr-defined]
+    others = [t for t in threading.enumerate() if t is not threading.main_thread()]
+    if not folder or any(not t.daemon for t in others):
+        return
+    todo: dict[str, tuple[Experiment, Path]] = {}
+    for experiment in experiments:
+        params_type = type(experiment.learner.params())
+        if not params_type.__module__.startswith("svfb."):
+            continue
+        marker = Path(folder) / f"svfb-engine-{params_type.__qualname__}.compiled"
+        if params_type.__qualname__ not in todo and not marker.exists():
+            todo[params_type.__qualname__] = (experiment, marker)
+    if len(todo) < 2:
+        return
+    _AHEAD.clear()
+    _AHEAD.extend(
+        replace(experiment, n_trials=1, switch_trial=None if experiment.changed_task is None else 1)
+        for experiment, _ in todo.values()
+    )
+    # Forked children share the imported modules, so each starts compiling at once.
+    context = multiprocessing.get_context("fork")
+    try:
+        with context.Pool(min(len(todo), os.cpu_count() or 1)) as pool:
+            pool.map(_compile_one, range(len(_AHEAD)))
+    finally:
+        _AHEAD.clear()
+    for _, marker in todo.values():
+        with contextlib.suppress(OSError):
+            marker.touch()
+
+
+_AHEAD: list[Experiment] = []
+"""The experiments :func:`compile_ahead` hands its forked children, by index."""
+
+
+def _compile_one(index: int) -> None:
+    from svfb.engine import simulate
+
+    simulate(_AHEAD[index], 1, workers=1, record=False)

@@ -14,8 +14,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from svfb.engine import STEP_FIELDS, StepRecord
 from svfb.errors import RecordFileError
+from svfb.record import STEP_FIELDS, StepRecord
 
 if TYPE_CHECKING:
     import pyarrow as pa

@@ -1,9 +1,10 @@
-"""Metrics computed from a step record: convergence, teaching signals, Table I, summaries.
+"""Per-run metrics: convergence, teaching signals, the counts behind Table I, and curves.
 
-The per-run metrics are one compiled pass over the record (two over each run's steps),
-or, without a record, the engine's own per-run summary (:func:`summary_metrics`, the
-same numbers); summaries are numpy. A run that has not converged is never given a number: its
-``steps_to_convergence`` is NaN here and ``null`` in JSON.
+The per-run metrics are one compiled pass over a step record (two over each run's
+steps) that counts with the engine kernel's own run counter (:mod:`svfb.run_counter`),
+or, without a record, the engine's per-run summary (:func:`summary_metrics`, the same
+numbers). A run that has not converged is never given a number: its
+``steps_to_convergence`` is NaN here and ``null`` in JSON. Summaries are numpy.
 """
 
 from __future__ import annotations
@@ -15,7 +16,33 @@ import numpy as np
 from numba import njit
 
 from svfb import engine
-from svfb.engine import STEP_COLUMNS, Experiment, RunSummary, StepRecord
+from svfb.compiled import step_function
+from svfb.engine import Experiment
+from svfb.record import (
+    RunSummary,
+    StepRecord,
+    SummaryCount,
+    trials_between,  # defined here first: the old name keeps working
+)
+from svfb.run_counter import count_step, no_counts, store_counts
+
+__all__ = [
+    "Resamples",
+    "RunMetrics",
+    "Summary",
+    "bootstrap_ci",
+    "concatenate_metrics",
+    "cumulative_by_step",
+    "interquartile_mean",
+    "run_metrics",
+    "simulate_metrics",
+    "steps_to_convergence",
+    "summarize",
+    "summarize_many",
+    "summary_metrics",
+    "trial_correctness",
+    "trials_between",
+]
 
 
 @dataclass(frozen=True)
@@ -126,51 +153,40 @@ def _metrics_of(
 ) -> RunMetrics:
     converged = ~np.isnan(stc)
 
-    def up_to(column: int) -> np.ndarray:
-        values = counts[:, column].astype(float)
+    def up_to(count: SummaryCount) -> np.ndarray:
+        values = counts[:, count].astype(float)
         values[~converged] = np.nan
         return values
 
-    feedback_up_to = up_to(_FEEDBACK_BEFORE)
-    guidance_up_to = up_to(_GUIDANCE_BEFORE)
+    def total(count: SummaryCount) -> np.ndarray:
+        return counts[:, count].copy()
+
+    feedback_up_to = up_to(SummaryCount.FEEDBACK_BEFORE)
+    guidance_up_to = up_to(SummaryCount.GUIDANCE_BEFORE)
     return RunMetrics(
         converged=converged,
         steps_to_convergence=stc,
         teaching_signals=feedback_up_to + guidance_up_to,
         feedback=feedback_up_to,
-        negative_feedback=up_to(_NEGATIVE_BEFORE),
+        negative_feedback=up_to(SummaryCount.NEGATIVE_FEEDBACK_BEFORE),
         guidance=guidance_up_to,
         total_steps=np.asarray(total_steps, np.int64),
-        total_feedback=counts[:, _FEEDBACK].copy(),
-        total_negative_feedback=counts[:, _NEGATIVE].copy(),
-        total_guidance=counts[:, _GUIDANCE].copy(),
-        states=counts[:, _STATES].copy(),
-        undesired_states=counts[:, _UNDESIRED_STATES].copy(),
-        steps_in_undesired_states=counts[:, _UNDESIRED_STEPS].copy(),
+        total_feedback=total(SummaryCount.FEEDBACK),
+        total_negative_feedback=total(SummaryCount.NEGATIVE_FEEDBACK),
+        total_guidance=total(SummaryCount.GUIDANCE),
+        states=total(SummaryCount.STATES),
+        undesired_states=total(SummaryCount.UNDESIRED_STATES),
+        steps_in_undesired_states=total(SummaryCount.UNDESIRED_STEPS),
         q_values=np.asarray(q_values).astype(np.int64),
-        correct_trials=counts[:, _CORRECT_TRIALS].copy(),
+        correct_trials=total(SummaryCount.CORRECT_TRIALS),
     )
-
-
-# Columns of the per-run counts: the engine's summary and the compiled pass share them.
-_FEEDBACK = engine.SUMMARY_COUNTS.index("feedback")
-_NEGATIVE = engine.SUMMARY_COUNTS.index("negative_feedback")
-_GUIDANCE = engine.SUMMARY_COUNTS.index("guidance")
-_FEEDBACK_BEFORE = engine.SUMMARY_COUNTS.index("feedback_before")
-_NEGATIVE_BEFORE = engine.SUMMARY_COUNTS.index("negative_feedback_before")
-_GUIDANCE_BEFORE = engine.SUMMARY_COUNTS.index("guidance_before")
-_STATES = engine.SUMMARY_COUNTS.index("states")
-_UNDESIRED_STATES = engine.SUMMARY_COUNTS.index("undesired_states")
-_UNDESIRED_STEPS = engine.SUMMARY_COUNTS.index("undesired_steps")
-_CORRECT_TRIALS = engine.SUMMARY_COUNTS.index("correct_trials")
-_N_COUNTS = len(engine.SUMMARY_COUNTS)
 
 
 @dataclass(frozen=True)
 class _PerRun:
     steps_to_convergence: np.ndarray  # float [R]
     correct: np.ndarray  # bool [R, T]
-    counts: np.ndarray  # int64 [R, _N_COUNTS]
+    counts: np.ndarray  # int64 [R, len(SummaryCount)]
 
 
 def _record_metrics(record: StepRecord, undesired: np.ndarray | None) -> _PerRun:
@@ -188,7 +204,7 @@ def _record_metrics(record: StepRecord, undesired: np.ndarray | None) -> _PerRun
             )
     stc = np.empty(n_runs)
     correct = np.empty((n_runs, n_trials), np.bool_)
-    counts = np.zeros((n_runs, _N_COUNTS), np.int64)
+    counts = np.zeros((n_runs, len(SummaryCount)), np.int64)
     _count_runs(
         np.asarray(record.run_offsets, np.int64),
         record.trial,
@@ -221,72 +237,78 @@ def _count_runs(
     out_correct: np.ndarray,
     out_counts: np.ndarray,
 ) -> None:
-    """One pass over each run's steps for its trials, a second for its counts."""
+    """One pass over each run's steps for its trials, a second for its counts: those of
+    the run counter the engine's kernel keeps as it simulates (``svfb.run_counter``)."""
     n_runs, n_trials = out_correct.shape
     wrong = np.zeros(n_trials, np.bool_)
     present = np.zeros(n_trials, np.bool_)
     trial_end = np.empty(n_trials, np.int64)
-    # The run that last met each state: no table to clear between runs.
     met_in_run = np.empty(n_states, np.int64)
     met_in_run[:] = -1
     for run in range(n_runs):
         lo, hi = offsets[run], offsets[run + 1]
-        wrong[:] = False
-        present[:] = False
-        trial_end[:] = -1
-        for i in range(lo, hi):
-            t = trial[i]
-            present[t] = True
-            if action[i] != intended[i]:
-                wrong[t] = True
-            if i - lo > trial_end[t]:
-                trial_end[t] = i - lo
-        last_bad = -1
-        n_correct = 0
-        for t in range(n_trials):
-            good = present[t] and not wrong[t]
-            out_correct[run, t] = good
-            if good:
-                n_correct += 1
-            else:
-                last_bad = t
-        if last_bad < 0:
-            stc = 0.0
-        elif last_bad == n_trials - 1:
-            stc = np.nan
-        else:
-            stc = float(trial_end[last_bad] + 1)
+        _mark_trials(trial[lo:hi], action[lo:hi], intended[lo:hi], wrong, present, trial_end)
+        stc, n_correct = _convergence(wrong, present, trial_end, out_correct[run])
         out_stc[run] = stc
-        # A run that did not converge counts its whole length "before convergence";
-        # its counts up to convergence are discarded as NaN by the caller.
-        limit = np.inf if np.isnan(stc) else stc
-        counts = out_counts[run]
-        counts[_CORRECT_TRIALS] = n_correct
+        # Steps up to convergence; a run that did not converge counts its whole length
+        # (the caller discards its counts up to convergence as NaN).
+        limit = hi - lo if np.isnan(stc) else int(stc)
+        counts = no_counts()
+        before = counts
         for i in range(lo, hi):
-            before = i - lo < limit
-            given_feedback = feedback[i] != 0
-            negative = feedback[i] < 0
-            given_guidance = guidance[i] >= 0
-            s = state[i]
-            if given_feedback:
-                counts[_FEEDBACK] += 1
-                if before:
-                    counts[_FEEDBACK_BEFORE] += 1
-            if negative:
-                counts[_NEGATIVE] += 1
-                if before:
-                    counts[_NEGATIVE_BEFORE] += 1
-            if given_guidance:
-                counts[_GUIDANCE] += 1
-                if before:
-                    counts[_GUIDANCE_BEFORE] += 1
-            if undesired[s]:
-                counts[_UNDESIRED_STEPS] += 1
-            if met_in_run[s] != run:
-                met_in_run[s] = run
-                counts[_STATES] += 1
-                if undesired[s]:
-                    counts[_UNDESIRED_STATES] += 1
+            counts = count_step(
+                counts, met_in_run, run, state[i], undesired, feedback[i], guidance[i]
+            )
+            if i - lo + 1 == limit:
+                before = counts
+        store_counts(out_counts[run], counts, before, n_correct)
+
+
+@step_function
+def _mark_trials(
+    trial: np.ndarray,
+    action: np.ndarray,
+    intended: np.ndarray,
+    wrong: np.ndarray,
+    present: np.ndarray,
+    trial_end: np.ndarray,
+) -> None:
+    """Of one run's steps: which trials have a step, which an unintended action, and the
+    position of each trial's last step (-1 for none)."""
+    wrong[:] = False
+    present[:] = False
+    trial_end[:] = -1
+    for i in range(trial.shape[0]):
+        t = trial[i]
+        present[t] = True
+        if action[i] != intended[i]:
+            wrong[t] = True
+        if i > trial_end[t]:
+            trial_end[t] = i
+
+
+@step_function
+def _convergence(
+    wrong: np.ndarray, present: np.ndarray, trial_end: np.ndarray, correct: np.ndarray
+) -> tuple[float, int]:
+    """Fill ``correct`` (a trial with a step and no unintended action) and return the
+    steps to convergence (0 if every trial is correct, NaN if the last is not) and the
+    number of correct trials."""
+    n_trials = correct.shape[0]
+    last_bad = -1
+    n_correct = 0
+    for t in range(n_trials):
+        good = present[t] and not wrong[t]
+        correct[t] = good
+        if good:
+            n_correct += 1
+        else:
+            last_bad = t
+    if last_bad < 0:
+        return 0.0, n_correct
+    if last_bad == n_trials - 1:
+        return np.nan, n_correct
+    return float(trial_end[last_bad] + 1), n_correct
 
 
 def cumulative_by_step(
@@ -299,15 +321,11 @@ def cumulative_by_step(
     lengths = np.diff(record.run_offsets)
     length = int(lengths.max()) if length is None else length
     table = np.zeros((record.n_runs, length))
-    run_of_step = _run_of_step(record)
+    run_of_step = record.run_of_step()
     position = np.arange(record.n_steps) - record.run_offsets[run_of_step]
     inside = position < length
     table[run_of_step[inside], position[inside]] = flags[inside]
     return np.cumsum(table, axis=1).mean(axis=0)
-
-
-def _run_of_step(record: StepRecord) -> np.ndarray:
-    return np.repeat(np.arange(record.n_runs), np.diff(record.run_offsets))
 
 
 # --- summaries -------------------------------------------------------------------------
@@ -532,27 +550,3 @@ def _sorted_slices(
             position += c
             if position >= lo + width:
                 break
-
-
-def trials_between(record: StepRecord, first: int, last: int | None = None) -> StepRecord:
-    """The steps of trials ``first..last-1`` of every run, as a record of their own.
-
-    Trials are renumbered from 0, so convergence, steps and teaching signals computed on
-    it count from trial ``first`` on: relearning after a task changes at ``first``.
-    """
-    last = record.n_trials if last is None else last
-    if not 0 <= first < last <= record.n_trials:
-        raise ValueError(f"trials {first}..{last} are not inside 0..{record.n_trials}")
-    keep = (record.trial >= first) & (record.trial < last)
-    run_of_step = _run_of_step(record)
-    lengths = np.bincount(run_of_step[keep], minlength=record.n_runs)
-    offsets = np.zeros(record.n_runs + 1, np.int64)
-    np.cumsum(lengths, out=offsets[1:])
-    columns = {name: column[keep] for name, column in record.columns().items()}
-    columns["trial"] = (columns["trial"] - first).astype(STEP_COLUMNS["trial"])
-    return StepRecord(
-        run_offsets=offsets,
-        q_values_learned=record.q_values_learned,
-        n_trials=last - first,
-        **columns,
-    )

@@ -12,10 +12,11 @@ from typing import Literal, get_args
 
 import numpy as np
 
-from svfb.engine import FAILED, SUCCEEDED, StepRecord
 from svfb.metrics import RunMetrics, run_metrics, trial_correctness
+from svfb.record import StepRecord
 from svfb.tasks.finite import FiniteTask
 from svfb.teacher import plan_intended_actions
+from svfb.world import Outcome
 
 # --- #states ---------------------------------------------------------------------------
 
@@ -61,7 +62,7 @@ def state_after(task: FiniteTask) -> np.ndarray:
 def ending_states(record: StepRecord, task: FiniteTask) -> np.ndarray:
     """``int32 [n_steps]``: the state each placement that ended a trial led to, -1 elsewhere."""
     after = state_after(task)
-    placed = (record.outcome == SUCCEEDED) | (record.outcome == FAILED)
+    placed = (record.outcome == Outcome.SUCCEEDED) | (record.outcome == Outcome.FAILED)
     result = np.full(record.n_steps, -1, np.int32)
     result[placed] = after[record.state[placed], record.action[placed]]
     return result
@@ -243,7 +244,7 @@ def trial_outcomes(record: StepRecord) -> tuple[np.ndarray, np.ndarray, np.ndarr
     )
     first[key[starts]] = record.state[starts]
     succeeded = np.zeros(n_runs * n_trials, bool)
-    succeeded[key[record.outcome == SUCCEEDED]] = True
+    succeeded[key[record.outcome == Outcome.SUCCEEDED]] = True
     shape = (n_runs, n_trials)
     return first.reshape(shape), length.reshape(shape), succeeded.reshape(shape)
 

@@ -88,3 +88,15 @@ def run_keys(seed: int, n_runs: int, purposes: int, first: int = 0) -> np.ndarra
     counters = np.arange(first + 1, first + n_runs + 1, dtype=np.uint64) * _GOLDEN
     with np.errstate(over="ignore"):
         return mix64(base[:, None] + counters[None, :])
+
+
+SETUP_DRAWS = 4
+"""The keys each run is dealt by purpose, in this order: its in-engine stream, its trials'
+start states, its signal permutation, its action order (see ``svfb.engine.deal_runs``)."""
+
+
+def run_stream(seed: int, run: int = 0) -> np.ndarray:
+    """The in-engine random stream (``uint64[1]``) of run ``run`` of ``seed``: the one the
+    engine gives that run, so that a session stepped by hand draws what the engine would."""
+    keys = run_keys(seed, 1, SETUP_DRAWS, first=run)[0]
+    return mix64(keys).copy()

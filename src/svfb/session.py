@@ -13,11 +13,10 @@ from typing import Any
 
 import numpy as np
 
-from svfb.engine import run_stream
 from svfb.errors import SessionError
 from svfb.learners import dispatch
 from svfb.learners.base import LearnerConfig
-from svfb.seeding import uniform
+from svfb.seeding import run_stream, uniform
 from svfb.tasks.finite import FiniteTask
 from svfb.world import Outcome, task_tables, world_step
 

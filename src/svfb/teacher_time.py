@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from svfb.engine import StepRecord
+from svfb.record import StepRecord
 
 # Table I of the paper, per cell (condition, model): training time in minutes, steps,
 # guidance signals, averaged over its four experiments.

@@ -15,10 +15,10 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-from svfb.engine import FAILED, SUCCEEDED, TRUNCATED, Outcome
 from svfb.lab.database import AT_END, StudyDatabase
 from svfb.lab.outcomes import TaughtCondition, taught_conditions
 from svfb.tasks.sorting import SortingTask
+from svfb.world import Outcome
 
 Columns = dict[str, list[Any]]
 
@@ -267,8 +267,8 @@ def minari_episodes(taught: TaughtCondition) -> list[dict[str, Any]]:
                 "observations": observations,
                 "actions": [s.action for s in steps],
                 "rewards": [float(s.feedback) for s in steps],
-                "terminations": [s.outcome in (SUCCEEDED, FAILED) for s in steps],
-                "truncations": [s.outcome == TRUNCATED for s in steps],
+                "terminations": [s.outcome in (Outcome.SUCCEEDED, Outcome.FAILED) for s in steps],
+                "truncations": [s.outcome == Outcome.TRUNCATED for s in steps],
                 "infos": {"guidance": [s.guidance for s in steps] + [-1]},
             }
         )

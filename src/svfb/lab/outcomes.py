@@ -11,10 +11,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from svfb.engine import StepRecord
 from svfb.lab.database import ConditionSession, Participant, StudyDatabase
 from svfb.lab.protocol import Condition
 from svfb.metrics import RunMetrics, run_metrics
+from svfb.record import StepRecord
 from svfb.studies.paper import table_one
 from svfb.tasks.finite import FiniteTask
 from svfb.teach.replay import (

@@ -15,12 +15,13 @@ from typing import Any
 
 import numpy as np
 
-from svfb.engine import CONTINUES, StepRecord
 from svfb.learners.svfb import SVFBConfig
+from svfb.record import StepRecord
 from svfb.session import InteractiveRun
 from svfb.signals.grounding import OnlineClustering
 from svfb.signals.quality import adjusted_rand_index
 from svfb.tasks.finite import FiniteTask
+from svfb.world import Outcome
 
 Draw = Callable[[int], tuple[Any, str]]
 """The teacher's hand: the action meant -> (a raw signal for it, the true gesture's name)."""
@@ -120,7 +121,7 @@ def grounded_run(
                 strict=True,
             ):
                 steps[name].append(value)
-            if result.outcome != CONTINUES:
+            if result.outcome != Outcome.CONTINUES:
                 break
     n = len(steps["trial"])
     learned = int(np.sum(run.learner_state.task_values != SVFBConfig().initial_value))

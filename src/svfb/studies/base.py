@@ -20,9 +20,11 @@ from typing import ClassVar, Generic, Protocol, Self, TypeVar
 
 import numpy as np
 
-from svfb.engine import Experiment, StepRecord, compile_ahead, simulate
+from svfb.compiled import compile_ahead
+from svfb.engine import Experiment, simulate
 from svfb.errors import ConfigError
 from svfb.metrics import RunMetrics, Summary, run_metrics, simulate_metrics, summarize_many
+from svfb.record import StepRecord
 from svfb.teacher import TeacherConfig
 
 Progress = Callable[[int], None]

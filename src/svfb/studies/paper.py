@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from svfb import readings
-from svfb.engine import Experiment, StepRecord, simulate
+from svfb.engine import Experiment, simulate
 from svfb.errors import ConfigError
 from svfb.learners import LEARNERS, make_learner
 from svfb.metrics import RunMetrics, cumulative_by_step, run_metrics
@@ -25,6 +25,7 @@ from svfb.readings import (
     Q_VALUE_READINGS,
     STATE_READINGS,
 )
+from svfb.record import StepRecord
 from svfb.studies.base import Progress, Study
 from svfb.tasks.finite import FiniteTask
 from svfb.tasks.sorting import make_sorting_task

@@ -23,10 +23,11 @@ from multiprocessing import get_context
 
 import numpy as np
 
-from svfb.engine import Experiment, StepRecord, deal_runs, simulate
+from svfb.engine import Experiment, deal_runs, simulate
 from svfb.errors import ConfigError
 from svfb.learners import make_learner
 from svfb.metrics import RunMetrics, bootstrap_ci, run_metrics, summarize
+from svfb.record import StepRecord
 from svfb.signals.drawing_teacher import DrawingNoise, DrawingTeacher
 from svfb.signals.grounded_run import CHECKPOINTS, GroundedRun, concatenate_records, grounded_run
 from svfb.signals.grounding import FeedbackGrounding, OnlineClustering

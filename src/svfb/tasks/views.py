@@ -19,9 +19,9 @@ from typing import Any
 
 import numpy as np
 
-from svfb.engine import CONTINUES, FAILED, SUCCEEDED, TRUNCATED
 from svfb.errors import TaskError
 from svfb.tasks.finite import FiniteTask
+from svfb.world import Outcome
 
 MAX_NAMED_STARTS = 24
 """A task with more start states than this offers none by name: its starts are drawn."""
@@ -48,10 +48,10 @@ class TaskView:
     kind = "generic"
     start_word = "start"  # what the teacher picks to start a trial
     outcome_names: Mapping[int, str] = {
-        CONTINUES: "continues",
-        SUCCEEDED: "goal reached",
-        FAILED: "failed",
-        TRUNCATED: "time limit",
+        Outcome.CONTINUES: "continues",
+        Outcome.SUCCEEDED: "goal reached",
+        Outcome.FAILED: "failed",
+        Outcome.TRUNCATED: "time limit",
     }
 
     def __init__(self, task: FiniteTask) -> None:
@@ -269,10 +269,10 @@ class SortingView(TaskView):
     kind = "sorting"
     start_word = "object"
     outcome_names = {
-        CONTINUES: "continues",
-        SUCCEEDED: "sorted",
-        FAILED: "wrong zone",
-        TRUNCATED: "time limit",
+        Outcome.CONTINUES: "continues",
+        Outcome.SUCCEEDED: "sorted",
+        Outcome.FAILED: "wrong zone",
+        Outcome.TRUNCATED: "time limit",
     }
 
     def _named_starts(self) -> list[NamedStart]:

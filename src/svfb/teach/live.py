@@ -15,7 +15,6 @@ from typing import Any
 
 import numpy as np
 
-from svfb.engine import CONTINUES, SUCCEEDED
 from svfb.errors import ConfigError, SessionError
 from svfb.session import ActResult, Phase
 from svfb.tasks.finite import FiniteTask
@@ -32,6 +31,7 @@ from svfb.teach.replay import (
     undo_target,
 )
 from svfb.teach.store import ACT, CLOSE, FEEDBACK, OBJECT, OPEN, PACE, UNDO, Event, EventStore
+from svfb.world import Outcome
 
 
 class CommandError(SessionError):
@@ -282,12 +282,14 @@ class LiveSession:
         for index, name in groups:
             trials = [t for t, o in enumerate(self.trial_objects) if o == index]
             finished = [
-                t for t in trials if by_trial.get(t) and by_trial[t][-1].outcome != CONTINUES
+                t
+                for t in trials
+                if by_trial.get(t) and by_trial[t][-1].outcome != Outcome.CONTINUES
             ]
-            sorted_ = [t for t in finished if by_trial[t][-1].outcome == SUCCEEDED]
+            sorted_ = [t for t in finished if by_trial[t][-1].outcome == Outcome.SUCCEEDED]
             latest = by_trial[finished[-1]] if finished else None
             alone = latest is not None and (
-                latest[-1].outcome == SUCCEEDED
+                latest[-1].outcome == Outcome.SUCCEEDED
                 and all(s.feedback >= 0 and s.guidance < 0 for s in latest)
             )
             rows.append(

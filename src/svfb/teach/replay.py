@@ -13,9 +13,9 @@ from typing import Any, Literal
 
 import numpy as np
 
-from svfb.engine import STEP_COLUMNS, StepRecord
 from svfb.errors import ConfigError, StoreError, TaskError
 from svfb.learners import LEARNERS, make_learner
+from svfb.record import STEP_COLUMNS, StepRecord
 from svfb.session import ActResult, InteractiveRun, SessionError
 from svfb.tasks.finite import FiniteTask
 from svfb.tasks.sorting import make_sorting_task
