@@ -5,7 +5,8 @@ the left column. Run: python examples/teach_a_gridworld.py
 """
 
 from svfb import Experiment, make_learner, simulate
-from svfb.metrics import run_metrics, summarize
+from svfb.metrics import run_metrics
+from svfb.stats import summarize
 from svfb.tasks.custom import build_task
 
 WALL = {(1, 2), (2, 2), (3, 2), (4, 2)}

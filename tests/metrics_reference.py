@@ -8,8 +8,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from svfb.metrics import RunMetrics, Summary, bootstrap_ci, interquartile_mean
+from svfb.metrics import RunMetrics
 from svfb.record import StepRecord
+from svfb.stats import Summary, bootstrap_ci, interquartile_mean
 
 
 def trial_correctness(record: StepRecord) -> np.ndarray:

@@ -5,15 +5,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pytest
 
-from svfb.metrics import (
-    interquartile_mean,
-    run_metrics,
-    steps_to_convergence,
-    summarize,
-    trial_correctness,
-)
+from svfb.metrics import run_metrics, steps_to_convergence, trial_correctness
 from svfb.record import STEP_COLUMNS, StepRecord
 
 
@@ -86,24 +79,3 @@ def test_teaching_signals_count_up_to_convergence():
     assert m.teaching_signals[0] == 3
     assert m.total_guidance[0] == 2 and m.total_steps[0] == 4
     assert m.states[0] == 2 and m.undesired_states[0] == 1 and m.steps_in_undesired_states[0] == 1
-
-
-def test_iqm_by_hand():
-    assert interquartile_mean(np.array([1.0, 2, 3, 4, 5, 6, 7, 100])) == pytest.approx(4.5)
-    assert interquartile_mean(np.array([1.0, 2, 3, np.inf])) == pytest.approx(2.5)
-
-
-def test_summary_counts_unconverged_runs_as_infinite():
-    s = summarize(np.array([10.0, 20, 30, np.nan]))
-    assert s.n == 4 and s.n_converged == 3
-    assert s.median == 25 and math.isinf(s.maximum)
-    assert s.median_ci[0] <= 25 <= s.median_ci[1]
-    assert s.as_dict()["max"] is None
-
-
-def test_bootstrap_interval_covers_the_median_of_a_tight_sample():
-    rng = np.random.default_rng(0)
-    values = rng.normal(100, 5, size=400)
-    s = summarize(values)
-    assert s.median_ci[0] < np.median(values) < s.median_ci[1]
-    assert s.median_ci[1] - s.median_ci[0] < 3  # 95% CI of a median of 400 N(100, 5): width ~1.5

@@ -10,16 +10,9 @@ import pytest
 
 from svfb.engine import Experiment, simulate
 from svfb.learners import LEARNERS, make_learner
-from svfb.metrics import (
-    Resamples,
-    run_metrics,
-    steps_to_convergence,
-    summarize,
-    summarize_many,
-    trial_correctness,
-    trials_between,
-)
-from svfb.record import STEP_COLUMNS, StepRecord
+from svfb.metrics import run_metrics, steps_to_convergence, trial_correctness
+from svfb.record import STEP_COLUMNS, StepRecord, trials_between
+from svfb.stats import Resamples, summarize, summarize_many
 from svfb.teacher import GuidanceProtocol, TeacherConfig
 
 TEACHERS = {

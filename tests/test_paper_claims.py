@@ -12,7 +12,8 @@ import pytest
 
 from svfb.engine import Experiment, simulate
 from svfb.learners import make_learner
-from svfb.metrics import run_metrics, summarize
+from svfb.metrics import run_metrics
+from svfb.stats import summarize
 from svfb.studies.paper import RobotConfig, RobotProtocolStudy
 
 RUNS = 60

@@ -10,7 +10,8 @@ import pytest
 import svfb.cli
 from svfb.engine import Experiment, simulate
 from svfb.learners import make_learner
-from svfb.metrics import run_metrics, trials_between
+from svfb.metrics import run_metrics
+from svfb.record import trials_between
 from svfb.report.studies import RENDERERS
 from svfb.studies import STUDIES, StudySettings
 from svfb.tasks.sorting import make_sorting_task

@@ -95,9 +95,10 @@ def main(argv: list[str]) -> int:
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
     from svfb.engine import Experiment
-    from svfb.metrics import simulate_metrics, summarize
+    from svfb.metrics import simulate_metrics
     from svfb.report.convergence import plot_convergence
     from svfb.report.output import write_text
+    from svfb.stats import summarize
 
     console = Console()
     console.print(task.describe())

@@ -22,7 +22,7 @@ from svfb.lab.database import AT_END, StudyDatabase
 from svfb.lab.export import METRIC_COLUMNS
 from svfb.lab.outcomes import TaughtCondition, taught_conditions
 from svfb.lab.protocol import Condition
-from svfb.metrics import bootstrap_ci
+from svfb.stats import bootstrap_ci
 from svfb.studies.paper import PAPER_TABLE_ONE, TABLE_ONE_LABELS
 
 LABELS = {**TABLE_ONE_LABELS, "teaching_signals": "#teaching signals (feedback + guidance)"}

@@ -23,8 +23,9 @@ import numpy as np
 from svfb.compiled import compile_ahead
 from svfb.engine import Experiment, simulate
 from svfb.errors import ConfigError
-from svfb.metrics import RunMetrics, Summary, run_metrics, simulate_metrics, summarize_many
+from svfb.metrics import RunMetrics, run_metrics, simulate_metrics
 from svfb.record import StepRecord
+from svfb.stats import Summary, summarize_many
 from svfb.teacher import TeacherConfig
 
 Progress = Callable[[int], None]

@@ -17,7 +17,7 @@ import numpy as np
 
 from svfb.engine import Experiment
 from svfb.learners import make_learner
-from svfb.metrics import Summary, summarize
+from svfb.stats import Summary, summarize
 from svfb.studies.base import Cell, CellStudy, Measured, StudySettings
 from svfb.tasks.sorting import SortingObject, SortingTask, make_sorting_task
 

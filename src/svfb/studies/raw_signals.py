@@ -26,7 +26,7 @@ import numpy as np
 from svfb.engine import Experiment, deal_runs, simulate
 from svfb.errors import ConfigError
 from svfb.learners import make_learner
-from svfb.metrics import RunMetrics, bootstrap_ci, run_metrics, summarize
+from svfb.metrics import RunMetrics, run_metrics
 from svfb.record import StepRecord
 from svfb.signals.drawing_teacher import DrawingNoise, DrawingTeacher
 from svfb.signals.grounded_run import CHECKPOINTS, GroundedRun, concatenate_records, grounded_run
@@ -34,6 +34,7 @@ from svfb.signals.grounding import FeedbackGrounding, OnlineClustering
 from svfb.signals.kinds import GlyphKind
 from svfb.signals.quality import nearest_neighbour_accuracy
 from svfb.signals.strokes import StrokeKind
+from svfb.stats import bootstrap_ci, summarize
 from svfb.studies.base import Study
 from svfb.tasks.finite import FiniteTask
 from svfb.tasks.sorting import make_sorting_task

@@ -15,7 +15,9 @@ import numpy as np
 
 from svfb.engine import Experiment
 from svfb.learners import make_learner
-from svfb.metrics import Summary, run_metrics, summarize_many, trials_between
+from svfb.metrics import run_metrics
+from svfb.record import trials_between
+from svfb.stats import Summary, summarize_many
 from svfb.studies.base import FEEDBACK_LEARNERS, Cell, CellStudy, Measured, StudySettings
 from svfb.tasks.sorting import make_sorting_task
 from svfb.teacher import TeacherConfig, plan_intended_actions
