@@ -105,7 +105,7 @@ def test_session_refuses_out_of_phase_and_out_of_range_input(small_picture_task)
     with pytest.raises(SessionError, match="feedback must be"):
         session.give_feedback(2)
     session.give_feedback(-1)
-    assert session.steps == 1
+    assert session.step_in_trial == 1
 
 
 def test_sessions_with_the_same_seed_and_signals_are_identical(large_picture_task):

@@ -81,17 +81,12 @@ class InteractiveRun:
         self.world = -1
         self.trial = -1
         self.step_in_trial = 0
-        self.steps = 0
         self._last: ActResult | None = None
 
     @property
     def state(self) -> int:
         """The perceived state (-1 before the first object)."""
         return int(self.task.observation[self.world]) if self.world >= 0 else -1
-
-    @property
-    def last_action(self) -> ActResult | None:
-        return self._last
 
     def recalled_signal(self, s: int | None = None) -> int:
         """The signal the Contingency Model recalls for ``s`` (default: the current state)."""
@@ -161,7 +156,6 @@ class InteractiveRun:
             s_next,
             ends,
         )
-        self.steps += 1
         self.step_in_trial += 1
         self.world = last.world_after
         self.phase = Phase.OBJECT if last.outcome != Outcome.CONTINUES else Phase.GUIDANCE

@@ -93,11 +93,6 @@ class SessionSettings:
         except TaskError as error:
             raise ConfigError(str(error)) from None
 
-    @property
-    def is_sorting(self) -> bool:
-        """Whether the session teaches the sorting task (the paper's; it has a paper column)."""
-        return not self.task or self.task.startswith("sorting:")
-
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
 
