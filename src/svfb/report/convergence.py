@@ -35,6 +35,7 @@ def plot_convergence(
     path: Path | str,
     title: str = "Probability of converging before n steps",
     paper_max: Mapping[str, float] | None = None,
+    notes: Mapping[str, str] | None = None,
 ) -> Path:
     """One step curve per model, on a log-scaled step axis, written as a PNG.
 
@@ -43,6 +44,8 @@ def plot_convergence(
         path: where to write the PNG.
         title: the figure's title.
         paper_max: optional model -> a reference maximum, drawn as a dotted vertical.
+        notes: optional model -> a note added to its legend entry, after its count of
+            runs converged.
 
     Returns:
         ``path``.
@@ -52,11 +55,13 @@ def plot_convergence(
     converged = [v[~np.isnan(v)] for v in arrays.values()]
     top = max([float(v.max()) for v in converged if v.size] + [10.0])
     grid = np.unique(np.concatenate([np.arange(0, 11), np.geomspace(1, top * 1.5, 400).round()]))
-    fig, ax = plt.subplots(figsize=(8.4, 4.0), dpi=120)
+    fig, ax = plt.subplots(figsize=(8.4, 4.0 + 0.22 * (len(arrays) + 1)), dpi=120)
     for i, (model, values) in enumerate(arrays.items()):
         colour = MODEL_COLOURS.get(model, f"C{(i + 4) % 10}")
-        missing = int(np.isnan(values).sum())
-        label = model if not missing else f"{model} ({missing}/{values.size} not converged)"
+        converged_runs = int(np.count_nonzero(~np.isnan(values)))
+        label = f"{model}: {converged_runs}/{values.size} converged"
+        if notes and model in notes:
+            label += f", {notes[model]}"
         ax.step(grid, convergence_cdf(values, grid), where="post", label=label, color=colour, lw=2)
         if paper_max and model in paper_max:
             ax.axvline(paper_max[model], color=colour, ls=":", lw=1)
@@ -71,9 +76,8 @@ def plot_convergence(
     if paper_max:
         handles.append(plt.Line2D([], [], color="grey", ls=":"))
         labels.append("paper's maximum")
-    ax.legend(
-        handles, labels, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=9
-    )  # off the curves
+    # Below the axes, off the curves: the entries are long (counts of runs).
+    ax.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, -0.16), fontsize=9)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path)
