@@ -67,20 +67,6 @@ def _tell_meanings(meanings: np.ndarray, signal_table: np.ndarray) -> None:
             meanings[signal_table[a, k]] = a
 
 
-@step_function
-def _record_step(out, i, trial, s, given, g, a, wanted, f, reward, outcome) -> None:
-    """Step ``i`` of the step buffers ``out`` (see ``svfb.record.StepBuffers``)."""
-    out.trial[i] = trial
-    out.state[i] = s
-    out.guidance[i] = given
-    out.recalled[i] = g
-    out.action[i] = a
-    out.intended[i] = wanted
-    out.feedback[i] = f
-    out.reward[i] = reward
-    out.outcome[i] = outcome
-
-
 def _simulate_runs(plan, tables, learner, teacher_params, recording, out, runs):
     """Simulate the runs of ``plan`` (row ``i`` of its tables is the chunk's run ``i``).
 
@@ -100,7 +86,16 @@ def _simulate_runs(plan, tables, learner, teacher_params, recording, out, runs):
     n_actions = tables.next_world.shape[2]
     n_outcomes = tables.next_world.shape[3]
     n_trials = plan.n_trials
-    capacity = out.state.shape[0] if recording else 0
+    out_trial = out.trial
+    out_state = out.state
+    out_guidance = out.guidance
+    out_recalled = out.recalled
+    out_action = out.action
+    out_intended = out.intended
+    out_feedback = out.feedback
+    out_reward = out.reward
+    out_outcome = out.outcome
+    capacity = out_state.shape[0] if recording else 0
     met_in_run = np.empty(max(n_states, undesired.shape[0]), np.int64)
     met_in_run[:] = -1
     position = 0
@@ -177,19 +172,16 @@ def _simulate_runs(plan, tables, learner, teacher_params, recording, out, runs):
                 )
                 f = int(fb_value) if fb_given else 0
                 if recording:
-                    _record_step(
-                        out,
-                        position + t,
-                        trial,
-                        s,
-                        given,
-                        g,
-                        a,
-                        wanted,
-                        f,
-                        moved.reward,
-                        moved.outcome,
-                    )
+                    i = position + t
+                    out_trial[i] = trial
+                    out_state[i] = s
+                    out_guidance[i] = given
+                    out_recalled[i] = g
+                    out_action[i] = a
+                    out_intended[i] = wanted
+                    out_feedback[i] = f
+                    out_reward[i] = moved.reward
+                    out_outcome[i] = moved.outcome
                 if a != wanted:
                     wrong = True
                 counts = count_step(counts, met_in_run, run, s, undesired, f, given)
