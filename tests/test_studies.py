@@ -10,7 +10,8 @@ import pytest
 import svfb.cli
 from svfb.engine import Experiment, simulate
 from svfb.learners import make_learner
-from svfb.metrics import run_metrics, trials_between
+from svfb.metrics import run_metrics
+from svfb.record import trials_between
 from svfb.report.studies import StudyRenderer, renderer_of
 from svfb.studies import STUDIES, StudySettings, study_json
 from svfb.studies.base import CellStudy, StudyResult

@@ -21,9 +21,10 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from svfb.engine import STEP_FIELDS, Outcome, StepRecord
 from svfb.errors import RecordFileError
+from svfb.record import STEP_FIELDS, StepRecord
 from svfb.tasks.finite import FiniteTask
+from svfb.world import Outcome
 
 if TYPE_CHECKING:
     import pyarrow as pa

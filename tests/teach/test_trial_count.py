@@ -3,9 +3,9 @@ one still under way named as such."""
 
 from __future__ import annotations
 
-from svfb.engine import CONTINUES, SUCCEEDED, TRUNCATED
 from svfb.teach.replay import TrialCount, trial_count
 from svfb.teach.store import ACT, FEEDBACK, OBJECT, SETTINGS, UNDO, Event
+from svfb.world import Outcome
 
 
 def log(*kinds: tuple[str, dict]) -> list[Event]:
@@ -24,12 +24,12 @@ def test_trials_end_with_the_feedback_on_their_last_step():
     events = log(
         SETTINGS_EVENT,
         START,
-        *step(CONTINUES),
-        *step(SUCCEEDED),  # trial 1: ended
+        *step(Outcome.CONTINUES),
+        *step(Outcome.SUCCEEDED),  # trial 1: ended
         START,
-        *step(TRUNCATED),  # trial 2: cut short, ended
+        *step(Outcome.TRUNCATED),  # trial 2: cut short, ended
         START,
-        *step(CONTINUES),  # trial 3: under way
+        *step(Outcome.CONTINUES),  # trial 3: under way
     )
     count = trial_count(events)
     assert count == TrialCount(finished=2, unfinished=1) and count.started == 3
@@ -37,7 +37,7 @@ def test_trials_end_with_the_feedback_on_their_last_step():
 
 
 def test_a_trial_waiting_for_its_last_feedback_is_unfinished_and_an_undo_counts():
-    ending_act = (ACT, {"outcome": SUCCEEDED, "guidance": -1})
+    ending_act = (ACT, {"outcome": Outcome.SUCCEEDED, "guidance": -1})
     waiting = log(SETTINGS_EVENT, START, ending_act)
     assert trial_count(waiting) == TrialCount(0, 1)
     done = log(SETTINGS_EVENT, START, ending_act, (FEEDBACK, {"value": 1}))

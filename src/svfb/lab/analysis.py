@@ -29,7 +29,7 @@ from svfb.lab.rank_tests import (
     rank_sum_test,
     signed_rank_test,
 )
-from svfb.metrics import bootstrap_ci
+from svfb.stats import bootstrap_ci
 from svfb.studies.paper import PAPER_TABLE_ONE, TABLE_ONE_LABELS
 
 LABELS = {**TABLE_ONE_LABELS, "teaching_signals": "#teaching signals (feedback + guidance)"}

@@ -24,10 +24,13 @@ from typing import ClassVar, Generic, Protocol, Self, TypeVar
 
 import numpy as np
 
-from svfb.engine import Experiment, StepRecord, compile_ahead, simulate
+from svfb.compiled import compile_ahead
+from svfb.engine import Experiment, simulate
 from svfb.errors import ConfigError
 from svfb.learners import LearnerConfig, learners_where
-from svfb.metrics import RunMetrics, Summary, run_metrics, simulate_metrics, summarize_many
+from svfb.metrics import RunMetrics, run_metrics, simulate_metrics
+from svfb.record import StepRecord
+from svfb.stats import Summary, summarize_many
 from svfb.teacher import TeacherConfig
 
 Progress = Callable[[int], None]

@@ -13,12 +13,13 @@ from typing import Any
 
 import numpy as np
 
-from svfb.engine import CONTINUES, STEP_COLUMNS, StepRecord
 from svfb.errors import ConfigError, StoreError
+from svfb.record import STEP_COLUMNS, StepRecord
 from svfb.session import ActResult, InteractiveRun, SessionError
 from svfb.tasks.finite import FiniteTask
 from svfb.teach.settings import SessionSettings
 from svfb.teach.store import ACT, CLOSE, FEEDBACK, OBJECT, OPEN, PACE, SETTINGS, UNDO, Event
+from svfb.world import Outcome
 
 
 class ReplayError(StoreError):
@@ -238,14 +239,14 @@ def trial_count(events: list[Event]) -> TrialCount:
     """Count a stored session's trials: a trial ends with the feedback on the step that
     ended it (goal, failure or time limit); undone signals are left out."""
     started, under_way = 0, False
-    outcome = CONTINUES
+    outcome: int = Outcome.CONTINUES
     for event in effective_events(events):
         if event.kind == OBJECT:
             started, under_way = started + 1, True
         elif event.kind == ACT:
             outcome = int(event.payload["outcome"])
-        elif event.kind == FEEDBACK and outcome != CONTINUES:
-            under_way, outcome = False, CONTINUES
+        elif event.kind == FEEDBACK and outcome != Outcome.CONTINUES:
+            under_way, outcome = False, Outcome.CONTINUES
     return TrialCount(started - under_way, int(under_way))
 
 
