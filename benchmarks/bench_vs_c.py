@@ -34,9 +34,10 @@ sys.path.insert(0, str(Path(__file__).parent / "c_loop"))
 
 from c_loop import CLoop, build, compiler
 
-from svfb.engine import STEP_FIELDS, Experiment, deal_runs, simulate
+from svfb.engine import Experiment, deal_runs, simulate
 from svfb.learners import make_learner
 from svfb.metrics import run_metrics, summary_metrics
+from svfb.record import STEP_FIELDS
 from svfb.tasks.sorting import make_sorting_task
 
 

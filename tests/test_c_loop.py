@@ -12,9 +12,10 @@ sys.path.insert(0, str(Path(__file__).parents[1] / "benchmarks" / "c_loop"))
 
 from c_loop import CLoop, build, compiler
 
-from svfb.engine import STEP_FIELDS, Experiment, simulate
+from svfb.engine import Experiment, simulate
 from svfb.learners import make_learner
 from svfb.metrics import run_metrics
+from svfb.record import STEP_FIELDS
 from svfb.teacher import TeacherConfig
 
 pytestmark = pytest.mark.skipif(compiler() is None, reason="no C compiler (cc) on this machine")

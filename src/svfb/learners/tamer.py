@@ -25,6 +25,7 @@ class TamerConfig(FeedbackConfig):
     """Tabular TAMER: FB's update and choice, with TAMER's credit window over recent steps."""
 
     name: ClassVar[str] = "tamer"
+    alias_of: ClassVar[str | None] = "fb"
 
     feedback_credit: Literal["none", "auto"] = "auto"
     """Which action a feedback is about: auto (TAMER's credit window, the delay worked out

@@ -179,13 +179,13 @@ class LateFeedbackResult:
             },
             "timed_pace": {"guidance_window": GUIDANCE_WINDOW, "feedback_window": FEEDBACK_WINDOW},
             "convergence": "every-action-intended",
-            "study": LateFeedbackStudy.name,
             "settings": self.settings.to_json(),
         }
 
 
 class LateFeedbackStudy(CellStudy[LateFeedbackResult]):
     name = "late-feedback"
+    renderer = "svfb.report.studies:LATE_FEEDBACK"
     summary = (
         "feedback landing late, in steps and in seconds: svfb, fb and tamer with the paper's"
         " credit rule and with the delay worked out from the feedback"
