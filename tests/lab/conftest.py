@@ -30,3 +30,12 @@ def filled_study(tmp_path_factory):
     ids = fill_study(database, 4, seed=1)
     yield database, ids
     database.close()
+
+
+@pytest.fixture
+def client(study):
+    """A test client of the study server on ``study`` (its helpers: test_lab_server)."""
+    from test_lab_server import make_client
+
+    with make_client(study) as client:
+        yield client

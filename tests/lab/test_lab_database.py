@@ -68,7 +68,7 @@ def test_a_bad_participant_id_is_refused(study, bad):
 
 def test_steps_out_of_order_are_refused(study):
     pid = study.enroll("carol").participant
-    with pytest.raises(ParticipantError, match="conditions follow consent"):
+    with pytest.raises(ParticipantError, match="has not consented"):
         study.start_condition(pid, 0)
     study.record_consent(pid, True)
     assert study.participant(pid).state == CONSENTED
@@ -81,10 +81,12 @@ def test_steps_out_of_order_are_refused(study):
     with pytest.raises(ParticipantError, match="taught 0 of 2"):
         study.complete(pid)
     answers = dict(mental=1, physical=2, temporal=3, performance=4, effort=5, frustration=6)
-    study.record_answers(pid, "nasa-tlx", answers, "svfb")
+    condition = study.participant(pid).conditions[0]
+    study.finish_condition(pid, 0)
+    study.record_answers(pid, "nasa-tlx", answers, condition)
     with pytest.raises(ParticipantError, match="already answered"):
-        study.record_answers(pid, "nasa-tlx", answers, "svfb")
-    with pytest.raises(ParticipantError, match="not asked at the end"):
+        study.record_answers(pid, "nasa-tlx", answers, condition)
+    with pytest.raises(ParticipantError, match="not due now"):
         study.record_answers(pid, "nasa-tlx", answers)
     declined = study.enroll("dan").participant
     study.record_consent(declined, False)

@@ -10,7 +10,7 @@ from fastapi.testclient import TestClient
 from starlette.websockets import WebSocketDisconnect
 
 from svfb.lab.database import StudyDatabase
-from svfb.lab.server import RateLimit, StudyServer, create_lab_app
+from svfb.lab.server import RateLimit, StudyServer, admin_progress, create_lab_app
 from svfb.teach.access import AccessPolicy
 from svfb.teach.server import MAX_MESSAGE_CHARS
 
@@ -38,12 +38,6 @@ def events_of(study: StudyDatabase) -> int:
     return sum(s.events for s in study.store.sessions())
 
 
-@pytest.fixture
-def client(study):
-    with make_client(study) as client:
-        yield client
-
-
 def to_teaching(client: TestClient, pid: str, token: str) -> dict:
     assert client.post(
         f"/p/{pid}/api/consent", json={"agree": True}, headers=bearer(token)
@@ -65,19 +59,34 @@ def test_a_participant_goes_from_consent_to_the_first_condition(client, study):
     )
 
 
-def test_the_participant_id_comes_from_the_url_parameter_the_protocol_names(tmp_path):
+def test_platform_ids_are_stored_and_a_repeated_id_is_answered_as_a_new_one(tmp_path):
     from lab_protocols import SMALL_STUDY
 
     from svfb.lab.protocol import parse_protocol
 
-    text = SMALL_STUDY.replace("gestures = 10", 'gestures = 10\nparticipant_param = "PROLIFIC_PID"')
+    text = SMALL_STUDY.replace(
+        "gestures = 10",
+        'gestures = 10\nparticipant_param = "PROLIFIC_PID"\nstudy_param = "STUDY_ID"\n'
+        'session_param = "SESSION_ID"',
+    )
     study = StudyDatabase(tmp_path / "s.db", parse_protocol(text))
     try:
         with make_client(study) as client:
-            pid, _ = join(client, "?PROLIFIC_PID=abc123")
-            assert pid == "abc123"
-            again = client.post("/api/join?PROLIFIC_PID=abc123")
-            assert again.status_code == 409 and "already enrolled" in again.json()["error"]
+            query = "?PROLIFIC_PID=abc123&STUDY_ID=st-1&SESSION_ID=se-9"
+            first = client.post(f"/api/join{query}")
+            again = client.post(f"/api/join{query}")
+            # The same answer either way: whether an id takes part is never told.
+            assert first.status_code == again.status_code == 200
+            assert first.json().keys() == again.json().keys()
+            assert first.json()["participant"] != again.json()["participant"]
+            bad = client.post("/api/join?PROLIFIC_PID=a%20b")
+            assert bad.status_code == 400 and "\n" not in bad.json()["error"]
+        records = study.participants()
+        assert [(r.platform_id, r.platform_study, r.platform_session) for r in records] == [
+            ("abc123", "st-1", "se-9")
+        ] * 2
+        progress = admin_progress(StudyServer(study, ADMIN))["participants"]
+        assert [row["repeated_platform_id"] for row in progress] == [True, True]
     finally:
         study.close()
 
@@ -157,13 +166,17 @@ def send(socket, message: dict) -> dict:
 
 
 def test_the_console_follows_the_protocol_and_its_limits(study):
-    # Eight messages in all: consent, start, and six in the console; the ninth waits.
-    with make_client(study, limit=RateLimit(rate=0.001, burst=8)) as client:
+    # Nine messages in all: consent, start, and seven in the console; the tenth waits.
+    with make_client(study, limit=RateLimit(rate=0.001, burst=9)) as client:
         pid, token = join(client)
         state = to_teaching(client, pid, token)
         with client.websocket_connect(f"/ws?participant={pid}&token={token}") as socket:
             greeted(socket)
             teach_within_limits(socket, study, state)
+
+
+def wanted_first(state: dict) -> int:
+    return state["schedule"][0]
 
 
 def teach_within_limits(socket, study: StudyDatabase, state: dict) -> None:
@@ -176,7 +189,10 @@ def teach_within_limits(socket, study: StudyDatabase, state: dict) -> None:
     assert "next condition" in send(socket, {"type": "new_session", "id": 4})["message"]
     huge = send(socket, {"type": "act", "id": 5, "pad": "x" * (MAX_MESSAGE_CHARS + 1)})
     assert huge["type"] == "error" and "too long" in huge["message"]
-    assert send(socket, {"type": "place", "object": "random", "id": 6})["type"] == "ack"
+    random = send(socket, {"type": "place", "object": "random", "id": 6})
+    assert random["type"] == "error" and "presents the" in random["message"]
+    assert events_of(study) == before  # every refusal above stored nothing
+    assert send(socket, {"type": "place", "object": wanted_first(state), "id": 8})["type"] == "ack"
     assert events_of(study) == before + 1
     limited = send(socket, {"type": "act", "id": 7})
     assert limited["type"] == "error" and limited["limited"]
@@ -282,7 +298,12 @@ def test_the_completion_redirect_carries_the_code(tmp_path):
     )
     study = StudyDatabase(tmp_path / "s.db", parse_protocol(text))
     try:
-        done = StudyServer(study, ADMIN)._completion("p-1", "C0DE")
+        study.enroll("p-1")
+        done = StudyServer(study, ADMIN)._completion(study.participant("p-1"), "C0DE")
     finally:
         study.close()
-    assert done == {"code": "C0DE", "redirect": "https://platform.example/done?cc=C0DE&who=p-1"}
+    assert done == {
+        "code": "C0DE",
+        "redirect": "https://platform.example/done?cc=C0DE&who=p-1",
+        "debrief": "",
+    }

@@ -6,6 +6,7 @@ a :class:`ProtocolError` that names the key and the line it is on.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import random
 import re
@@ -15,17 +16,42 @@ from pathlib import Path
 from typing import Any, Literal
 
 from svfb.errors import ConfigError
-from svfb.lab.questionnaires import BUILT_IN, LikertItem, LikertScale, Questionnaire
+from svfb.lab.questionnaires import (
+    BUILT_IN,
+    FORM_KINDS,
+    Form,
+    FormItem,
+    LikertItem,
+    LikertScale,
+    Questionnaire,
+)
 from svfb.lab.toml_positions import key_lines, line_of
 
 LEARNERS = ("svfb", "fb")
 STATE_SPACES = ("small", "large")
-SIGNAL_KINDS = ("gesture",)  # the console's gesture palette; a stroke pad will be one more
+SIGNAL_KINDS = ("gesture", "strokes")  # the console's gesture palette, or its stroke pad
+GROUNDINGS = ("feedback", "clustering")  # how drawn strokes get their meaning (svfb.teach.strokes)
+AT_TIME_LIMIT = ("end", "notify")  # the condition ends there, or the page only says time is up
 PACES = ("teacher", "timed")
 DESIGNS = ("within", "between")
 N_OBJECTS = 6
 MAX_GESTURES = 24  # symbols the console's palette can draw
 _ID = re.compile(r"[a-z0-9][a-z0-9_-]{0,39}")
+CONDITION_KEYS = {
+    "id",
+    "learner",
+    "state_space",
+    "take_picture",
+    "signal",
+    "grounding",
+    "pace",
+    "task",
+    "task_kwargs",
+    "instructions",
+    "time_limit",
+    "at_time_limit",
+}
+FORM_ITEM_KEYS = {"id", "text", "kind", "options", "min", "max", "required", "expect"}
 
 Design = Literal["within", "between"]
 
@@ -47,6 +73,12 @@ class Condition:
     task: str | None = None
     task_kwargs: dict[str, Any] = field(default_factory=dict)
     starts: int = 0  # a non-sorting task's named starts (the console's `start` choices)
+    grounding: str = "feedback"  # drawn strokes only: how a stroke's meaning is learned
+    instructions: str = ""  # shown as the condition starts
+    time_limit: float | None = None  # minutes of teaching, from the condition's start
+    at_time_limit: str = "end"
+    presentations: int | None = None  # the practice round: its first N presentations only
+    actions: int = 0  # the task's actions (a gesture palette needs one gesture for each)
 
     @property
     def task_key(self) -> tuple[str, str]:
@@ -83,6 +115,19 @@ class Protocol:
     participant_param: str | None = (
         None  # the study link's URL parameter holding the participant id
     )
+    study_param: str | None = None  # the study link's parameters of a crowdsourcing platform's
+    session_param: str | None = None  # study and session ids, stored with the participant
+    decline_redirect: str | None = None
+    timeout_redirect: str | None = None
+    abandon_after: float | None = None  # minutes from joining; then the participant's row frees
+    free_choice: bool = False  # the participant picks what to present; deviations are flagged
+    practice: Condition | None = None  # a round before the conditions, not counted
+    debrief: str = ""
+    forms: dict[str, Form] = field(default_factory=dict)
+    # Everything asked, questionnaires and forms, in the order the participant meets it.
+    asked_at_start: tuple[str, ...] = ()
+    asked_after_each: tuple[str, ...] = ()
+    asked_at_end: tuple[str, ...] = ()
 
     @property
     def sha256(self) -> str:
@@ -95,6 +140,11 @@ class Protocol:
         raise KeyError(condition_id)
 
     def schedule(self, condition: Condition, order_index: int) -> list[int]:
+        """The presentations of ``condition`` (or of the practice round) under order ``order_index``."""
+        full = self._schedule(condition, order_index)
+        return full if condition.presentations is None else full[: condition.presentations]
+
+    def _schedule(self, condition: Condition, order_index: int) -> list[int]:
         """The objects (or a non-sorting task's named starts) a participant is shown, in order,
         under ``condition`` with order ``order_index``.
 
@@ -103,11 +153,11 @@ class Protocol:
         order index, so each order index always sees the same sequence.
         """
         if condition.sorting:
-            return list(self.orders[order_index]) * self.presentations[condition.state_space]
+            return list(self.orders[order_index]) * self.presentations.get(condition.state_space, 1)
         rng = random.Random(f"{self.seed}:{condition.id}:{order_index}")
         starts = list(range(condition.starts))
         result: list[int] = []
-        for _ in range(self.presentations["start"]):
+        for _ in range(self.presentations.get("start", 1)):
             rng.shuffle(starts)
             result += starts
         return result
@@ -199,12 +249,27 @@ class _Reader:
                 "instructions",
                 "questionnaires",
                 "likert",
+                "form",
+                "practice",
+                "debrief",
             },
         )
         study = self.table(
             ("study",),
             self.get(root, (), "study", dict),
-            {"name", "title", "seed", "gestures", "completion_redirect", "participant_param"},
+            {
+                "name",
+                "title",
+                "seed",
+                "gestures",
+                "completion_redirect",
+                "participant_param",
+                "study_param",
+                "session_param",
+                "decline_redirect",
+                "timeout_redirect",
+                "abandon_after",
+            },
         )
         name = self.get(study, ("study",), "name", str)
         if not _ID.fullmatch(name):
@@ -220,28 +285,36 @@ class _Reader:
             raise self.fail(
                 ("study", "gestures"), f"must be between 1 and {MAX_GESTURES}, got {gestures}"
             )
-        redirect = self.get(study, ("study",), "completion_redirect", str, None)
-        if redirect is not None and not re.match(r"https?://", redirect):
+        redirects = {
+            key: self.redirect(study, key)
+            for key in ("completion_redirect", "decline_redirect", "timeout_redirect")
+        }
+        params = {
+            key: self.url_parameter(study, key)
+            for key in ("participant_param", "study_param", "session_param")
+        }
+        abandon_after = self.get(study, ("study",), "abandon_after", (int, float), None)
+        if abandon_after is not None and not 0 < abandon_after <= 60 * 24 * 30:
             raise self.fail(
-                ("study", "completion_redirect"), f"must be an http(s) URL, got {redirect!r}"
-            )
-        participant_param = self.get(study, ("study",), "participant_param", str, None)
-        if participant_param is not None and not re.fullmatch(
-            r"[A-Za-z_][A-Za-z0-9_]{0,39}", participant_param
-        ):
-            raise self.fail(
-                ("study", "participant_param"),
-                f"must be a URL parameter name (letters, digits, '_'), got {participant_param!r}",
+                ("study", "abandon_after"),
+                f"must be minutes above 0 (at most 30 days), got {abandon_after}",
             )
         design_table = self.table(("design",), self.get(root, (), "design", dict), {"kind"})
         design = self.choice(design_table, ("design",), "kind", DESIGNS)
         conditions = self.conditions(root)
-        orders, presentations = self.presentation(root, conditions)
+        practice = self.practice(root)
+        for condition in (*conditions, *([practice] if practice is not None else [])):
+            self.check_gestures(condition, gestures)
+        orders, presentations, free_choice = self.presentation(root, conditions)
         consent = self.text_table(root, "consent")
         instructions = self.text_table(root, "instructions")
+        debrief = self.text_table(root, "debrief") if "debrief" in root else ""
         questionnaires = dict(BUILT_IN)
         questionnaires.update(self.likert(root))
-        after, at_end = self.schedule(root, questionnaires)
+        forms = self.forms(root, questionnaires)
+        at_start, asked_after, asked_end = self.schedule(root, questionnaires, forms)
+        after = tuple(q for q in asked_after if q in questionnaires)
+        at_end = tuple(q for q in asked_end if q in questionnaires)
         return Protocol(
             name=name,
             title=self.get(study, ("study",), "title", str, name),
@@ -256,29 +329,58 @@ class _Reader:
             after_each_condition=after,
             at_end=at_end,
             questionnaires={q: questionnaires[q] for q in (*after, *at_end)},
-            completion_redirect=redirect,
+            completion_redirect=redirects["completion_redirect"],
             text=text,
-            participant_param=participant_param,
+            participant_param=params["participant_param"],
+            study_param=params["study_param"],
+            session_param=params["session_param"],
+            decline_redirect=redirects["decline_redirect"],
+            timeout_redirect=redirects["timeout_redirect"],
+            abandon_after=None if abandon_after is None else float(abandon_after),
+            free_choice=free_choice,
+            practice=practice,
+            debrief=debrief,
+            forms={f: forms[f] for f in (*at_start, *asked_after, *asked_end) if f in forms},
+            asked_at_start=at_start,
+            asked_after_each=asked_after,
+            asked_at_end=asked_end,
         )
+
+    def redirect(self, study: dict, key: str) -> str | None:
+        value = self.get(study, ("study",), key, str, None)
+        if value is not None and not re.match(r"https?://", value):
+            raise self.fail(("study", key), f"must be an http(s) URL, got {value!r}")
+        return value
+
+    def url_parameter(self, study: dict, key: str) -> str | None:
+        value = self.get(study, ("study",), key, str, None)
+        if value is not None and not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]{0,39}", value):
+            raise self.fail(
+                ("study", key),
+                f"must be a URL parameter name (letters, digits, '_'), got {value!r}",
+            )
+        return value
+
+    def check_gestures(self, condition: Condition, gestures: int) -> None:
+        """A palette with fewer gestures than the task has actions cannot guide every action."""
+        if condition.signal != "gesture" or not _uses_guidance(condition.learner):
+            return
+        actions = condition.actions
+        if gestures < actions:
+            raise self.fail(
+                ("study", "gestures"),
+                f"{gestures} gestures cannot guide the {actions} actions of condition "
+                f"{condition.id!r} (its learner takes guidance): give at least {actions}",
+            )
 
     def conditions(self, root: dict) -> tuple[Condition, ...]:
         entries = self.get(root, (), "conditions", list)
         if not entries:
             raise self.fail(("conditions",), "needs at least one [[conditions]] table")
-        known = {
-            "id",
-            "learner",
-            "state_space",
-            "take_picture",
-            "signal",
-            "pace",
-            "task",
-            "task_kwargs",
-        }
         result: list[Condition] = []
         for i, entry in enumerate(entries):
             path: tuple[str | int, ...] = ("conditions", i)
-            entry = self.table(path, entry, known)
+            entry = self.table(path, entry, CONDITION_KEYS)
             condition_id = self.get(entry, path, "id", str)
             if not _ID.fullmatch(condition_id):
                 raise self.fail(
@@ -287,52 +389,88 @@ class _Reader:
                 )
             if any(c.id == condition_id for c in result):
                 raise self.fail((*path, "id"), f"condition {condition_id!r} is defined twice")
-            task = self.get(entry, path, "task", str, None)
-            state_space = self.choice(entry, path, "state_space", STATE_SPACES, None)
-            picture = self.get(entry, path, "take_picture", bool, None)
-            task_kwargs = self.get(entry, path, "task_kwargs", dict, {})
-            starts = 0
-            if task is not None and not task.startswith("sorting:"):
-                starts = self.named_starts(path, task, task_kwargs)
-                if state_space is not None or picture is not None:
-                    raise self.fail(
-                        (*path, "task"),
-                        f"{task} is not the sorting task: state_space/take_picture do not apply",
-                    )
-                state_space, picture = "large", True  # unused: the session's task is the spec
-            elif task is not None:
-                match = re.fullmatch(r"sorting:(small|large)(-picture)?", task)
-                if not match or task_kwargs:
-                    raise self.fail(
-                        (*path, "task"),
-                        f"the sorting task is sorting:small, sorting:large, sorting:small-picture or sorting:large-picture, without task_kwargs, got {task!r}",
-                    )
-                spec_space, spec_picture = match.group(1), match.group(2) is not None
-                if state_space not in (None, spec_space) or picture not in (None, spec_picture):
-                    raise self.fail(
-                        (*path, "task"),
-                        f"{task} contradicts state_space/take_picture of the same condition",
-                    )
-                state_space, picture = spec_space, spec_picture
-            if state_space is None:
-                raise self.fail(path, "missing key 'state_space' (or 'task')")
-            result.append(
-                Condition(
-                    id=condition_id,
-                    learner=self.choice(entry, path, "learner", LEARNERS),
-                    state_space=state_space,
-                    take_picture=True if picture is None else picture,
-                    signal=self.choice(entry, path, "signal", SIGNAL_KINDS, "gesture"),
-                    pace=self.choice(entry, path, "pace", PACES, "teacher"),
-                    task=task,
-                    task_kwargs=dict(task_kwargs),
-                    starts=starts,
-                )
-            )
+            result.append(self.condition(path, entry, condition_id))
         return tuple(result)
 
-    def named_starts(self, path: tuple[str | int, ...], task: str, kwargs: dict[str, Any]) -> int:
-        """How many named starts the task ``task`` offers; it must load and offer some."""
+    def practice(self, root: dict) -> Condition | None:
+        """The practice round: a condition of its own, taught before the others and not counted."""
+        if "practice" not in root:
+            return None
+        path: tuple[str | int, ...] = ("practice",)
+        entry = self.table(path, root["practice"], (CONDITION_KEYS - {"id"}) | {"presentations"})
+        condition = self.condition(path, entry, "practice")
+        count = self.get(entry, path, "presentations", int, 2)
+        if not 1 <= count <= 20:
+            raise self.fail((*path, "presentations"), f"must be 1 to 20, got {count}")
+        return dataclasses.replace(condition, presentations=count)
+
+    def condition(self, path: tuple[str | int, ...], entry: dict, condition_id: str) -> Condition:
+        """One condition's keys (a [[conditions]] entry or the [practice] table)."""
+        task = self.get(entry, path, "task", str, None)
+        state_space = self.choice(entry, path, "state_space", STATE_SPACES, None)
+        picture = self.get(entry, path, "take_picture", bool, None)
+        task_kwargs = self.get(entry, path, "task_kwargs", dict, {})
+        starts = 0
+        if task is not None and not task.startswith("sorting:"):
+            starts, actions = self.named_starts(path, task, task_kwargs)
+            if state_space is not None or picture is not None:
+                raise self.fail(
+                    (*path, "task"),
+                    f"{task} is not the sorting task: state_space/take_picture do not apply",
+                )
+            state_space, picture = "large", True  # unused: the session's task is the spec
+        elif task is not None:
+            match = re.fullmatch(r"sorting:(small|large)(-picture)?", task)
+            if not match or task_kwargs:
+                raise self.fail(
+                    (*path, "task"),
+                    f"the sorting task is sorting:small, sorting:large, sorting:small-picture or sorting:large-picture, without task_kwargs, got {task!r}",
+                )
+            spec_space, spec_picture = match.group(1), match.group(2) is not None
+            if state_space not in (None, spec_space) or picture not in (None, spec_picture):
+                raise self.fail(
+                    (*path, "task"),
+                    f"{task} contradicts state_space/take_picture of the same condition",
+                )
+            state_space, picture = spec_space, spec_picture
+        if state_space is None:
+            raise self.fail(path, "missing key 'state_space' (or 'task')")
+        if task is None or task.startswith("sorting:"):
+            actions = _sorting_actions(state_space, True if picture is None else picture)
+        signal = self.choice(entry, path, "signal", SIGNAL_KINDS, "gesture")
+        grounding = self.choice(entry, path, "grounding", GROUNDINGS, "feedback")
+        if "grounding" in entry and signal != "strokes":
+            raise self.fail((*path, "grounding"), 'applies only to signal = "strokes"')
+        time_limit = self.get(entry, path, "time_limit", (int, float), None)
+        if time_limit is not None and not 0 < time_limit <= 600:
+            raise self.fail(
+                (*path, "time_limit"), f"must be minutes above 0 (at most 600), got {time_limit}"
+            )
+        at_limit = self.choice(entry, path, "at_time_limit", AT_TIME_LIMIT, "end")
+        if "at_time_limit" in entry and time_limit is None:
+            raise self.fail((*path, "at_time_limit"), "needs a time_limit")
+        instructions = self.get(entry, path, "instructions", str, "").strip()
+        return Condition(
+            id=condition_id,
+            learner=self.choice(entry, path, "learner", LEARNERS),
+            state_space=state_space,
+            take_picture=True if picture is None else picture,
+            signal=signal,
+            pace=self.choice(entry, path, "pace", PACES, "teacher"),
+            task=task,
+            task_kwargs=dict(task_kwargs),
+            starts=starts,
+            grounding=grounding,
+            instructions=instructions,
+            time_limit=None if time_limit is None else float(time_limit),
+            at_time_limit=at_limit,
+            actions=actions,
+        )
+
+    def named_starts(
+        self, path: tuple[str | int, ...], task: str, kwargs: dict[str, Any]
+    ) -> tuple[int, int]:
+        """How many named starts the task ``task`` offers (it must load and offer some), and its actions."""
         from svfb.errors import UserError
         from svfb.tasks.specs import load_task_spec
         from svfb.tasks.views import task_view
@@ -346,16 +484,17 @@ class _Reader:
                 (*path, "task"),
                 f"{task} has too many start states to name; the lab presents named starts",
             )
-        return len(view.named_starts)
+        return len(view.named_starts), view.task.n_actions
 
     def presentation(
         self, root: dict, conditions: tuple[Condition, ...]
-    ) -> tuple[tuple[tuple[int, ...], ...], dict[str, int]]:
+    ) -> tuple[tuple[tuple[int, ...], ...], dict[str, int], bool]:
         table = self.table(
             ("presentation",),
             self.get(root, (), "presentation", dict),
-            {"orders", "per_object"},
+            {"orders", "per_object", "free_choice"},
         )
+        free_choice = self.get(table, ("presentation",), "free_choice", bool, False)
         orders = self.get(table, ("presentation",), "orders", list)
         if not orders:
             raise self.fail(("presentation", "orders"), "needs at least one order")
@@ -391,7 +530,7 @@ class _Reader:
                     ("presentation", "per_object", space), f"must be 1 to 20, got {count}"
                 )
             presentations[space] = count
-        return tuple(checked), presentations
+        return tuple(checked), presentations, free_choice
 
     def text_table(self, root: dict, name: str) -> str:
         table = self.table((name,), self.get(root, (), name, dict), {"text"})
@@ -451,26 +590,113 @@ class _Reader:
             )
         return scales
 
+    def forms(self, root: dict, questionnaires: dict[str, Questionnaire]) -> dict[str, Form]:
+        """The [[form]] tables: demographics, free text, attention checks; answered, not scored."""
+        forms: dict[str, Form] = {}
+        for i, entry in enumerate(self.get(root, (), "form", list, [])):
+            path: tuple[str | int, ...] = ("form", i)
+            entry = self.table(path, entry, {"id", "title", "items"})
+            form_id = self.get(entry, path, "id", str)
+            if not _ID.fullmatch(form_id):
+                raise self.fail((*path, "id"), "must be 1-40 lowercase letters, digits, '-' or '_'")
+            if form_id in questionnaires or form_id in forms:
+                raise self.fail((*path, "id"), f"questionnaire {form_id!r} already exists")
+            raw_items = self.get(entry, path, "items", list)
+            if not raw_items:
+                raise self.fail((*path, "items"), "needs at least one item")
+            items: list[FormItem] = []
+            for j, raw in enumerate(raw_items):
+                item = self.form_item((*path, "items"), j, raw)
+                if any(other.id == item.id for other in items):
+                    raise self.fail((*path, "items"), f"item id {item.id!r} is used twice")
+                items.append(item)
+            title = self.get(entry, path, "title", str, form_id)
+            forms[form_id] = Form(form_id, title, tuple(items))
+        return forms
+
+    def form_item(self, path: tuple[str | int, ...], j: int, raw: Any) -> FormItem:
+        where = f"item {j + 1}"
+        if not isinstance(raw, dict) or set(raw) - FORM_ITEM_KEYS:
+            raise self.fail(path, f"{where} must be a table of {', '.join(sorted(FORM_ITEM_KEYS))}")
+        item_id, text, kind = raw.get("id"), raw.get("text"), raw.get("kind", "text")
+        if not isinstance(item_id, str) or not _ID.fullmatch(item_id):
+            raise self.fail(path, f"{where} needs an id of lowercase letters, digits, '-' or '_'")
+        if not isinstance(text, str) or not text.strip():
+            raise self.fail(path, f"{where} needs a text")
+        if kind not in FORM_KINDS:
+            raise self.fail(
+                path, f"{where}: kind must be one of {', '.join(FORM_KINDS)}, got {kind!r}"
+            )
+        options = raw.get("options", [])
+        if kind == "choice" and (
+            not isinstance(options, list)
+            or len(options) < 2
+            or not all(isinstance(o, str) and o.strip() for o in options)
+            or len(set(options)) != len(options)
+        ):
+            raise self.fail(path, f"{where}: a choice needs options, two or more different strings")
+        if kind != "choice" and "options" in raw:
+            raise self.fail(path, f'{where}: options apply only to kind = "choice"')
+        low, high = raw.get("min"), raw.get("max")
+        for name, bound in (("min", low), ("max", high)):
+            if bound is not None and (
+                kind != "number" or isinstance(bound, bool) or not isinstance(bound, int)
+            ):
+                raise self.fail(path, f'{where}: {name} is a whole number, for kind = "number"')
+        if low is not None and high is not None and low > high:
+            raise self.fail(path, f"{where}: min is above max")
+        required = raw.get("required", True)
+        if not isinstance(required, bool):
+            raise self.fail(path, f"{where}: required must be true or false")
+        expect = raw.get("expect")
+        if expect is not None and (kind != "choice" or expect not in options):
+            raise self.fail(path, f"{where}: expect (an attention check) names one of its options")
+        return FormItem(
+            id=item_id,
+            text=text.strip(),
+            kind=kind,
+            options=tuple(options),
+            low=low,
+            high=high,
+            required=required,
+            expect=expect,
+        )
+
     def schedule(
-        self, root: dict, questionnaires: dict[str, Questionnaire]
-    ) -> tuple[tuple[str, ...], tuple[str, ...]]:
+        self, root: dict, questionnaires: dict[str, Questionnaire], forms: dict[str, Form]
+    ) -> tuple[tuple[str, ...], tuple[str, ...], tuple[str, ...]]:
         path = ("questionnaires",)
         table = self.table(
-            path, self.get(root, (), "questionnaires", dict, {}), {"after_each_condition", "at_end"}
+            path,
+            self.get(root, (), "questionnaires", dict, {}),
+            {"at_start", "after_each_condition", "at_end"},
         )
         result = []
-        for key in ("after_each_condition", "at_end"):
+        for key in ("at_start", "after_each_condition", "at_end"):
             names = self.get(table, path, key, list, [])
+            known = forms if key == "at_start" else {**questionnaires, **forms}
             for name in names:
-                if not isinstance(name, str) or name not in questionnaires:
+                if not isinstance(name, str) or name not in known:
                     raise self.fail(
                         (*path, key),
-                        f"unknown questionnaire {name!r}; built in: {', '.join(BUILT_IN)}, or a [[likert]] id",
+                        f"unknown form {name!r}: at_start lists [[form]] ids"
+                        if key == "at_start"
+                        else f"unknown questionnaire {name!r}; built in: {', '.join(BUILT_IN)}, or a [[likert]] or [[form]] id",
                     )
             if len(set(names)) != len(names):
                 raise self.fail((*path, key), "lists a questionnaire twice")
             result.append(tuple(names))
-        return result[0], result[1]
+        return result[0], result[1], result[2]
+
+
+def _uses_guidance(learner: str) -> bool:
+    return learner == "svfb"  # fb learns from feedback alone; its palette is never read
+
+
+def _sorting_actions(state_space: str, picture: bool) -> int:
+    from svfb.tasks.sorting import make_sorting_task
+
+    return make_sorting_task(condition=state_space, take_picture=picture).n_actions
 
 
 _KIND_NAMES = {

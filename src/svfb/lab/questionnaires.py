@@ -1,7 +1,9 @@
 """The study's questionnaires and their scoring: raw NASA-TLX, SUS and custom Likert scales.
 
-Each questionnaire lists its items with their allowed answers, checks a participant's
-answers, and turns them into one score (and per-item values for the export).
+Each questionnaire lists its items with their allowed answers and the words at both ends
+of its scale, checks a participant's answers (every item answered: nothing is filled in
+for them), and turns them into one score (and per-item values for the export). A
+:class:`Form` asks what is not scored: demographics, free text, attention checks.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ class LikertItem:
     id: str
     text: str
     reverse: bool = False  # agreement means less of what the scale measures
+    anchors: tuple[str, str] | None = None  # the words at both ends, where not the scale's
 
 
 @dataclass(frozen=True)
@@ -32,6 +35,10 @@ class Questionnaire:
     items: tuple[LikertItem, ...]
     low: int
     high: int
+    anchors: tuple[str, str] = ("Strongly disagree", "Strongly agree")  # at low and at high
+
+    def item_anchors(self, item: LikertItem) -> tuple[str, str]:
+        return item.anchors if item.anchors is not None else self.anchors
 
     @property
     def item_ids(self) -> tuple[str, ...]:
@@ -94,7 +101,6 @@ class LikertScale(Questionnaire):
     """Custom items rated 1..points; the score is the mean, reversed items counted as ``points + 1 - answer``."""
 
     points: int = 7
-    anchors: tuple[str, str] = ("Strongly disagree", "Strongly agree")
 
     def score(self, answers: Mapping[str, object]) -> float:
         checked = self.check(answers)
@@ -114,7 +120,8 @@ NASA_TLX = NasaTlx(
         LikertItem("temporal", "Temporal demand: how hurried or rushed was the pace of the task?"),
         LikertItem(
             "performance",
-            "Performance: how successful were you in accomplishing what you were asked to do? (0 perfect, 100 failure)",
+            "Performance: how successful were you in accomplishing what you were asked to do?",
+            anchors=("Perfect", "Failure"),
         ),
         LikertItem(
             "effort",
@@ -127,6 +134,7 @@ NASA_TLX = NasaTlx(
     ),
     low=0,
     high=100,
+    anchors=("Very low", "Very high"),
 )
 
 SUS = SystemUsabilityScale(
@@ -152,6 +160,82 @@ SUS = SystemUsabilityScale(
     ),
     low=1,
     high=5,
+    anchors=("Strongly disagree", "Strongly agree"),
 )
 
 BUILT_IN: dict[str, Questionnaire] = {NASA_TLX.id: NASA_TLX, SUS.id: SUS}
+
+
+FORM_KINDS = ("text", "number", "choice")
+
+
+@dataclass(frozen=True)
+class FormItem:
+    """One question of a form: free text, a whole number, or one of its options."""
+
+    id: str
+    text: str
+    kind: str = "text"
+    options: tuple[str, ...] = ()
+    low: int | None = None  # a number's bounds
+    high: int | None = None
+    required: bool = True
+    expect: str | None = None  # an attention check: the option a reader chooses
+
+
+MAX_TEXT_ANSWER = 2_000  # characters of a free-text answer
+
+
+@dataclass(frozen=True)
+class Form:
+    """Questions that are answered but not scored (demographics, free text, attention checks)."""
+
+    id: str
+    title: str
+    items: tuple[FormItem, ...]
+
+    def check(self, answers: Mapping[str, object]) -> dict[str, str]:
+        """The answers as text, one per answered item; :class:`AnswerError` for anything else."""
+        known = {item.id for item in self.items}
+        unknown = sorted(set(answers) - known)
+        if unknown:
+            raise AnswerError(f"{self.id}: unknown item {unknown[0]!r}")
+        checked: dict[str, str] = {}
+        for item in self.items:
+            value = answers.get(item.id)
+            if value is None or value == "":
+                if item.required:
+                    raise AnswerError(f"{self.id}: item {item.id!r} is not answered")
+                continue
+            checked[item.id] = self._checked(item, value)
+        return checked
+
+    def _checked(self, item: FormItem, value: object) -> str:
+        where = f"{self.id}: item {item.id!r}"
+        if item.kind == "number":
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise AnswerError(f"{where} must be a whole number, got {value!r}"[:200])
+            if (item.low is not None and value < item.low) or (
+                item.high is not None and value > item.high
+            ):
+                raise AnswerError(f"{where} must be from {item.low} to {item.high}, got {value}")
+            return str(value)
+        if not isinstance(value, str):
+            raise AnswerError(f"{where} must be text, got {type(value).__name__}")
+        if item.kind == "choice" and value not in item.options:
+            raise AnswerError(f"{where} must be one of its options, got {value[:60]!r}")
+        if len(value) > MAX_TEXT_ANSWER:
+            raise AnswerError(
+                f"{where} is too long ({len(value)} characters; at most {MAX_TEXT_ANSWER})"
+            )
+        if any(ord(c) < 32 and c not in "\n\t" for c in value):
+            raise AnswerError(f"{where} holds control characters")
+        return value
+
+    def attention_failed(self, answers: Mapping[str, str]) -> list[str]:
+        """The attention-check items answered otherwise than expected."""
+        return [
+            item.id
+            for item in self.items
+            if item.expect is not None and answers.get(item.id) != item.expect
+        ]

@@ -30,9 +30,9 @@ from urllib.parse import urlsplit
 import numpy as np
 
 from svfb.errors import UserError
+from svfb.lab.database import AT_END, AT_START
 from svfb.lab.protocol import Protocol
-from svfb.lab.questionnaires import Questionnaire
-from svfb.lab.simulated import SimulatedParticipant, simulated_answers
+from svfb.lab.simulated import SimulatedParticipant, simulated_answers, simulated_form_answers
 from svfb.tasks.finite import FiniteTask
 from svfb.tasks.sorting import make_sorting_task
 from svfb.tasks.specs import load_task_spec
@@ -158,36 +158,39 @@ class RemoteParticipant:
                 time.sleep(self.delays.draw(self.rng, self.delays.reading))
                 state = self._request(f"{me}/api/consent", {"agree": True})
             elif step == "start":
-                if state["position"] == 0:
+                if state["instructions"] or state["condition_instructions"]:
                     time.sleep(self.delays.draw(self.rng, self.delays.reading))
-                state = self._request(f"{me}/api/start", {"condition": state["position"]})
+                state = self._request(f"{me}/api/start", {"condition": state["condition"]})
             elif step == "teaching":
+                practice = state["practice"]
                 self._teach()
                 state = self._request(f"{me}/api/state")
-                if state["step"] != "teaching":
+                if state["step"] != "teaching" and not practice:
                     self.log.conditions_done += 1
                     if self.on_condition is not None:
                         self.on_condition(self.log)
             elif step == "questionnaire":
                 time.sleep(self.delays.draw(self.rng, self.delays.questionnaire))
-                q = self.protocol.questionnaires[state["questionnaire"]["id"]]
-                state = self._request(f"{me}/api/answers", self._answers(q, state))
+                state = self._request(f"{me}/api/answers", self._answers(state))
             elif step == "done":
                 self.log.code = state["code"]
                 return self.log
-            elif step == "declined":
+            elif step in ("declined", "timeout"):
                 return self.log
             else:
                 raise SimulationError(f"unknown study step {step!r}")
 
-    def _answers(self, q: Questionnaire, state: dict[str, Any]) -> dict[str, Any]:
-        condition = state["condition_id"]
-        guided = True if not condition else self.protocol.condition(condition).learner == "svfb"
-        return {
-            "questionnaire": q.id,
-            "condition": condition,
-            "answers": simulated_answers(q, self.rng, guided),
-        }
+    def _answers(self, state: dict[str, Any]) -> dict[str, Any]:
+        condition, asked = state["condition_id"], state["questionnaire"]["id"]
+        form = self.protocol.forms.get(asked)
+        if form is not None:
+            answers = simulated_form_answers(form, self.rng)
+        else:
+            guided = condition in (AT_START, AT_END) or (
+                self.protocol.condition(condition).learner == "svfb"
+            )
+            answers = dict(simulated_answers(self.protocol.questionnaires[asked], self.rng, guided))
+        return {"questionnaire": asked, "condition": condition, "answers": answers}
 
     # --- one condition in the console's WebSocket ---------------------------------------
 
@@ -199,9 +202,10 @@ class RemoteParticipant:
             task: FiniteTask
             if spec:
                 # The view names the spec; its arguments are the protocol condition's.
+                practice = [self.protocol.practice] if self.protocol.practice else []
                 tasks = (
                     load_task_spec(str(c.task), c.task_kwargs)
-                    for c in self.protocol.conditions
+                    for c in (*self.protocol.conditions, *practice)
                     if c.task == spec
                 )
                 task = next(t for t in tasks if t.name == view["task"]["name"])

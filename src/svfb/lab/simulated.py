@@ -13,11 +13,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from svfb.lab.database import StudyDatabase
-from svfb.lab.questionnaires import LikertScale, NasaTlx, Questionnaire, SystemUsabilityScale
+from svfb.lab.database import AT_END, AT_START, PRACTICE, ConditionSession, StudyDatabase
+from svfb.lab.questionnaires import (
+    Form,
+    LikertScale,
+    NasaTlx,
+    Questionnaire,
+    SystemUsabilityScale,
+)
 from svfb.session import Phase
-from svfb.teach.live import LiveSession
 from svfb.teach.store import OPEN
+from svfb.teach.strokes import TeachingSessions
 from svfb.teacher import plan_intended_actions
 
 
@@ -60,44 +66,53 @@ def fill_study(
         database.record_consent(enrollment.participant, True)
         participant = database.participant(enrollment.participant)
         gestures = rng.permutation(database.protocol.gestures)
-        for position, condition_id in enumerate(participant.conditions):
+        answer_due(database, participant.id, rng)
+        positions = [PRACTICE] if database.protocol.practice is not None else []
+        for position in [*positions, *range(len(participant.conditions))]:
             reference = database.start_condition(participant.id, position)
-            teach_condition(database, participant.id, reference.session, gestures, rng, behaviour)
+            teach_condition(database, participant.id, reference, gestures, rng, behaviour)
             database.finish_condition(participant.id, position)
-            for questionnaire in database.protocol.after_each_condition:
-                q = database.protocol.questionnaires[questionnaire]
-                learner = database.protocol.condition(condition_id).learner
-                database.record_answers(
-                    participant.id,
-                    questionnaire,
-                    simulated_answers(q, rng, learner == "svfb"),
-                    condition_id,
-                )
-            if progress is not None:
+            answer_due(database, participant.id, rng)
+            if progress is not None and position != PRACTICE:
                 progress(1)
-        for questionnaire in database.protocol.at_end:
-            q = database.protocol.questionnaires[questionnaire]
-            database.record_answers(participant.id, questionnaire, simulated_answers(q, rng, True))
         database.complete(participant.id)
     return ids
+
+
+def answer_due(database: StudyDatabase, participant: str, rng: np.random.Generator) -> None:
+    """Answer every questionnaire and form due now, as the participant's page asks them."""
+    protocol = database.protocol
+    while (due := database.due(database.participant(participant))) is not None:
+        questionnaire, condition = due
+        form = protocol.forms.get(questionnaire)
+        if form is not None:
+            answers: dict[str, object] = dict(simulated_form_answers(form, rng))
+        else:
+            guided = (
+                condition in (AT_START, AT_END) or protocol.condition(condition).learner == "svfb"
+            )
+            answers = dict(simulated_answers(protocol.questionnaires[questionnaire], rng, guided))
+        database.record_answers(participant, questionnaire, answers, condition)
 
 
 def teach_condition(
     database: StudyDatabase,
     participant: str,
-    session: int,
+    reference: ConditionSession,
     gesture_of_action: np.ndarray,
     rng: np.random.Generator,
     behaviour: SimulatedParticipant,
 ) -> None:
     """Teach one console session through :class:`LiveSession`, as the console's page would."""
     store = database.store
+    session = reference.session
     store.append(session, OPEN, {"resumed": False})
-    live = LiveSession(store, session, store.events(session))
+    kind = TeachingSessions.session_type(database.session_settings_of(session))
+    live = kind(store, session, store.events(session))
     task = live.task
     intended = plan_intended_actions(task)
     record = database.participant(participant)
-    condition = database.protocol.condition(record.conditions[record.position])
+    condition = database.condition(reference)
     schedule = database.protocol.schedule(condition, record.presentation_order)
     uses_guidance = live.run.learner.uses_guidance
     n_gestures = database.protocol.gestures
@@ -112,7 +127,7 @@ def teach_condition(
                     gesture = wanted
                     if rng.random() < behaviour.wrong_guidance:
                         gesture = int(rng.integers(n_gestures))
-            event = live.act(gesture)
+            event = live.act(gesture)  # in a stroke session, the gesture's stamp drawn
             right = event.payload["action"] == intended[state]
             if rng.random() < behaviour.wrong_feedback:
                 right = not right
@@ -139,4 +154,24 @@ def simulated_answers(
         else:
             value = rng.uniform(questionnaire.low, questionnaire.high)
         answers[item.id] = int(np.clip(round(value), questionnaire.low, questionnaire.high))
+    return answers
+
+
+def simulated_form_answers(form: Form, rng: np.random.Generator) -> dict[str, object]:
+    """Answers a reader would give: a number in range, one of the options (the expected one
+    for an attention check), a short text; optional items are sometimes left out."""
+    answers: dict[str, object] = {}
+    for item in form.items:
+        if not item.required and rng.random() < 0.3:
+            continue
+        if item.kind == "number":
+            low = item.low if item.low is not None else 0
+            high = item.high if item.high is not None else low + 100
+            answers[item.id] = int(rng.integers(low, high + 1))
+        elif item.kind == "choice":
+            answers[item.id] = item.expect or str(
+                item.options[int(rng.integers(len(item.options)))]
+            )
+        else:
+            answers[item.id] = "no comment"
     return answers

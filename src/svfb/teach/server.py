@@ -22,6 +22,7 @@ from fastapi import FastAPI, Request, WebSocket, WebSocketDisconnect
 from fastapi.responses import FileResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
 
+from svfb import strict_json
 from svfb.errors import ConfigError
 from svfb.session import Phase
 from svfb.teach.access import TOKEN_COOKIE, AccessPolicy, GuardedApp
@@ -59,7 +60,7 @@ class TeachingConsole:
         self.lock = asyncio.Lock()
         self.timer: asyncio.Task | None = None
         self.deadline: float | None = None
-        self.broken: str | None = None  # set when the store failed: the page must restart
+        self.broken: str | None = None  # the last write failed; the next command reloads
 
     # --- commands ----------------------------------------------------------------------
 
@@ -128,6 +129,16 @@ class TeachingConsole:
         self.live = live
         return {"seq": 0, "kind": "settings", "session": live.session}
 
+    def reload(self) -> None:
+        """Rebuild the live session from its stored events, after a write that failed.
+
+        The failed signal changed the learner in memory before its event could be stored;
+        replaying the log gives back exactly the session the disk holds, with nothing written.
+        """
+        live = self.live
+        self.live = type(live)(live.store, live.session, live.store.events(live.session))
+        self.broken = None
+
     async def handle(self, socket: WebSocket, text: str | None) -> None:
         try:
             message = _parse(text)
@@ -153,18 +164,18 @@ class TeachingConsole:
         if socket is not self.teacher:
             await self.send(socket, {"type": "error", "id": reply_id, "message": READ_ONLY})
             return
-        if self.broken:
-            await self.send(socket, {"type": "error", "id": reply_id, "message": self.broken})
-            return
         async with self.lock:
             try:
+                if self.broken is not None:  # the last write failed: start again from the disk
+                    self.reload()
                 done = self.apply(message)
             except CommandError as error:
                 await self.send(socket, {"type": "error", "id": reply_id, "message": str(error)})
                 return
-            except StoreError as error:  # the disk, not the teacher: stop taking signals
+            except StoreError as error:  # the disk, not the teacher
                 self.broken = (
-                    f"The session could not be saved ({error}); restart svfb teach to resume it."
+                    f"The session could not be saved ({error}); nothing of that signal was stored:"
+                    " once the disk has room, send it again."
                 )
                 await self.send(socket, {"type": "error", "id": reply_id, "message": self.broken})
                 return
@@ -293,11 +304,9 @@ def _parse(text: str | None) -> dict[str, Any]:
     if len(text) > MAX_MESSAGE_CHARS:
         raise CommandError(f"message too long ({len(text)} characters)")
     try:
-        message = json.loads(text)
-    except json.JSONDecodeError as error:
-        raise CommandError(f"malformed message, not JSON: {error.msg}") from None
-    except RecursionError:  # deep nesting well under the size limit
-        raise CommandError("malformed message: nested too deeply") from None
+        message = strict_json.loads(text)  # NaN, Infinity and huge numbers too
+    except strict_json.MalformedJSON as error:
+        raise CommandError(f"malformed message, {error}") from None
     if not isinstance(message, dict) or not isinstance(message.get("type"), str):
         raise CommandError("malformed message: expected an object with a 'type'")
     if message["type"] not in COMMANDS:

@@ -2,8 +2,9 @@
 
 Each event is one row written in its own transaction (WAL journal, ``synchronous=FULL``),
 so once :meth:`EventStore.append` returns, the event survives a killed process. The page
-is told an event happened only after that. Nothing is ever updated or deleted; a
-session's learner is rebuilt by replaying its events (:mod:`svfb.teach.replay`).
+is told an event happened only after that. Nothing is ever updated; the one deletion is a
+study participant's withdrawal (:meth:`EventStore.delete_sessions`). A session's learner
+is rebuilt by replaying its events (:mod:`svfb.teach.replay`).
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ import os
 import sqlite3
 import threading
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -53,6 +55,18 @@ CREATE TABLE IF NOT EXISTS events (
     UNIQUE (session, seq)
 );
 """
+
+
+def connect(path: str | os.PathLike[str], timeout: float = 5.0) -> sqlite3.Connection:
+    """An SQLite connection as every svfb store uses it: WAL journal, ``synchronous=FULL``,
+    foreign keys, transactions begun explicitly, usable from the server's threads."""
+    connection = sqlite3.connect(
+        path, check_same_thread=False, isolation_level=None, timeout=timeout
+    )
+    connection.execute("PRAGMA journal_mode=WAL")
+    connection.execute("PRAGMA synchronous=FULL")
+    connection.execute("PRAGMA foreign_keys=ON")
+    return connection
 
 
 @dataclass(frozen=True)
@@ -96,10 +110,7 @@ class EventStore:
         try:
             # Calls come from the server's event loop and, under test clients, from
             # their worker thread; the lock serialises them.
-            self._db = sqlite3.connect(self.path, check_same_thread=False, isolation_level=None)
-            self._db.execute("PRAGMA journal_mode=WAL")
-            self._db.execute("PRAGMA synchronous=FULL")
-            self._db.execute("PRAGMA foreign_keys=ON")
+            self._db = connect(self.path)
             tables = {
                 r[0] for r in self._db.execute("SELECT name FROM sqlite_master WHERE type='table'")
             }
@@ -207,6 +218,43 @@ class EventStore:
             except sqlite3.Error as error:
                 raise StoreError(f"could not write to {self.path}: {error}") from None
         return Event(session, seq, now, kind, payload)
+
+    def delete_sessions(
+        self, sessions: Sequence[int], within: sqlite3.Connection | None = None
+    ) -> tuple[int, int]:
+        """Delete whole sessions, events and all: the one deletion, for a study's withdrawal.
+
+        With ``within`` (another connection to this file, in an open transaction) the
+        rows go in that transaction, so the caller's other deletions and these commit
+        together; otherwise in one transaction of this store's own. Returns the numbers
+        of events and sessions deleted.
+        """
+        marks = ",".join("?" * len(sessions))
+        ids = tuple(int(s) for s in sessions)
+
+        def delete(connection: sqlite3.Connection) -> tuple[int, int]:
+            events = connection.execute(f"DELETE FROM events WHERE session IN ({marks})", ids)
+            removed = connection.execute(f"DELETE FROM sessions WHERE id IN ({marks})", ids)
+            return events.rowcount, removed.rowcount
+
+        if within is not None:
+            return delete(within)
+        with self._lock:
+            try:
+                with self._transaction():
+                    return delete(self._db)
+            except sqlite3.Error as error:
+                raise StoreError(f"could not write to {self.path}: {error}") from None
+
+    def sessions_with_setting(
+        self, key: str, value: Any, within: sqlite3.Connection | None = None
+    ) -> list[int]:
+        """The ids of the sessions whose settings hold ``key`` = ``value``, oldest first."""
+        sql = "SELECT id FROM sessions WHERE json_extract(settings, ?) = ? ORDER BY id"
+        arguments = (f"$.{key}", value)
+        if within is not None:
+            return [int(r[0]) for r in within.execute(sql, arguments)]
+        return [int(r[0]) for r in self._read(sql, arguments)]
 
     # --- reading ---------------------------------------------------------------------
 
