@@ -624,10 +624,12 @@ _LAB_STATIC = resources.files("svfb.lab") / "static"
 _CONSOLE_STATIC = resources.files("svfb.teach") / "static"
 
 
-def _page(name: str) -> FileResponse:
+def _page(name: str, referrer: str = "no-referrer") -> FileResponse:
     response = FileResponse(str(_LAB_STATIC / name), media_type="text/html")
     response.headers["Cache-Control"] = "no-store"
-    response.headers["Referrer-Policy"] = "no-referrer"  # the link's token stays here
+    # The link's token stays here. (The join page's own form needs "same-origin": with
+    # "no-referrer" a browser sends its POST with Origin "null", which is refused.)
+    response.headers["Referrer-Policy"] = referrer
     return response
 
 
@@ -660,7 +662,7 @@ def _join_routes(app: FastAPI, server: StudyServer) -> None:
             and database.token_matches(owner, token)
         ):
             return RedirectResponse(f"/p/{owner}/", status_code=303)
-        return _page("join.html")
+        return _page("join.html", referrer="same-origin")
 
     @app.post("/join")
     def join_form(request: Request) -> Response:
