@@ -47,6 +47,8 @@ class ServeFlags:
     """Send every signal, action and feedback as a Lab Streaming Layer marker (needs the 'lab' extra)."""
     rate: float = 30.0
     """Messages a second each participant may send (a burst of twice that is allowed)."""
+    join_rate: float = 5.0
+    """People who may join a second, all together (a burst of ten times that is allowed)."""
 
 
 @dataclass(frozen=True)
@@ -169,15 +171,22 @@ def serve(argv: list[str]) -> int:
 
     from svfb.lab.database import StudyDatabase
     from svfb.lab.protocol import load_protocol
-    from svfb.lab.server import RateLimit, StudyServer, binding_policy, create_lab_app
+    from svfb.lab.server import (
+        RateLimit,
+        StudyServer,
+        binding_policy,
+        create_lab_app,
+        uvicorn_options,
+    )
     from svfb.teach.access import is_loopback, new_token
 
     # Everything a flag or the protocol can get wrong is refused before any file is made.
     for name, value in (("--token", flags.token), ("--admin-token", flags.admin_token)):
         if value is not None and (len(value) < 16 or not value.isprintable() or " " in value):
             raise CommandError(f"{name} must be at least 16 printable characters, without spaces")
-    if not 0 < flags.rate <= 10_000:
-        raise CommandError(f"--rate must be above 0 and at most 10000, got {flags.rate}")
+    for name, value in (("--rate", flags.rate), ("--join-rate", flags.join_rate)):
+        if not 0 < value <= 10_000:
+            raise CommandError(f"{name} must be above 0 and at most 10000, got {value}")
     protocol = load_protocol(flags.protocol)
     join_token = flags.token
     if join_token is None and not is_loopback(flags.host):
@@ -208,6 +217,7 @@ def serve(argv: list[str]) -> int:
             join_token,
             RateLimit(flags.rate, 2 * flags.rate),
             outlet,
+            RateLimit(flags.join_rate, 10 * flags.join_rate),
         )
         host, port = listener.getsockname()[:2]
         if host in ("0.0.0.0", "::"):
@@ -231,9 +241,7 @@ def serve(argv: list[str]) -> int:
         if outlet is not None:
             print(f"svfb lab serve: LSL markers on stream {outlet.name!r}", flush=True)
         app = create_lab_app(server, binding_policy(flags.host))
-        uvicorn.Server(uvicorn.Config(app, log_level="warning", lifespan="off")).run(
-            sockets=[listener]
-        )
+        uvicorn.Server(uvicorn.Config(app, **uvicorn_options())).run(sockets=[listener])
     finally:
         database.close()
         listener.close()

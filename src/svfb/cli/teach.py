@@ -76,7 +76,7 @@ def main(argv: list[str]) -> int:
     from svfb.tasks.specs import absolute_spec, parse_task_kwargs
     from svfb.teach.access import AccessPolicy, is_loopback, new_token
     from svfb.teach.replay import MAX_GESTURES, ReplayError, SessionSettings
-    from svfb.teach.server import create_app
+    from svfb.teach.server import MAX_MESSAGE_CHARS, create_app
     from svfb.teach.store import EventStore, StoreError
     from svfb.teach.strokes import TeachingSessions
 
@@ -151,7 +151,13 @@ def main(argv: list[str]) -> int:
         if flags.open:
             webbrowser.open(address)
         server = uvicorn.Server(
-            uvicorn.Config(create_app(live, policy), log_level="warning", lifespan="off")
+            uvicorn.Config(
+                create_app(live, policy),
+                log_level="warning",
+                lifespan="off",
+                # A frame beyond the message limit is refused by uvicorn before it is read whole.
+                ws_max_size=MAX_MESSAGE_CHARS,
+            )
         )
         server.run(sockets=[listener])
     except BaseException:
