@@ -184,9 +184,9 @@ def serve(argv: list[str]) -> int:
     for name, value in (("--token", flags.token), ("--admin-token", flags.admin_token)):
         if value is not None and (len(value) < 16 or not value.isprintable() or " " in value):
             raise CommandError(f"{name} must be at least 16 printable characters, without spaces")
-    for name, value in (("--rate", flags.rate), ("--join-rate", flags.join_rate)):
-        if not 0 < value <= 10_000:
-            raise CommandError(f"{name} must be above 0 and at most 10000, got {value}")
+    for flag, rate in (("--rate", flags.rate), ("--join-rate", flags.join_rate)):
+        if not 0 < rate <= 10_000:
+            raise CommandError(f"{flag} must be above 0 and at most 10000, got {rate}")
     protocol = load_protocol(flags.protocol)
     join_token = flags.token
     if join_token is None and not is_loopback(flags.host):
