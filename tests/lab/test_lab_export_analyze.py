@@ -50,7 +50,7 @@ def test_csv_and_parquet_hold_the_same_rows(filled_study, tmp_path):
 
     database, _ = filled_study
     written, counts = export_study(database, tmp_path / "out")
-    assert len(written) == 10
+    assert len(written) == 13  # six tables in two formats, and the manifest
     assert not list((tmp_path / "out").glob(".*partial"))
     for name, count in counts.items():
         with open(tmp_path / "out" / f"{name}.csv", newline="") as handle:

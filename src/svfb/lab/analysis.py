@@ -440,11 +440,41 @@ def write_analysis(
     questionnaire_figure = plot_questionnaires(database, out / "questionnaires.png")
     if questionnaire_figure is not None:
         figures.append(questionnaire_figure)
+    rows = database.row_counts()
     results = out / "analysis.json"
-    _write_text(results, json.dumps(analysis.to_json(), indent=1))
+    _write_text(results, json.dumps({**analysis.to_json(), "completions_per_row": rows}, indent=1))
     report = out / "report.md"
-    _write_text(report, render_report(database, analysis, questionnaire_figure is not None))
+    text = render_report(database, analysis, questionnaire_figure is not None)
+    _write_text(report, text + "\n" + "\n".join(completions_section(database, rows)) + "\n")
     return [report, results, *figures]
+
+
+def completions_per_row_lines(design: str, rows: list[dict[str, Any]]) -> list[str]:
+    """The balance the analysis rests on: who completed each row (or group), and who did not."""
+    word = "row of the Latin square" if design == "within" else "group"
+    lines = [
+        "| " + word + " | conditions | completed | under way | declined | timed out |",
+        "|---|---|---|---|---|---|",
+    ]
+    for row in rows:
+        lines.append(
+            f"| {row['row'] + 1} | {', '.join(row['conditions'])} | {row['completed']} | "
+            f"{row['under_way']} | {row['declined']} | {row['timed_out']} |"
+        )
+    return lines
+
+
+def completions_section(database: StudyDatabase, rows: list[dict[str, Any]]) -> list[str]:
+    design = database.protocol.design
+    withdrawals = len(database.withdrawals())
+    return [
+        "## Completions per row" if design == "within" else "## Completions per group",
+        "",
+        "Declines, timeouts and withdrawals free their row for the next participant, so "
+        f"the balance is among those who completed. Withdrawals so far: {withdrawals}.",
+        "",
+        *completions_per_row_lines(design, rows),
+    ]
 
 
 def render_report(database: StudyDatabase, analysis: Analysis, with_figure: bool) -> str:

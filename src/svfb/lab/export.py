@@ -2,13 +2,19 @@
 
 Tables (one file of each format per table): ``steps`` (one row per step), ``signals``
 (one row per feedback or guidance signal), ``answers`` (one row per questionnaire item),
-``participant_conditions`` (one row per participant x condition) and ``participants``.
-Files are written under temporary names and renamed once all are complete.
+``responses`` (one row per answered form item), ``participant_conditions`` (one row per
+participant x condition, with its data-quality flags) and ``participants``. Files are
+written under temporary names and renamed once all are complete, with ``manifest.json``,
+which lists every participant id the export holds (for a withdrawal after it). In the
+CSV files a text cell that a spreadsheet would run as a formula is written with a
+leading apostrophe; the Parquet files keep every value as it is.
 """
 
 from __future__ import annotations
 
+import json
 import os
+import time
 import warnings
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -16,8 +22,14 @@ from pathlib import Path
 from typing import Any
 
 from svfb.engine import FAILED, SUCCEEDED, TRUNCATED, Outcome
-from svfb.lab.database import AT_END, StudyDatabase
+from svfb.lab.database import AT_END, AT_START, StudyDatabase
 from svfb.lab.outcomes import TaughtCondition, taught_conditions
+from svfb.lab.quality import (
+    SESSION_COLUMNS,
+    repeated_platform_ids,
+    session_quality,
+    straight_lined,
+)
 from svfb.tasks.sorting import SortingTask
 
 Columns = dict[str, list[Any]]
@@ -99,6 +111,8 @@ def study_tables(
             "converged",
             "steps_to_convergence",
             *(score_column(q) for q in protocol.after_each_condition),
+            *SESSION_COLUMNS,
+            "straight_lined",
         )
     }
     for taught_condition in taught:
@@ -158,6 +172,17 @@ def study_tables(
         rows["steps_to_convergence"].append(None if stc != stc else stc)
         for q in protocol.after_each_condition:
             rows[score_column(q)].append(scores.get((p.id, q, c.id)))
+        events = database.store.events(t.reference.session)
+        quality = session_quality(protocol, p, t.reference, c, events)
+        for column, flag in quality.columns().items():
+            rows[column].append(flag)
+        rows["straight_lined"].append(
+            ";".join(
+                q
+                for q in protocol.after_each_condition
+                if straight_lined(grouped.get((p.id, q, c.id), {}))
+            )
+        )
 
     answer_table: Columns = {
         "participant": [a.participant for a in answers],
@@ -167,33 +192,100 @@ def study_tables(
         "value": [a.value for a in answers],
         "time": [a.time for a in answers],
     }
+    responses = database.responses()
+    response_table: Columns = {
+        "participant": [r.participant for r in responses],
+        "form": [r.form for r in responses],
+        "condition": [
+            r.condition if r.condition not in (AT_START, AT_END) else None for r in responses
+        ],
+        "when": [
+            "start" if r.condition == AT_START else "end" if r.condition == AT_END else "after"
+            for r in responses
+        ],
+        "item": [r.item for r in responses],
+        "value": [r.value for r in responses],
+        "time": [r.time for r in responses],
+    }
+    failed: dict[str, list[str]] = {}
+    forms_given: dict[tuple[str, str, str], dict[str, str]] = {}
+    for r in responses:
+        forms_given.setdefault((r.participant, r.form, r.condition), {})[r.item] = r.value
+    for (pid, form, _), given in forms_given.items():
+        failed.setdefault(pid, []).extend(protocol.forms[form].attention_failed(given))
     participants: Columns = {
         name: []
         for name in (
             "participant",
+            "platform_id",
+            "platform_study",
+            "platform_session",
+            "repeated_platform_id",
             "arm",
             "conditions",
             "presentation_order",
             "state",
             "completed",
+            "minutes_in_study",
+            "attention_checks_failed",
+            "straight_lined",
             *(score_column(q) for q in protocol.at_end),
         )
     }
-    for p in database.participants():
+    everyone = database.participants()
+    repeated = repeated_platform_ids(everyone)
+    for p in everyone:
         participants["participant"].append(p.id)
+        participants["platform_id"].append(p.platform_id)
+        participants["platform_study"].append(p.platform_study)
+        participants["platform_session"].append(p.platform_session)
+        participants["repeated_platform_id"].append(p.platform_id in repeated)
         participants["arm"].append(p.arm)
         participants["conditions"].append(";".join(p.conditions))
         participants["presentation_order"].append(p.presentation_order)
         participants["state"].append(p.state)
         participants["completed"].append(p.completion_code is not None)
+        participants["minutes_in_study"].append(
+            None if p.finished is None else (p.finished - p.created) / 60.0
+        )
+        participants["attention_checks_failed"].append(";".join(failed.get(p.id, [])))
+        participants["straight_lined"].append(
+            ";".join(
+                q for q in protocol.at_end if straight_lined(grouped.get((p.id, q, AT_END), {}))
+            )
+        )
         for q in protocol.at_end:
             participants[score_column(q)].append(scores.get((p.id, q, AT_END)))
     return {
         "steps": steps,
         "signals": signals,
         "answers": answer_table,
+        "responses": response_table,
         "participant_conditions": rows,
         "participants": participants,
+    }
+
+
+FORMULA_STARTS = ("=", "+", "-", "@", "\t", "\r")
+
+
+def spreadsheet_safe(value: Any) -> Any:
+    """A text cell a spreadsheet would evaluate (=, +, -, @, tab, return first), made inert."""
+    if isinstance(value, str) and value.startswith(FORMULA_STARTS):
+        return "'" + value
+    return value
+
+
+def manifest(database: StudyDatabase, tables: dict[str, Columns]) -> dict[str, Any]:
+    """What an export holds: the study, when, and every participant id in it."""
+    held = sorted({pid for columns in tables.values() for pid in columns.get("participant", [])})
+    platform = {p.id: p.platform_id for p in database.participants()}
+    return {
+        "study": database.protocol.name,
+        "protocol_sha256": database.protocol.sha256,
+        "exported_at": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        "participants": [{"id": pid, "platform_id": platform.get(pid)} for pid in held],
+        "tables": {name: len(next(iter(c.values()), [])) for name, c in tables.items()},
     }
 
 
@@ -218,9 +310,13 @@ def export_study(
     with _renamed_when_done(out) as temporary:
         for name, columns in tables.items():
             table = pa.table(columns)
-            pacsv.write_csv(table, temporary(f"{name}.csv"))
+            safe = {k: [spreadsheet_safe(v) for v in values] for k, values in columns.items()}
+            pacsv.write_csv(pa.table(safe, schema=table.schema), temporary(f"{name}.csv"))
             pq.write_table(table, temporary(f"{name}.parquet"))
             written += [out / f"{name}.csv", out / f"{name}.parquet"]
+        with open(temporary("manifest.json"), "w", encoding="utf-8") as handle:
+            json.dump(manifest(database, tables), handle, indent=1)
+        written.append(out / "manifest.json")
     if minari:
         written.append(write_minari(database, taught, out / "minari"))
     counts = {name: len(next(iter(columns.values()), [])) for name, columns in tables.items()}

@@ -54,6 +54,7 @@ from svfb.lab.database import (
     StudyDatabase,
 )
 from svfb.lab.protocol import Condition
+from svfb.lab.quality import repeated_platform_ids
 from svfb.lab.questionnaires import Form
 from svfb.teach.access import LOOPBACK_NAMES, AccessPolicy, GuardedApp, is_loopback, is_wildcard
 from svfb.teach.server import MAX_MESSAGE_CHARS, TeachingConsole
@@ -861,16 +862,13 @@ def admin_progress(server: StudyServer) -> dict[str, Any]:
     """Every participant's state, condition and progress in it; completions per row."""
     database = server.database
     rows = []
-    repeated: dict[str, int] = {}
     participants = database.participants()
-    for record in participants:
-        if record.platform_id:
-            repeated[record.platform_id] = repeated.get(record.platform_id, 0) + 1
+    repeated = repeated_platform_ids(participants)
     for record in participants:
         row: dict[str, Any] = {
             "participant": record.id,
             "platform_id": record.platform_id,
-            "repeated_platform_id": repeated.get(record.platform_id or "", 0) > 1,
+            "repeated_platform_id": record.platform_id in repeated,
             "state": record.state,
             "row": record.arm,
             "conditions": list(record.conditions),

@@ -1,4 +1,5 @@
-// The admin page: every participant's live progress, refreshed every two seconds.
+// The admin page: every participant's live progress and the completions per row, refreshed
+// every two seconds; a participant who lost their personal link can be given a new one.
 "use strict";
 
 const $ = (id) => document.getElementById(id);
@@ -9,21 +10,51 @@ function cell(text) {
   return td;
 }
 
+async function newLink(participant) {
+  if (!confirm(`A new personal link for ${participant}? Their old link stops working.`)) return;
+  try {
+    const response = await fetch(`api/link/${encodeURIComponent(participant)}`, { method: "POST", credentials: "same-origin" });
+    const data = await response.json();
+    if (!response.ok) throw new Error(data.error || `the server answered ${response.status}`);
+    $("new-link").hidden = false;
+    $("new-link-who").textContent = participant;
+    $("new-link-url").textContent = `${location.origin}${data.link}`;
+  } catch (error) {
+    $("message").textContent = error.message;
+  }
+}
+
+function participantRow(p) {
+  const row = document.createElement("tr");
+  row.dataset.participant = p.participant;
+  const part = `${Math.min(p.position + 1, p.conditions.length)} of ${p.conditions.length}`;
+  const shown = p.presentations === null ? null : `${p.placed} of ${p.presentations}`;
+  const platform = p.platform_id === null ? null : p.platform_id + (p.repeated_platform_id ? " (joined more than once)" : "");
+  const action = document.createElement("td");
+  const button = document.createElement("button");
+  button.type = "button";
+  button.textContent = "new link";
+  button.addEventListener("click", () => newLink(p.participant));
+  action.append(button);
+  row.append(cell(p.participant), cell(platform), cell(p.state), cell(p.row + 1), cell(part), cell(p.condition), cell(shown), cell(p.steps), cell(p.code), action);
+  return row;
+}
+
+function balanceRow(r) {
+  const row = document.createElement("tr");
+  row.append(cell(r.row + 1), cell(r.conditions.join(", ")), cell(r.completed), cell(r.under_way), cell(r.declined), cell(r.timed_out));
+  return row;
+}
+
 async function refresh() {
   try {
     const response = await fetch("api/progress", { credentials: "same-origin" });
     const data = await response.json();
     if (!response.ok) throw new Error(data.error || `the server answered ${response.status}`);
     $("title").textContent = `${data.title}: participants`;
-    const body = $("participants").tBodies[0];
-    body.replaceChildren(...data.participants.map((p) => {
-      const row = document.createElement("tr");
-      row.dataset.participant = p.participant;
-      const part = `${Math.min(p.position + 1, p.conditions.length)} of ${p.conditions.length}`;
-      const shown = p.presentations === null ? null : `${p.placed} of ${p.presentations}`;
-      row.append(cell(p.participant), cell(p.state), cell(part), cell(p.condition), cell(shown), cell(p.steps), cell(p.code));
-      return row;
-    }));
+    $("participants").tBodies[0].replaceChildren(...data.participants.map(participantRow));
+    $("rows").tBodies[0].replaceChildren(...data.rows.map(balanceRow));
+    $("withdrawals").textContent = `Withdrawals so far: ${data.withdrawals}.`;
     $("updated").textContent = `${data.participants.length} participants; updated ${new Date().toLocaleTimeString()}`;
     $("message").textContent = "";
   } catch (error) {
