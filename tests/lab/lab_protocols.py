@@ -115,6 +115,7 @@ id = "drawn"
 learner = "svfb"
 state_space = "small"
 signal = "strokes"
+grounding = "clustering"
 instructions = "Draw a stroke on the pad for the robot before it acts."
 
 [consent]

@@ -32,7 +32,12 @@ import numpy as np
 from svfb.errors import UserError
 from svfb.lab.database import AT_END, AT_START
 from svfb.lab.protocol import Protocol
-from svfb.lab.simulated import SimulatedParticipant, simulated_answers, simulated_form_answers
+from svfb.lab.simulated import (
+    SimulatedParticipant,
+    simulated_answers,
+    simulated_form_answers,
+    wrong_gesture,
+)
 from svfb.tasks.finite import FiniteTask
 from svfb.tasks.sorting import make_sorting_task
 from svfb.tasks.specs import load_task_spec
@@ -287,7 +292,13 @@ class RemoteParticipant:
                     if rng.random() >= behaviour.missing_guidance:
                         gesture = wanted
                         if rng.random() < behaviour.wrong_guidance:
-                            gesture = int(rng.integers(self.protocol.gestures))
+                            gesture = wrong_gesture(
+                                rng,
+                                self.gesture_of_action,
+                                task.n_actions,
+                                self.protocol.gestures,
+                                "strokes" in view,  # a stroke session's view
+                            )
                 if gesture is None:
                     session.command({"type": "act"})
                 else:

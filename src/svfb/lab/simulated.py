@@ -115,6 +115,7 @@ def teach_condition(
     condition = database.condition(reference)
     schedule = database.protocol.schedule(condition, record.presentation_order)
     uses_guidance = live.run.learner.uses_guidance
+    strokes = live.settings.signals == "strokes"
     n_gestures = database.protocol.gestures
     for obj in schedule:
         live.place_object(obj)
@@ -126,12 +127,29 @@ def teach_condition(
                 if rng.random() >= behaviour.missing_guidance:
                     gesture = wanted
                     if rng.random() < behaviour.wrong_guidance:
-                        gesture = int(rng.integers(n_gestures))
+                        gesture = wrong_gesture(
+                            rng, gesture_of_action, task.n_actions, n_gestures, strokes
+                        )
             event = live.act(gesture)  # in a stroke session, the gesture's stamp drawn
             right = event.payload["action"] == intended[state]
             if rng.random() < behaviour.wrong_feedback:
                 right = not right
             live.give_feedback(1 if right else -1)
+
+
+def wrong_gesture(
+    rng: np.random.Generator,
+    gesture_of_action: np.ndarray,
+    n_actions: int,
+    n_gestures: int,
+    strokes: bool,
+) -> int:
+    """A slip of guidance: any gesture of the palette; in a drawn condition, the shape the
+    participant draws for another action (a person draws the shapes they use, and a
+    stroke session holds only so many gestures)."""
+    if strokes:
+        return int(gesture_of_action[int(rng.integers(n_actions))])
+    return int(rng.integers(n_gestures))
 
 
 def simulated_answers(
