@@ -159,8 +159,24 @@ def check(argv: list[str]) -> int:
         f"{flags.protocol}: study {protocol.name!r}, {protocol.design}-subject, "
         f"{len(protocol.conditions)} conditions ({', '.join(c.id for c in protocol.conditions)}), "
         f"{rows} {'orders' if protocol.design == 'within' else 'groups'}, "
-        f"{len(protocol.orders)} presentation orders; questionnaires after each condition: "
-        f"{', '.join(protocol.after_each_condition) or 'none'}; at the end: {', '.join(protocol.at_end) or 'none'}"
+        f"{len(protocol.orders)} presentation orders"
+        + (
+            f"; a practice round of {protocol.practice.presentations} presentations"
+            if protocol.practice is not None
+            else ""
+        )
+        + (
+            f"; before the start: {', '.join(protocol.asked_at_start)}"
+            if protocol.asked_at_start
+            else ""
+        )
+        + f"; questionnaires after each condition: {', '.join(protocol.asked_after_each) or 'none'}"
+        + f"; at the end: {', '.join(protocol.asked_at_end) or 'none'}"
+        + (
+            f"; abandoned after {protocol.abandon_after:g} minutes"
+            if protocol.abandon_after
+            else ""
+        )
     )
     return 0
 

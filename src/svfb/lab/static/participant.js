@@ -50,7 +50,8 @@ function show(state) {
   $("title").textContent = state.title;
   for (const step of STEPS) $(step).hidden = step !== state.step;
   const n = state.conditions;
-  $("where").textContent = ["done", "declined", "timeout"].includes(state.step) ? "" : `part ${Math.min(state.position + 1, n)} of ${n}`;
+  // The questionnaires name their own part; elsewhere the header says where the participant is.
+  $("where").textContent = ["done", "declined", "timeout", "questionnaire"].includes(state.step) ? "" : `part ${Math.min(state.position + 1, n)} of ${n}`;
   if (state.step === "consent") $("consent-text").textContent = state.text;
   if (state.step === "start") showStart(state);
   if (state.step === "teaching") showTeaching(state);
