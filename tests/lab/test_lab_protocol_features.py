@@ -145,3 +145,31 @@ def test_at_the_time_limit_a_condition_ends_or_the_page_says_so(tmp_path, design
                 assert reply["type"] == "ack"
     finally:
         study.close()
+
+
+REDIRECTS = SMALL_STUDY.replace(
+    "seed = 3",
+    'seed = 3\nabandon_after = 30\nparticipant_param = "PROLIFIC_PID"\n'
+    'decline_redirect = "https://platform.example/declined?who={participant}"\n'
+    'timeout_redirect = "https://platform.example/timeout?who={participant}"',
+)
+
+
+def test_a_decline_and_a_timeout_send_the_participant_back_to_the_platform(tmp_path):
+    clock = Clock()
+    study = StudyDatabase(tmp_path / "redirects.db", parse_protocol(REDIRECTS), clock=clock)
+    try:
+        with make_client(study) as client:
+            no, no_token = join(client, "?PROLIFIC_PID=w1")
+            late, late_token = join(client, "?PROLIFIC_PID=w2")
+            reply = client.post(
+                f"/p/{no}/api/consent", json={"agree": False}, headers=bearer(no_token)
+            )
+            assert reply.json()["step"] == "declined"
+            assert reply.json()["redirect"] == "https://platform.example/declined?who=w1"
+            clock.now += 31 * 60
+            state = client.get(f"/p/{late}/api/state", headers=bearer(late_token)).json()
+            assert state["step"] == "timeout"
+            assert state["redirect"] == "https://platform.example/timeout?who=w2"
+    finally:
+        study.close()
