@@ -813,6 +813,8 @@ async def _serve_socket(
                 server.forget(console)
             await websocket.close(code=1008)
             return
+        except StoreError as error:  # the study's file could not be read: say so, store nothing
+            refused = str(error)
         if refused is not None:
             refused_in_a_row += 1
             reply = {"type": "error", "id": _message_id(text), "message": refused}
