@@ -22,7 +22,7 @@ class MalformedJSON(UserError, ValueError):
 
 
 def _constant(name: str) -> Any:
-    raise MalformedJSON(f"{name} is not a number JSON allows")
+    raise MalformedJSON(f"{name} is not a number JSON allows: numbers must be finite")
 
 
 def _integer(text: str) -> int:
@@ -37,7 +37,7 @@ def _real(text: str) -> float:
         raise MalformedJSON(f"a number of {len(text)} characters")
     value = float(text)
     if not math.isfinite(value):
-        raise MalformedJSON(f"the number {text[:40]} is out of range")
+        raise MalformedJSON(f"the number {text[:40]} is out of range: numbers must be finite")
     return value
 
 
