@@ -159,7 +159,7 @@ def check(argv: list[str]) -> int:
         f"{flags.protocol}: study {protocol.name!r}, {protocol.design}-subject, "
         f"{len(protocol.conditions)} conditions ({', '.join(c.id for c in protocol.conditions)}), "
         f"{rows} {'orders' if protocol.design == 'within' else 'groups'}, "
-        f"{len(protocol.orders)} presentation orders"
+        f"{len(protocol.orders) or 'no'} object presentation orders"
         + (
             f"; a practice round of {protocol.practice.presentations} presentations"
             if protocol.practice is not None
