@@ -320,9 +320,9 @@ class _Reader:
         design = self.choice(design_table, ("design",), "kind", DESIGNS)
         conditions = self.conditions(root)
         practice = self.practice(root)
+        orders, presentations, free_choice = self.presentation(root, conditions)
         for condition in (*conditions, *([practice] if practice is not None else [])):
             self.check_gestures(condition, gestures)
-        orders, presentations, free_choice = self.presentation(root, conditions)
         consent = self.text_table(root, "consent")
         instructions = self.text_table(root, "instructions")
         debrief = self.text_table(root, "debrief") if "debrief" in root else ""
