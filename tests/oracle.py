@@ -3,11 +3,16 @@
 Everything here is written again, as simply as possible and in pure Python: the random
 stream, the teacher's policy and every registered learner. Only the per-run setup (start
 states, signal meanings, stream seeds) is taken from the engine's ``deal_runs``.
+
+A learner's oracle is a :class:`Robot` subclass naming the learners it writes again in
+``learners``; writing that class is all a new learner needs here (an alias, such as
+TAMER of FB, is checked against its original's).
 """
 
 from __future__ import annotations
 
 import math
+from typing import ClassVar
 
 from svfb.learners import LEARNERS
 
@@ -45,6 +50,9 @@ def table(n_rows: int, n_columns: int, value: float) -> list[list[float]]:
 class Robot:
     """A learner's tables and its three steps; this base keeps the Contingency Model."""
 
+    learners: ClassVar[tuple[str, ...]] = ()
+    """The registered learners this class writes again (each subclass names its own)."""
+
     def __init__(self, settings: dict, n_s: int, n_a: int, n_g: int, meaning: list[int]):
         self.settings = settings
         self.init = settings["initial_value"]
@@ -79,31 +87,81 @@ class Robot:
         return sum(v != self.init for row in self.q for v in row)
 
 
-class FB(Robot):
-    pass
+class CreditedRobot(Robot):
+    """FB and SVFB: feedback credited to the step it lands on, or ("auto") to the step each
+    candidate delay says, the robot acting on the candidate with the fewest conflicts."""
 
-
-class SVFB(Robot):
     def __init__(self, settings, n_s, n_a, n_g, meaning):
         super().__init__(settings, n_s, n_a, n_g, meaning)
         self.teach = table(max(n_g, 1), n_a, self.init)
+        self.auto = settings.get("feedback_credit", "none") == "auto"
+        window = int(settings.get("credit_window", 1)) if self.auto else 0
+        # One Task and Teaching Model per candidate delay d: feedback now is about d steps back.
+        self.q_by_delay = [table(n_s, n_a, self.init) for _ in range(window)]
+        self.teach_by_delay = [table(max(n_g, 1), n_a, self.init) for _ in range(window)]
+        self.last_sign = [{} for _ in range(window)]  # (s, a) -> the sign last credited
+        self.conflicts = [0] * window
+        self.best = 0
+        self.history: list[tuple[int, int, int]] = []  # (s, g, a), newest last
+        if window:
+            self.q, self.teach = self.q_by_delay[0], self.teach_by_delay[0]
+
+    def transfer(self, q, teach, s, g):
+        for a in range(len(q[s])):
+            q[s][a] += self.alpha * (teach[g][a] - q[s][a])
+
+    def perceive(self, s, given):
+        return -1
+
+    def learn(self, s, g, a, r, has_reward, s_next, ends):
+        if not self.auto:
+            if has_reward:
+                self.q[s][a] += self.alpha * (r - self.q[s][a])
+                if g >= 0:
+                    self.teach[g][a] += self.alpha * (r - self.teach[g][a])
+            return
+        self.history.append((s, g, a))
+        if not has_reward:
+            return
+        sign = 1 if r > 0 else -1
+        for d in range(len(self.conflicts)):
+            if d >= len(self.history):
+                continue
+            s_d, g_d, a_d = self.history[-1 - d]
+            q, teach = self.q_by_delay[d], self.teach_by_delay[d]
+            q[s_d][a_d] += self.alpha * (r - q[s_d][a_d])
+            if g_d >= 0:
+                teach[g_d][a_d] += self.alpha * (r - teach[g_d][a_d])
+            if self.last_sign[d].get((s_d, a_d)) == -sign:
+                self.conflicts[d] += 1
+            self.last_sign[d][(s_d, a_d)] = sign
+        self.best = min(range(len(self.conflicts)), key=lambda d: (self.conflicts[d], d))
+        self.q, self.teach = self.q_by_delay[self.best], self.teach_by_delay[self.best]
+
+
+class FB(CreditedRobot):
+    learners = ("fb",)
+
+
+class SVFB(CreditedRobot):
+    learners = ("svfb",)
 
     def perceive(self, s, given):
         self.count(s, given)
         g = self.recalled_signal[s]
         if g >= 0:
-            for a in range(len(self.q[s])):
-                self.q[s][a] += self.alpha * (self.teach[g][a] - self.q[s][a])
+            if self.auto:
+                for q, teach in zip(self.q_by_delay, self.teach_by_delay, strict=True):
+                    self.transfer(q, teach, s, g)
+                self.q = self.q_by_delay[self.best]
+            else:
+                self.transfer(self.q, self.teach, s, g)
         return g
-
-    def learn(self, s, g, a, r, has_reward, s_next, ends):
-        if has_reward:
-            self.q[s][a] += self.alpha * (r - self.q[s][a])
-            if g >= 0:
-                self.teach[g][a] += self.alpha * (r - self.teach[g][a])
 
 
 class QLearning(Robot):
+    learners = ("q-learning",)
+
     def __init__(self, settings, n_s, n_a, n_g, meaning):
         super().__init__(settings, n_s, n_a, n_g, meaning)
         self.epsilon = settings["epsilon"]
@@ -122,11 +180,19 @@ class QLearning(Robot):
 
 
 class SVRL(QLearning):
+    learners = ("svrl",)
+
     def __init__(self, settings, n_s, n_a, n_g, meaning):
         super().__init__(settings, n_s, n_a, n_g, meaning)
         self.teach = table(max(n_g, 1), n_a, self.init)
 
-    perceive = SVFB.perceive
+    def perceive(self, s, given):
+        self.count(s, given)
+        g = self.recalled_signal[s]
+        if g >= 0:
+            for a in range(len(self.q[s])):
+                self.q[s][a] += self.alpha * (self.teach[g][a] - self.q[s][a])
+        return g
 
     def learn(self, s, g, a, r, has_reward, s_next, ends):
         super().learn(s, g, a, r, has_reward, s_next, ends)
@@ -143,6 +209,8 @@ class SVRL(QLearning):
 
 class Coach(Robot):
     """q holds the preferences θ; the policy is their softmax."""
+
+    learners = ("coach",)
 
     def policy_terms(self, s):
         top = max(self.q[s])
@@ -168,6 +236,8 @@ class Coach(Robot):
 
 class Advise(Robot):
     """q holds the feedback labels Δ; advice holds the labels from told signals."""
+
+    learners = ("advise", "advise-guided")
 
     def __init__(self, settings, n_s, n_a, n_g, meaning):
         super().__init__(settings, n_s, n_a, n_g, meaning)
@@ -198,6 +268,8 @@ class Advise(Robot):
 
 
 class Preprogrammed(Robot):
+    learners = ("preprogrammed",)
+
     def perceive(self, s, given):
         self.count(s, given)
         return self.recalled_signal[s]
@@ -209,18 +281,51 @@ class Preprogrammed(Robot):
         return greedy(self.q[s], stream)
 
 
-ROBOTS = {
-    "svfb": SVFB,
-    "fb": FB,
-    "q-learning": QLearning,
-    "svrl": SVRL,
-    "tamer": FB,
-    "advise": Advise,
-    "advise-guided": Advise,
-    "coach": Coach,
-    "preprogrammed": Preprogrammed,
-}
-"""Every registered learner, written again."""
+class AverageFeedback(Robot):
+    """The learner of examples/average_feedback_learner.py (registered by its tests)."""
+
+    learners = ("average-feedback",)
+
+    def __init__(self, settings, n_s, n_a, n_g, meaning):
+        super().__init__(settings, n_s, n_a, n_g, meaning)
+        self.counts_fed = table(n_s, n_a, 0.0)
+
+    def learn(self, s, g, a, r, has_reward, s_next, ends):
+        if has_reward:
+            self.counts_fed[s][a] += 1.0
+            self.q[s][a] += (r - self.q[s][a]) / self.counts_fed[s][a]
+
+    def values_learned(self):
+        return sum(n != 0.0 for row in self.counts_fed for n in row)
+
+
+class _WrittenAgain(dict):
+    """Each learner an oracle class writes again, by name; an alias finds its original's."""
+
+    def __missing__(self, learner: str) -> type[Robot]:
+        original = LEARNERS[learner].alias_of
+        if original is not None and original in self:
+            return self[original]
+        raise LookupError(
+            f"tests/oracle.py writes no oracle of {learner!r}: add a Robot subclass with"
+            f" learners = ({learner!r},)"
+        )
+
+
+def _written_again() -> _WrittenAgain:
+    found = _WrittenAgain()
+    classes = list(Robot.__subclasses__())
+    while classes:
+        cls = classes.pop(0)
+        classes += cls.__subclasses__()
+        for name in cls.__dict__.get("learners", ()):
+            assert name not in found, f"{name} is written again twice"
+            found[name] = cls
+    return found
+
+
+ROBOTS = _written_again()
+"""The oracle class of every learner, by name (derived from the classes' ``learners``)."""
 
 
 def reference_run(

@@ -12,9 +12,10 @@ import numpy as np
 import pytest
 from oracle import reference_run
 
-from svfb.engine import STEP_FIELDS, Experiment, deal_runs, simulate
+from svfb.engine import Experiment, deal_runs, simulate
 from svfb.learners import LEARNERS as REGISTERED
 from svfb.learners import make_learner
+from svfb.record import STEP_FIELDS
 from svfb.teacher import GuidanceProtocol, TeacherConfig
 
 LEARNERS = tuple(REGISTERED)  # the oracle writes every registered learner again
@@ -30,8 +31,8 @@ TEACHERS = {
 }
 
 
-def compare_with_oracle(task, learner_name, teacher, n_runs=3, n_trials=30, seed=7):
-    learner = make_learner(learner_name)
+def compare_with_oracle(task, learner_name, teacher, n_runs=3, n_trials=30, seed=7, **settings):
+    learner = make_learner(learner_name, **settings)
     experiment = Experiment(task, learner, teacher, n_trials=n_trials)
     record = simulate(experiment, n_runs, seed=seed, workers=2, chunk_size=1)
     setup = deal_runs(task, teacher, n_runs, n_trials, seed)
@@ -55,6 +56,24 @@ def compare_with_oracle(task, learner_name, teacher, n_runs=3, n_trials=30, seed
 @pytest.mark.parametrize("teacher_name", list(TEACHERS))
 def test_engine_matches_oracle_large(large_task, learner_name, teacher_name):
     compare_with_oracle(large_task, learner_name, TEACHERS[teacher_name])
+
+
+CREDIT_TEACHERS = {
+    "on time": TeacherConfig(),
+    "one step late": TeacherConfig(late_feedback=1),
+    "two steps late, erring": TeacherConfig(
+        late_feedback=2, wrong_feedback=0.1, missing_feedback=0.2, wrong_guidance=0.1
+    ),
+    "beyond the window": TeacherConfig(late_feedback=5, synonyms=2),
+}
+
+
+@pytest.mark.parametrize("learner_name", ["svfb", "fb"])
+@pytest.mark.parametrize("teacher_name", list(CREDIT_TEACHERS))
+def test_engine_matches_oracle_with_feedback_credit(large_task, learner_name, teacher_name):
+    compare_with_oracle(
+        large_task, learner_name, CREDIT_TEACHERS[teacher_name], n_trials=40, feedback_credit="auto"
+    )
 
 
 @pytest.mark.parametrize("learner_name", LEARNERS)
@@ -152,14 +171,15 @@ def test_bad_experiment_settings_are_refused(large_task):
         make_learner("svfb", alpha=1.5)
 
 
-def test_outcomes_are_an_enum_with_the_old_names():
-    from svfb.engine import CONTINUES, FAILED, SUCCEEDED, TRUNCATED, Outcome
+def test_outcomes_are_an_int_enum_stored_as_its_values():
+    from svfb.world import Outcome
 
-    assert [CONTINUES, SUCCEEDED, FAILED, TRUNCATED] == list(Outcome) == [0, 1, 2, 3]
+    assert [o.name for o in Outcome] == ["CONTINUES", "SUCCEEDED", "FAILED", "TRUNCATED"]
+    assert list(Outcome) == [0, 1, 2, 3]
 
 
 def test_step_columns_are_declared_once(large_task):
-    from svfb.engine import STEP_COLUMNS
+    from svfb.record import STEP_COLUMNS
 
     record = simulate(Experiment(large_task, make_learner("svfb"), n_trials=3), 2, seed=1)
     assert tuple(STEP_COLUMNS) == STEP_FIELDS

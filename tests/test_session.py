@@ -2,24 +2,25 @@
 
 from __future__ import annotations
 
-import importlib.util
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 
-from svfb.engine import SUCCEEDED, Experiment, deal_runs, run_stream, simulate
+from svfb.engine import Experiment, deal_runs, simulate
 from svfb.errors import ConfigError
-from svfb.learners import LEARNERS, make_learner, register_learner
+from svfb.learners import LEARNERS, make_learner
+from svfb.seeding import run_stream
 from svfb.session import InteractiveRun, Phase, SessionError
 from svfb.tasks.sorting import make_sorting_task
 from svfb.teacher import TeacherConfig
+from svfb.world import Outcome
 
 
-def replay_engine_run(task, learner, seed=4, n_trials=12):
-    """Drive an InteractiveRun with an engine run's objects and signals; check it acts alike."""
-    experiment = Experiment(task, learner, n_trials=n_trials)
+def replay_engine_run(task, learner, seed=4, n_trials=12, teacher=None):
+    """Drive an InteractiveRun with an engine run's objects and signals; check it acts alike.
+
+    The record's feedback is what landed on each step, so a late teacher replays too.
+    """
+    experiment = Experiment(task, learner, teacher or TeacherConfig(), n_trials=n_trials)
     record = simulate(experiment, 1, seed=seed)
     setup = deal_runs(task, experiment.teacher, 1, n_trials, seed)
     session = InteractiveRun(task, learner, n_signals=experiment.n_signals, seed=0)
@@ -52,29 +53,21 @@ def test_session_replays_an_engine_run_exactly(small_picture_task, name):
     replay_engine_run(small_picture_task, make_learner(name))
 
 
+@pytest.mark.parametrize("name", ["svfb", "fb", "tamer"])
+def test_session_credits_late_feedback_as_the_engine_does(small_picture_task, name):
+    learner = make_learner(name, feedback_credit="auto")
+    record = replay_engine_run(
+        small_picture_task, learner, n_trials=25, teacher=TeacherConfig(late_feedback=2)
+    )
+    assert np.any(record.feedback != 0)
+
+
 def test_session_of_svfb_counts_task_model_values(small_picture_task):
     session = InteractiveRun(small_picture_task, make_learner("svfb"), n_signals=3, seed=0)
     session.start_trial(small_picture_task.start_world(0))
     session.act(None)
     session.give_feedback(-1)
     assert int((session.learner_state.task_values != 0.5).sum()) == session.values_learned() == 1
-
-
-@pytest.fixture
-def example_learner():
-    """The learner of examples/, registered for one test and forgotten after it."""
-    path = Path(__file__).parents[1] / "examples" / "average_feedback_learner.py"
-    spec = importlib.util.spec_from_file_location("average_feedback_learner", path)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # numba's cache finds the config's params by module name
-    spec.loader.exec_module(module)
-    saved = dict(LEARNERS)
-    register_learner(module.SPEC)
-    yield module
-    LEARNERS.clear()
-    LEARNERS.update(saved)
-    sys.modules.pop(spec.name, None)
 
 
 def test_the_example_learner_runs_in_the_engine_and_the_session(
@@ -103,7 +96,7 @@ def test_session_refuses_out_of_phase_and_out_of_range_input(small_picture_task)
     with pytest.raises(SessionError, match="feedback must be"):
         session.give_feedback(2)
     session.give_feedback(-1)
-    assert session.steps == 1
+    assert session.step_in_trial == 1
 
 
 def test_sessions_with_the_same_seed_and_signals_are_identical(large_picture_task):
@@ -132,7 +125,7 @@ def test_seed_streams_are_reproducible():
     assert a[0] == b[0] and a.dtype == np.uint64
     setup = deal_runs(make_sorting_task(), TeacherConfig(), 5, 1, 3)
     assert run_stream(3, 4)[0] == setup.streams[4]  # run 4 alone has run 4's stream
-    assert SUCCEEDED == 1
+    assert Outcome.SUCCEEDED == 1
 
 
 def test_learners_told_the_meanings_cannot_be_taught_by_a_person(small_picture_task):

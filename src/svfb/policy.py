@@ -20,10 +20,12 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from svfb.engine import TRUNCATED, Experiment, StepRecord
+from svfb.engine import Experiment
 from svfb.errors import ConfigError
 from svfb.learners import dispatch
+from svfb.record import StepRecord
 from svfb.tasks.finite import FiniteTask
+from svfb.world import Outcome
 
 UNKNOWN = -1
 """The count of a run whose final values cannot be rebuilt from its record."""
@@ -39,7 +41,7 @@ def has_greedy_policy(experiment: Experiment) -> bool:
         return False
     meanings = np.full(1, -1, np.int32)
     state = dispatch.new_state(learner.params(), 1, experiment.task.n_actions, 1, meanings)
-    return "task_values" in type(state)._fields
+    return "task_values" in getattr(type(state), "_fields", ())  # a NamedTuple of its own
 
 
 def intended_path_states(task: FiniteTask, intended: np.ndarray) -> np.ndarray:
@@ -193,7 +195,7 @@ def _off_policy_states(
             ends = i == last
             if not ends:
                 ends = trial[i + 1] != trial[i]
-            truncated = ends and outcome[i] == TRUNCATED
+            truncated = ends and outcome[i] == Outcome.TRUNCATED
             following = -1 if ends else state[i + 1]
             s_next, size = _next_state(belief, size, action[i], ends, truncated, following, world)
             if s_next < 0:

@@ -17,7 +17,7 @@ from svfb.errors import ConfigError
 from svfb.tasks.specs import load_task_spec
 from svfb.tasks.views import task_view
 from svfb.teach.live import LiveSession
-from svfb.teach.replay import SessionSettings
+from svfb.teach.settings import SessionSettings
 
 KITCHEN = Path(__file__).resolve().parents[1] / "fixtures" / "kitchen.py"
 

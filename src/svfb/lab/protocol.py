@@ -27,10 +27,12 @@ from svfb.lab.questionnaires import (
 )
 from svfb.lab.toml_positions import key_lines, line_of
 
-LEARNERS = ("svfb", "fb")
 STATE_SPACES = ("small", "large")
 SIGNAL_KINDS = ("gesture", "strokes")  # the console's gesture palette, or its stroke pad
-GROUNDINGS = ("feedback", "clustering")  # how drawn strokes get their meaning (svfb.teach.strokes)
+GROUNDINGS = (
+    "feedback",
+    "clustering",
+)  # how drawn strokes get their meaning (svfb.teach.modes.strokes)
 AT_TIME_LIMIT = ("end", "notify")  # the condition ends there, or the page only says time is up
 PACES = ("teacher", "timed")
 DESIGNS = ("within", "between")
@@ -54,6 +56,14 @@ CONDITION_KEYS = {
 FORM_ITEM_KEYS = {"id", "text", "kind", "options", "min", "max", "required", "expect"}
 
 Design = Literal["within", "between"]
+
+
+def lab_learners() -> tuple[str, ...]:
+    """The learners a condition may name: those a person can teach (``teachable_by_person``),
+    from the learner registry, so a learner registered later is a condition too."""
+    from svfb.learners import learners_where
+
+    return learners_where(lambda config: config.teachable_by_person())
 
 
 class ProtocolError(ConfigError):
@@ -470,7 +480,7 @@ class _Reader:
         instructions = self.get(entry, path, "instructions", str, "").strip()
         return Condition(
             id=condition_id,
-            learner=self.choice(entry, path, "learner", LEARNERS),
+            learner=self.choice(entry, path, "learner", lab_learners()),
             state_space=state_space,
             take_picture=True if picture is None else picture,
             signal=signal,
@@ -729,7 +739,10 @@ class _Reader:
 
 
 def _uses_guidance(learner: str) -> bool:
-    return learner == "svfb"  # fb learns from feedback alone; its palette is never read
+    """Whether the learner reads the palette's guidance (fb learns from feedback alone)."""
+    from svfb.learners import LEARNERS
+
+    return LEARNERS[learner].uses_guidance
 
 
 def _sorting_actions(state_space: str, picture: bool) -> int:

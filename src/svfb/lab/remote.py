@@ -38,6 +38,7 @@ from svfb.lab.simulated import (
     simulated_form_answers,
     wrong_gesture,
 )
+from svfb.learners import LEARNERS
 from svfb.tasks.finite import FiniteTask
 from svfb.tasks.sorting import make_sorting_task
 from svfb.tasks.specs import load_task_spec
@@ -191,8 +192,9 @@ class RemoteParticipant:
         if form is not None:
             answers = simulated_form_answers(form, self.rng)
         else:
-            guided = condition in (AT_START, AT_END) or (
-                self.protocol.condition(condition).learner == "svfb"
+            guided = (
+                condition in (AT_START, AT_END)
+                or LEARNERS[self.protocol.condition(condition).learner].uses_guidance
             )
             answers = dict(simulated_answers(self.protocol.questionnaires[asked], self.rng, guided))
         return {"questionnaire": asked, "condition": condition, "answers": answers}

@@ -56,10 +56,10 @@ from svfb.lab.database import (
 from svfb.lab.protocol import Condition
 from svfb.lab.quality import repeated_platform_ids
 from svfb.lab.questionnaires import Form
+from svfb.teach import modes
 from svfb.teach.access import LOOPBACK_NAMES, AccessPolicy, GuardedApp, is_loopback, is_wildcard
 from svfb.teach.server import MAX_MESSAGE_CHARS, TeachingConsole
 from svfb.teach.store import OPEN, EventStore
-from svfb.teach.strokes import TeachingSessions
 
 PARTICIPANT_COOKIE = "svfb_lab"  # "ID:TOKEN": the participant's pages, API and console socket
 ADMIN_COOKIE = "svfb_lab_admin"
@@ -391,12 +391,11 @@ class StudyServer:
                 if self.outlet is not None:
                     store = MarkedStore(store, self.outlet, participant)
                 events = store.events(session)
-                kind = TeachingSessions.session_type(self.database.session_settings_of(session))
                 if len(events) == 1:  # only its settings: the first time it is opened
                     store.append(session, OPEN, {"resumed": False})
-                    live = kind(cast(EventStore, store), session, store.events(session))
+                    live = modes.rebuilt(cast(EventStore, store), session, store.events(session))
                 else:
-                    live = kind.resume(cast(EventStore, store), session)
+                    live = modes.resume(cast(EventStore, store), session)
                 console = self.consoles[session] = TeachingConsole(live)
             return console
 

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from svfb.errors import ConfigError
 from svfb.lab.database import AT_END, AT_START, PRACTICE, ConditionSession, StudyDatabase
 from svfb.lab.questionnaires import (
     Form,
@@ -21,9 +22,10 @@ from svfb.lab.questionnaires import (
     Questionnaire,
     SystemUsabilityScale,
 )
+from svfb.learners import LEARNERS
 from svfb.session import Phase
+from svfb.teach import modes
 from svfb.teach.store import OPEN
-from svfb.teach.strokes import TeachingSessions
 from svfb.teacher import plan_intended_actions
 
 
@@ -42,7 +44,7 @@ class SimulatedParticipant:
         for name in ("wrong_feedback", "missing_guidance", "wrong_guidance"):
             value = getattr(self, name)
             if not 0.0 <= value <= 1.0:
-                raise ValueError(f"{name} must be a probability in [0, 1], got {value}")
+                raise ConfigError(f"{name} must be a probability in [0, 1], got {value}")
 
 
 def fill_study(
@@ -89,7 +91,8 @@ def answer_due(database: StudyDatabase, participant: str, rng: np.random.Generat
             answers: dict[str, object] = dict(simulated_form_answers(form, rng))
         else:
             guided = (
-                condition in (AT_START, AT_END) or protocol.condition(condition).learner == "svfb"
+                condition in (AT_START, AT_END)
+                or LEARNERS[protocol.condition(condition).learner].uses_guidance
             )
             answers = dict(simulated_answers(protocol.questionnaires[questionnaire], rng, guided))
         database.record_answers(participant, questionnaire, answers, condition)
@@ -107,8 +110,7 @@ def teach_condition(
     store = database.store
     session = reference.session
     store.append(session, OPEN, {"resumed": False})
-    kind = TeachingSessions.session_type(database.session_settings_of(session))
-    live = kind(store, session, store.events(session))
+    live = modes.rebuilt(store, session, store.events(session))
     task = live.task
     intended = plan_intended_actions(task)
     record = database.participant(participant)

@@ -15,7 +15,6 @@ from svfb.metrics import cumulative_by_step, run_metrics
 from svfb.studies.paper import PAPER_TABLE_ONE, TABLE_ONE_LABELS, TABLE_ONE_ROWS, table_one
 from svfb.teach.replay import (
     Replayed,
-    SessionSettings,
     TrialCount,
     q_values_learned,
     replay,
@@ -23,6 +22,7 @@ from svfb.teach.replay import (
     training_minutes,
     trial_count,
 )
+from svfb.teach.settings import SessionSettings
 from svfb.teach.store import Event
 from svfb.teacher import plan_intended_actions
 
