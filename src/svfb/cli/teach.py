@@ -90,7 +90,7 @@ def main(argv: list[str]) -> int:
     from svfb.teach import modes
     from svfb.teach.access import AccessPolicy, is_loopback, new_token
     from svfb.teach.replay import ReplayError
-    from svfb.teach.server import create_app
+    from svfb.teach.server import MAX_MESSAGE_CHARS, create_app
     from svfb.teach.store import EventStore, StoreError
 
     # Everything a flag can get wrong is refused before any file is created.
@@ -144,7 +144,13 @@ def main(argv: list[str]) -> int:
         if flags.open:
             webbrowser.open(address)
         server = uvicorn.Server(
-            uvicorn.Config(create_app(live, policy), log_level="warning", lifespan="off")
+            uvicorn.Config(
+                create_app(live, policy),
+                log_level="warning",
+                lifespan="off",
+                # A frame beyond the message limit is refused by uvicorn before it is read whole.
+                ws_max_size=MAX_MESSAGE_CHARS,
+            )
         )
         server.run(sockets=[listener])
     except BaseException:

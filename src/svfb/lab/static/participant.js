@@ -1,30 +1,51 @@
 // @ts-check
 // A participant's study page: asks the server where they are, shows that step, sends answers.
+// Everything the server sends is put into the page as text.
 
 /**
+ * @typedef {object} QuestionnaireItem  A scale item (with its anchors) or a form's question.
+ * @property {string} id
+ * @property {string} text
+ * @property {[string, string]} [anchors]
+ * @property {"text" | "number" | "choice"} [kind]
+ * @property {boolean} [required]
+ * @property {string[]} [options]
+ * @property {number | null} [min]
+ * @property {number | null} [max]
+ *
  * @typedef {object} Questionnaire
  * @property {string} id
  * @property {string} title
+ * @property {string} part
+ * @property {"form" | string} [kind]
  * @property {number} low
  * @property {number} high
- * @property {[string, string] | null} anchors
- * @property {Array<{id: string, text: string}>} items
+ * @property {QuestionnaireItem[]} items
  *
  * @typedef {object} StudyState  Where the participant is (api/state; svfb.lab.server).
  * @property {string} participant
  * @property {string} title
  * @property {number} conditions
  * @property {number} position
- * @property {"consent" | "start" | "teaching" | "questionnaire" | "declined" | "done"} step
+ * @property {"consent" | "start" | "teaching" | "questionnaire" | "declined" | "timeout" | "done"} step
+ * @property {boolean} [practice]
+ * @property {number} [condition]
  * @property {string} [text]
  * @property {string} [instructions]
+ * @property {string} [condition_instructions]
+ * @property {number | null} [time_limit]
  * @property {number} [session]
  * @property {number[]} [schedule]
+ * @property {"object" | string} [start_word]
+ * @property {boolean} [free_choice]
  * @property {number} [placed]
  * @property {number | null} [next_object]
  * @property {string | null} [next_label]
+ * @property {number | null} [time_left]
+ * @property {boolean} [time_up]
  * @property {string} [condition_id]
  * @property {Questionnaire} [questionnaire]
+ * @property {string | null} [debrief]
  * @property {string | null} [code]
  * @property {string | null} [redirect]
  */
@@ -35,7 +56,7 @@ function $(id) {
   if (!found) throw new Error(`the page has no #${id}`);
   return found;
 }
-const STEPS = ["consent", "start", "teaching", "questionnaire", "declined", "done"];
+const STEPS = ["consent", "start", "teaching", "questionnaire", "declined", "timeout", "done"];
 /** The page's state: the last step the server sent, and the next poll of it. */
 const page = {
   /** @type {StudyState | null} */
@@ -63,6 +84,42 @@ async function call(path, body) {
 /** @param {string} text */
 function say(text) { $("message").textContent = text || ""; }
 
+/** @param {unknown} error */
+function messageOf(error) { return error instanceof Error ? error.message : String(error); }
+
+// The personal link is the address the participant was sent to when they joined.
+function showPersonalLink() {
+  const token = new URLSearchParams(location.search).get("token");
+  if (token) sessionStorage.setItem("svfb-link", `${location.origin}${location.pathname}?token=${encodeURIComponent(token)}`);
+  const link = sessionStorage.getItem("svfb-link");
+  $("personal-link").hidden = !link;
+  if (link) $("link").textContent = link;
+}
+
+/** @param {StudyState} state */
+function partLabel(state) {
+  if (state.practice) return "Practice round (not counted)";
+  return `Part ${(state.condition ?? 0) + 1} of ${state.conditions}`;
+}
+
+/** @param {number} seconds */
+function minutes(seconds) {
+  const s = Math.max(0, Math.round(seconds));
+  return `${Math.floor(s / 60)}:${String(s % 60).padStart(2, "0")}`;
+}
+
+/**
+ * @param {string} section
+ * @param {string | null | undefined} redirect
+ */
+function showRedirect(section, redirect) {
+  const note = $(section).querySelector(".redirect-note");
+  if (!(note instanceof HTMLElement)) return;
+  note.hidden = !redirect;
+  const link = note.querySelector(".redirect");
+  if (redirect && link instanceof HTMLAnchorElement) link.href = redirect;
+}
+
 /** @param {StudyState} state */
 function show(state) {
   page.current = state;
@@ -70,34 +127,151 @@ function show(state) {
   $("title").textContent = state.title;
   for (const step of STEPS) $(step).hidden = step !== state.step;
   const n = state.conditions;
-  $("where").textContent = state.step === "done" ? "complete" : `part ${Math.min(state.position + 1, n)} of ${n}`;
+  // The questionnaires name their own part; elsewhere the header says where the participant is.
+  $("where").textContent = ["done", "declined", "timeout", "questionnaire"].includes(state.step) ? "" : `part ${Math.min(state.position + 1, n)} of ${n}`;
   if (state.step === "consent") $("consent-text").textContent = state.text ?? "";
-  if (state.step === "start") {
-    $("start-title").textContent = state.position === 0 ? "Instructions" : `Part ${state.position + 1} of ${n}`;
-    $("instructions-text").textContent = state.instructions ?? "";
-    $("begin").textContent = state.position === 0 ? "begin" : `begin part ${state.position + 1}`;
-  }
-  if (state.step === "teaching") {
-    const frame = $("console");
-    if (frame instanceof HTMLIFrameElement && frame.dataset.session !== String(state.session)) {
-      frame.dataset.session = String(state.session);
-      frame.src = "console/";
-    }
-    const presentations = (state.schedule ?? []).length;
-    $("next-object").textContent = state.next_label === null
-      ? `All ${presentations} presentations are done: end the session in the console.`
-      : `Next: put the ${state.next_label} on z2 (presentation ${(state.placed ?? 0) + 1} of ${presentations}).`;
-    $("next-object").dataset.next = state.next_object === null || state.next_object === undefined ? "" : String(state.next_object);
-  }
+  if (state.step === "start") showStart(state);
+  if (state.step === "teaching") showTeaching(state);
   if (state.step === "questionnaire") drawQuestionnaire(state);
+  if (state.step === "declined" || state.step === "timeout") showRedirect(state.step, state.redirect);
   if (state.step === "done") {
+    $("debrief").textContent = state.debrief || "";
     $("code").textContent = state.code ?? "";
-    $("redirect-note").hidden = !state.redirect;
-    const link = $("redirect");
-    if (state.redirect && link instanceof HTMLAnchorElement) link.href = state.redirect;
+    showRedirect("done", state.redirect);
   }
   clearTimeout(page.polling);
   if (state.step === "teaching") page.polling = window.setTimeout(refresh, 1000);
+}
+
+/** @param {StudyState} state */
+function showStart(state) {
+  $("start-title").textContent = state.instructions ? "Instructions" : partLabel(state);
+  $("instructions-text").textContent = state.instructions || "";
+  $("condition-instructions").textContent = state.condition_instructions || "";
+  const limit = state.time_limit ?? null;
+  $("start-time-limit").hidden = limit === null;
+  if (limit !== null) $("start-time-limit").textContent = `This part has a time limit of ${limit} minutes.`;
+  $("begin").textContent = state.practice ? "begin the practice round" : `begin part ${(state.condition ?? 0) + 1}`;
+}
+
+/** @param {StudyState} state */
+function showTeaching(state) {
+  $("teaching-title").textContent = partLabel(state);
+  const frame = $("console");
+  if (frame instanceof HTMLIFrameElement && frame.dataset.session !== String(state.session)) {
+    frame.dataset.session = String(state.session);
+    frame.src = "console/";
+  }
+  const total = (state.schedule ?? []).length;
+  const placed = state.placed ?? 0;
+  const word = state.start_word === "object" ? "presentation" : "start";
+  let next;
+  if (placed >= total) next = `All ${total} ${word}s are done: end the session in the console.`;
+  else if (state.free_choice) next = `Choose what to present (${word} ${placed + 1} of ${total}).`;
+  else if (state.start_word === "object") next = `Next: put the ${state.next_label} on the table (${word} ${placed + 1} of ${total}).`;
+  else next = `Next: start from ${state.next_label} (${word} ${placed + 1} of ${total}).`;
+  $("next-object").textContent = next;
+  $("next-object").dataset.next = state.next_object === null || state.next_object === undefined ? "" : String(state.next_object);
+  const left = state.time_left ?? null;
+  $("time-left").hidden = left === null;
+  if (left !== null) {
+    $("time-left").textContent = state.time_up ? "The time for this part is up." : `Time left: ${minutes(left)}`;
+  }
+}
+
+/**
+ * @param {HTMLElement} label
+ * @param {string} text
+ */
+function anchored(label, text) {
+  const span = document.createElement("span");
+  span.className = "anchor";
+  span.textContent = text;
+  label.append(span);
+}
+
+/**
+ * @param {Questionnaire} q
+ * @param {QuestionnaireItem} item
+ */
+function scaleItem(q, item) {
+  const field = document.createElement("fieldset");
+  field.dataset.item = item.id;
+  const legend = document.createElement("legend");
+  legend.textContent = item.text;
+  field.append(legend);
+  const [low, high] = item.anchors ?? ["", ""];
+  const row = document.createElement("div");
+  row.className = "scale";
+  anchored(row, low);
+  if (q.high - q.low > 10) {
+    // A slider with no answer until it is moved: its thumb is hidden and nothing is sent.
+    const input = document.createElement("input");
+    Object.assign(input, { type: "range", min: String(q.low), max: String(q.high), step: "5", name: item.id });
+    input.dataset.moved = "false";
+    input.setAttribute("aria-label", `${item.text} (${q.low} ${low}, ${q.high} ${high})`);
+    input.setAttribute("aria-valuetext", "not answered yet");
+    const output = document.createElement("output");
+    output.textContent = "not answered yet";
+    const moved = () => {
+      input.dataset.moved = "true";
+      output.textContent = input.value;
+      input.setAttribute("aria-valuetext", input.value);
+    };
+    for (const kind of ["input", "change", "pointerup"]) input.addEventListener(kind, moved);
+    row.append(input);
+    anchored(row, high);
+    field.append(row, output);
+  } else {
+    for (let v = q.low; v <= q.high; v++) {
+      const label = document.createElement("label");
+      const input = document.createElement("input");
+      Object.assign(input, { type: "radio", name: item.id, value: String(v), required: true });
+      input.setAttribute("aria-label", v === q.low ? `${v}, ${low}` : v === q.high ? `${v}, ${high}` : String(v));
+      label.append(input, ` ${v}`);
+      row.append(label);
+    }
+    anchored(row, high);
+    field.append(row);
+  }
+  return field;
+}
+
+/** @param {QuestionnaireItem} item */
+function formItem(item) {
+  const field = document.createElement("fieldset");
+  field.dataset.item = item.id;
+  const legend = document.createElement("legend");
+  legend.textContent = item.text + (item.required ? " (required)" : " (optional)");
+  field.append(legend);
+  const required = Boolean(item.required);
+  if (item.kind === "choice") {
+    for (const option of item.options ?? []) {
+      const label = document.createElement("label");
+      const input = document.createElement("input");
+      Object.assign(input, { type: "radio", name: item.id, value: option, required });
+      label.append(input, ` ${option}`);
+      field.append(label);
+    }
+  } else if (item.kind === "text") {
+    const input = document.createElement("textarea");
+    input.name = item.id;
+    input.required = required;
+    input.setAttribute("aria-label", item.text);
+    input.maxLength = 2000;
+    input.rows = 3;
+    field.append(input);
+  } else {
+    const input = document.createElement("input");
+    input.name = item.id;
+    input.required = required;
+    input.setAttribute("aria-label", item.text);
+    Object.assign(input, { type: "number", step: "1" });
+    if (item.min !== null && item.min !== undefined) input.min = String(item.min);
+    if (item.max !== null && item.max !== undefined) input.max = String(item.max);
+    field.append(input);
+  }
+  return field;
 }
 
 /** @param {StudyState} state */
@@ -107,32 +281,9 @@ function drawQuestionnaire(state) {
   const form = $("questionnaire-form");
   if (form.dataset.key === `${q.id}/${state.condition_id}`) return;
   form.dataset.key = `${q.id}/${state.condition_id}`;
+  $("questionnaire-part").textContent = q.part;
   $("questionnaire-title").textContent = q.title;
-  const wide = q.high - q.low > 10;
-  form.replaceChildren();
-  for (const item of q.items) {
-    const field = document.createElement("fieldset");
-    field.dataset.item = item.id;
-    const legend = document.createElement("legend");
-    legend.textContent = item.text;
-    field.append(legend);
-    if (wide) {
-      const input = document.createElement("input");
-      Object.assign(input, { type: "range", min: q.low, max: q.high, step: 5, name: item.id, value: String(Math.round((q.low + q.high) / 2)) });
-      input.setAttribute("aria-label", item.text);
-      field.append(`${q.low} `, input, ` ${q.high}`);
-    } else {
-      for (let v = q.low; v <= q.high; v++) {
-        const label = document.createElement("label");
-        const input = document.createElement("input");
-        Object.assign(input, { type: "radio", name: item.id, value: String(v), required: true });
-        label.append(input, ` ${v}`);
-        field.append(label);
-      }
-      if (q.anchors) field.append(document.createElement("br"), `${q.low}: ${q.anchors[0]}; ${q.high}: ${q.anchors[1]}`);
-    }
-    form.append(field);
-  }
+  form.replaceChildren(...q.items.map((item) => (q.kind === "form" ? formItem(item) : scaleItem(q, item))));
   const submit = document.createElement("button");
   submit.type = "submit";
   submit.id = "submit-answers";
@@ -140,9 +291,35 @@ function drawQuestionnaire(state) {
   form.append(submit);
 }
 
+/**
+ * @param {HTMLFormElement} form
+ * @param {Questionnaire} q
+ */
+function collectAnswers(form, q) {
+  /** @type {Record<string, number | string>} */
+  const answers = {};
+  /** @type {string[]} */
+  const missing = [];
+  for (const item of q.items) {
+    const chosen = form.querySelector(`[name="${item.id}"]:checked`);
+    const field = form.querySelector(`input[type=range][name="${item.id}"], input[type=number][name="${item.id}"], textarea[name="${item.id}"]`);
+    /** @type {number | string | null} */
+    let value = null;
+    if (chosen instanceof HTMLInputElement) value = q.kind === "form" ? chosen.value : Number(chosen.value);
+    else if (field instanceof HTMLInputElement && field.type === "range") value = field.dataset.moved === "true" ? Number(field.value) : null;
+    else if ((field instanceof HTMLInputElement || field instanceof HTMLTextAreaElement) && field.value.trim() !== "") {
+      value = field.type === "number" ? Number(field.value) : field.value;
+    }
+    const required = q.kind !== "form" || Boolean(item.required);
+    form.querySelector(`fieldset[data-item="${item.id}"]`)?.classList.toggle("missing", value === null && required);
+    if (value === null) { if (required) missing.push(item.id); } else answers[item.id] = value;
+  }
+  return { answers, missing };
+}
+
 async function refresh() {
   try { show(await call("api/state")); say(""); }
-  catch (error) { say(error instanceof Error ? error.message : String(error)); page.polling = window.setTimeout(refresh, 2000); }
+  catch (error) { say(messageOf(error)); page.polling = window.setTimeout(refresh, 2000); }
 }
 
 /**
@@ -151,23 +328,26 @@ async function refresh() {
  */
 async function act(path, body) {
   try { show(await call(path, body)); say(""); }
-  catch (error) { say(error instanceof Error ? error.message : String(error)); }
+  catch (error) { say(messageOf(error)); }
 }
 
 $("agree").addEventListener("click", () => act("api/consent", { agree: true }));
 $("decline").addEventListener("click", () => act("api/consent", { agree: false }));
-$("begin").addEventListener("click", () => act("api/start", { condition: page.current?.position }));
+$("begin").addEventListener("click", () => act("api/start", { condition: page.current?.condition }));
 $("questionnaire-form").addEventListener("submit", (event) => {
   event.preventDefault();
   const current = page.current;
   const form = event.target;
   if (!current || !current.questionnaire || !(form instanceof HTMLFormElement)) return;
-  /** @type {Record<string, number>} */
-  const answers = {};
-  for (const item of current.questionnaire.items) {
-    const chosen = form.querySelector(`[name="${item.id}"]:checked, input[type=range][name="${item.id}"]`);
-    if (chosen instanceof HTMLInputElement) answers[item.id] = Number(chosen.value);
+  const q = current.questionnaire;
+  const { answers, missing } = collectAnswers(form, q);
+  if (missing.length) {
+    say(`Please answer every required item first (${missing.length} not answered yet).`);
+    const first = form.querySelector("fieldset.missing input, fieldset.missing textarea");
+    if (first instanceof HTMLElement) first.focus();
+    return;
   }
-  act("api/answers", { questionnaire: current.questionnaire.id, condition: current.condition_id, answers });
+  act("api/answers", { questionnaire: q.id, condition: current.condition_id, answers });
 });
+showPersonalLink();
 refresh();
