@@ -21,7 +21,7 @@ needs_chromium = pytest.mark.skipif(
     not have_chromium(), reason=f"{CHROMIUM} is not installed (apt-get install chromium)"
 )
 
-PAGE_MODULES = {"palette": "palette.js", "strokes": "stroke_pad.js"}
+PAGE_MODULES = {"palette": "palette.js", "strokes": "stroke_pad.js", "camera": "camera/page.js"}
 
 ESCAPES = """async () => {
   const { html } = await import("/static/dom.js");
@@ -75,18 +75,23 @@ def test_the_page_loads_as_modules_with_no_console_error(tmp_path, mode):
             pages = {
                 name for name in PAGE_MODULES.values() if any(u.endswith(name) for u in loaded)
             }
-            expected = {PAGE_MODULES[mode], "palette.js"}  # every mode builds on the palette
+            # console.js takes the gesture keys from the palette's module in every mode.
+            expected = {PAGE_MODULES[mode], "palette.js"}
             assert pages == expected
             if mode == "strokes":
                 assert page.is_visible("#stroke-pad")
             else:
                 assert page.locator("#stroke-pad").count() == 0
+            if mode == "camera":  # off until clicked: no tracker loaded, no video
+                assert page.is_visible("#camera-start") and page.is_hidden("#camera-indicator")
+                assert not any("/vendor/" in u for u in loaded)
+                assert page.locator("#palette button").count() == 0
 
             # One step with the keyboard: every panel is drawn again, still without errors.
             page.keyboard.press("Escape")  # the first-run guide
             page.click("#objects button[data-object='0']")
             settle(page)
-            page.keyboard.press("1")
+            page.keyboard.press(" " if mode == "camera" else "1")  # act unguided: no palette
             settle(page)
             assert page.evaluate("document.getElementById('phase').dataset.phase") == "feedback"
             page.keyboard.press("y")
@@ -102,6 +107,8 @@ def test_the_page_loads_as_modules_with_no_console_error(tmp_path, mode):
     finally:
         server.stop()
     assert problems == []
+    origin = f"http://127.0.0.1:{server.port}/"
+    assert loaded and all(u.startswith(origin) for u in loaded), loaded
 
 
 def test_the_favicon_is_served(tmp_path):

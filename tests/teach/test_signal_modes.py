@@ -60,16 +60,17 @@ def client_of(live: LiveSession) -> TestClient:
     return TestClient(create_app(live, AccessPolicy(frozenset({"testserver"}))))
 
 
-def test_the_registry_holds_the_palette_and_strokes_and_the_flag_offers_its_names():
-    assert list(MODES) == ["palette", "strokes"]
+def test_the_registry_holds_palette_strokes_and_camera_and_the_flag_offers_its_names():
+    assert list(MODES) == ["palette", "strokes", "camera"]
     assert MODES["palette"].session is LiveSession and MODES["strokes"].session is StrokeSession
     assert set(MODES["strokes"].handlers) == {"guide", "stroke"}
+    assert set(MODES["camera"].handlers) == {"head", "pose"}
     done = svfb("teach", "--help")
-    assert done.returncode == 0 and "{palette,strokes}" in done.stdout
-    refused = svfb("teach", "--signals", "camera", "--db", "/nonexistent/x.db")
+    assert done.returncode == 0 and "{palette,strokes,camera}" in done.stdout
+    refused = svfb("teach", "--signals", "speech", "--db", "/nonexistent/x.db")
     assert refused.returncode == 2
     assert refused.stderr.strip().splitlines() == [
-        "svfb teach: error: --signals: invalid choice 'camera'; choose from palette, strokes"
+        "svfb teach: error: --signals: invalid choice 'speech'; choose from palette, strokes, camera"
     ]
 
 
@@ -117,7 +118,9 @@ def test_a_stored_session_of_a_mode_no_longer_registered_is_refused_in_one_line(
     monkeypatch.setitem(MODES, TAPS.name, TAPS)
     live = modes.start(store, SessionSettings(seed=1, pace="teacher", signals="taps"))
     monkeypatch.delitem(MODES, TAPS.name)
-    with pytest.raises(ReplayError, match="signals must be one of palette, strokes, got 'taps'"):
+    with pytest.raises(
+        ReplayError, match="signals must be one of palette, strokes, camera, got 'taps'"
+    ):
         modes.resume(store, live.session)
     with pytest.raises(ReplayError, match="unusable"):
         replay(store.events(live.session))

@@ -13,13 +13,15 @@ from typing import Any
 
 from svfb.errors import ConfigError
 from svfb.teach.live import CommandError, LiveSession
-from svfb.teach.modes import palette, strokes
+from svfb.teach.modes import camera, palette, strokes
 from svfb.teach.modes.mode import Handler, SignalMode
 from svfb.teach.replay import ReplayError
 from svfb.teach.settings import SessionSettings
 from svfb.teach.store import Event, EventStore
 
-MODES: dict[str, SignalMode[Any]] = {mode.name: mode for mode in (palette.MODE, strokes.MODE)}
+MODES: dict[str, SignalMode[Any]] = {
+    mode.name: mode for mode in (palette.MODE, strokes.MODE, camera.MODE)
+}
 """Every signal mode by name; the first is the default of ``svfb teach --signals``."""
 
 

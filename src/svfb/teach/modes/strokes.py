@@ -16,22 +16,19 @@ module ``stroke_pad.js`` draws the pad and the robot's gestures.
 
 from __future__ import annotations
 
-import hashlib
 from typing import Any
 
 import numpy as np
 
 from svfb.errors import SignalError
-from svfb.session import Phase
-from svfb.signals.grounding import FeedbackGrounding, OnlineClustering, Reading
 from svfb.signals.shapes import SHAPES
 from svfb.signals.strokes import Stroke, StrokeKind, resample
 from svfb.teach.live import CommandError, LiveSession
 from svfb.teach.modes import palette
+from svfb.teach.modes.grounded import SignalGrounder, check_can_guide, grounding_digest
 from svfb.teach.modes.mode import SignalMode
-from svfb.teach.replay import ReplayError, effective_events
 from svfb.teach.settings import MAX_GESTURES, SessionSettings
-from svfb.teach.store import ACT, FEEDBACK, Event
+from svfb.teach.store import Event
 
 STROKE = "stroke"
 """The event of a drawn stroke: its raw points, stored before the act it guides."""
@@ -55,14 +52,6 @@ STAMPS: tuple[str, ...] = (
 POINTER_TYPES = ("mouse", "pen", "touch", "stamp")
 
 
-def make_grounding(settings: SessionSettings, n_actions: int) -> OnlineClustering:
-    """The session's grounding, sized to its learner's gesture tables."""
-    kind = StrokeKind()
-    if settings.grounding == "clustering":
-        return OnlineClustering(kind, max_gestures=settings.gestures)
-    return FeedbackGrounding(kind, n_actions, max_gestures=settings.gestures)
-
-
 def stamp_stroke(index: int) -> Stroke:
     """Stamp ``index`` as a stroke on a 300-pixel pad (y down, as the page's pad)."""
     path = resample(SHAPES[STAMPS[index]], 48)
@@ -70,84 +59,18 @@ def stamp_stroke(index: int) -> Stroke:
     return Stroke(np.round(points, 1), np.arange(len(points)) / 60.0)
 
 
-def grounding_digest(grounding: OnlineClustering) -> str:
-    """A short fingerprint of everything the grounding has learned."""
-    digest = hashlib.sha256()
-    n = grounding.n_signals
-    digest.update(np.ascontiguousarray(grounding.features).tobytes())
-    digest.update(grounding.labels.tobytes())
-    digest.update(repr((n, grounding.n_gestures_made, grounding._join_distance())).encode())
-    if isinstance(grounding, FeedbackGrounding):
-        digest.update(np.ascontiguousarray(grounding._confirmed[:n]).tobytes())
-        digest.update(np.ascontiguousarray(grounding._ruled_out[:n]).tobytes())
-        digest.update(repr((grounding._same_meaning_gaps, grounding._other_meaning_gaps)).encode())
-    return digest.hexdigest()[:16]
+class StrokeGrounder(SignalGrounder):
+    """The session's grounding of strokes, rebuilt from its ``stroke`` events."""
 
+    event_kind = STROKE
 
-class StrokeGrounder:
-    """The grounding and what it needs from the log: which signal was drawn in which state."""
+    @staticmethod
+    def make_kind() -> StrokeKind:
+        return StrokeKind()
 
-    def __init__(self, settings: SessionSettings, n_actions: int) -> None:
-        self.grounding = make_grounding(settings, n_actions)
-        self.signal_in_state: dict[int, int] = {}  # state -> its latest stroke's signal index
-        self.last_act: dict[str, Any] | None = None
-        self.readings: list[tuple[int, Reading]] = []  # (stroke event seq, reading)
-
-    def read(self, stroke: Stroke, state: int) -> Reading:
-        try:
-            return self.grounding.read(stroke, state)
-        except SignalError:  # the stroke was checked already: only the gesture ids can run out
-            raise CommandError(
-                f"the robot has found {self.grounding.max_gestures} gestures, the most a session "
-                "holds: draw one it knows (see its gestures), or start a new session"
-            ) from None
-
-    def noted(self, seq: int, state: int, reading: Reading) -> None:
-        self.signal_in_state[state] = reading.signal_index
-        self.readings.append((seq, reading))
-
-    def acted(self, payload: dict[str, Any]) -> None:
-        self.last_act = payload
-
-    def fed_back(self, value: int) -> None:
-        act = self.last_act
-        if act is None or value == 0:
-            return
-        signal = self.signal_in_state.get(int(act["state"]))
-        if signal is not None:
-            self.grounding.feedback(signal, int(act["action"]), float(value))
-
-    @classmethod
-    def rebuilt(
-        cls, settings: SessionSettings, n_actions: int, events: list[Event]
-    ) -> StrokeGrounder:
-        """The grounding of a session's log: its strokes in force and their feedback, in order."""
-        grounder = cls(settings, n_actions)
-        effective = effective_events(events)
-        in_force = {e.seq for e in effective}
-        by_seq = {e.seq: e for e in events}
-        for event in effective:
-            p = event.payload
-            if event.kind == STROKE:
-                after = by_seq.get(event.seq + 1)
-                if after is None or after.kind != ACT or after.seq not in in_force:
-                    continue  # undone, or its act was never written
-                try:
-                    stroke = Stroke.parse(p["points"], p["times"])
-                    reading = grounder.grounding.read(stroke, int(p["state"]))
-                except (KeyError, TypeError, SignalError) as error:
-                    raise ReplayError(f"event {event.seq} (stroke) is malformed: {error}") from None
-                if reading.gesture != int(p["gesture"]):
-                    raise ReplayError(
-                        f"event {event.seq}: the stroke replays as gesture {reading.gesture}, "
-                        f"the log says {p['gesture']}"
-                    )
-                grounder.noted(event.seq, int(p["state"]), reading)
-            elif event.kind == ACT:
-                grounder.acted(p)
-            elif event.kind == FEEDBACK:
-                grounder.fed_back(int(p["value"]))
-        return grounder
+    @staticmethod
+    def parse(payload: dict[str, Any]) -> Stroke:
+        return Stroke.parse(payload["points"], payload["times"])
 
 
 class StrokeSession(LiveSession):
@@ -164,18 +87,7 @@ class StrokeSession(LiveSession):
             raise CommandError(
                 f"a stroke's pointer must be one of {', '.join(POINTER_TYPES)}, got {pointer!r}"
             )
-        if self.run.phase is not Phase.GUIDANCE:
-            if self.run.phase is Phase.FEEDBACK:
-                raise CommandError("the robot has acted and waits for feedback (nod or shake)")
-            raise CommandError(
-                "no object is on the table: place one first"
-                if self.task_view.start_word == "object"
-                else "no trial is under way: start one first"
-            )
-        if not self.run.learner.uses_guidance:
-            raise CommandError(
-                f"the {self.run.learner.name} learner takes no guidance; give feedback only"
-            )
+        check_can_guide(self)
         try:
             stroke = Stroke.parse(points, times)
         except SignalError as error:

@@ -85,6 +85,18 @@
  * @property {Array<{index: number, name: string, points: Array<[number, number]>}>} stamps
  * @property {number} strokes_read
  *
+ * @typedef {object} CameraGesture  A group of hand poses the grounding has found.
+ * @property {number} gesture
+ * @property {number} poses
+ * @property {number} meaning
+ *
+ * @typedef {object} Camera  The camera mode's part of the view.
+ * @property {string} grounding
+ * @property {CameraGesture[]} gestures
+ * @property {{seq: number, gesture: number, now: number, new: boolean} | null} last_reading
+ * @property {{seq: number, value: number, gesture: string, start: number, time: number} | null} last_head
+ * @property {number} poses_read
+ *
  * @typedef {"object" | "guidance" | "feedback" | "ended"} Phase
  *
  * @typedef {object} View  What the server says the page shows (svfb.teach.live.LiveSession.view).
@@ -120,6 +132,7 @@
  * @property {string | null} [broken]
  * @property {{mode: string, page: string}} signals  The signal mode and its page module.
  * @property {Strokes} [strokes]  The strokes mode's gestures and readings.
+ * @property {Camera} [camera]  The camera mode's pose gestures and what it saw.
  *
  * @typedef {{type: "welcome", role: "teacher" | "viewer", session: number, message: string | null}
  *   | View

@@ -1,0 +1,219 @@
+// @ts-check
+// The camera signal mode's page module (svfb.teach.modes.camera). The camera starts only
+// when the teacher clicks, and an indicator shows while it is on. Everything it sees is
+// read here, in the browser, by the vendored MediaPipe FaceMesh and Hands (served from
+// the console's own origin, run on the CPU): a nod or shake (head_gestures.js, after a
+// short calibration) is sent as a `head` message, and a hand pose held still
+// (hand_poses.js) as a `pose` message of landmarks. Video never leaves the page. The
+// keyboard keeps working beside it (y, n, space, z); there is no palette.
+import { send, say } from "../connection.js";
+import { element, html, setMarkup } from "../dom.js";
+import { state } from "../state.js";
+import { HeadGestures, calibrate, noseOffset } from "./head_gestures.js";
+import { HoldSegmenter, handsFromMediaPipe } from "./hand_poses.js";
+
+/** @typedef {import("../state.js").View} View */
+/** @typedef {import("./head_gestures.js").NoseSample} NoseSample */
+
+const VENDOR = "/static/vendor/mediapipe";
+/** Seconds of each calibration step: hold still, nod twice, shake twice. */
+const STEPS = /** @type {const} */ ([
+  ["still", 2, "Hold your head still…"],
+  ["nods", 4, "Now nod twice…"],
+  ["shakes", 4, "Now shake your head twice…"],
+]);
+
+/**
+ * The camera's state in this page, between frames.
+ * @type {{stream: MediaStream | null, running: boolean, face: any, hands: any,
+ *   samples: Record<string, NoseSample[]>, step: number, stepSince: number,
+ *   head: HeadGestures | null, poses: HoldSegmenter, aspect: number}}
+ */
+const camera = {
+  stream: null, running: false, face: null, hands: null,
+  samples: { still: [], nods: [], shakes: [] }, step: 0, stepSince: 0,
+  head: null, poses: new HoldSegmenter(), aspect: 1,
+};
+
+/** @param {string} text */
+function seen(text) {
+  element("camera-seen").textContent = text;
+}
+
+/**
+ * A vendored MediaPipe solution: its classic script, loaded once, from this origin.
+ * @param {string} name  "face_mesh" or "hands"
+ * @returns {Promise<void>}
+ */
+function loadScript(name) {
+  if (document.querySelector(`script[data-solution="${name}"]`)) return Promise.resolve();
+  return new Promise((resolve, reject) => {
+    const script = document.createElement("script");
+    script.src = `${VENDOR}/${name}/${name}.js`;
+    script.dataset.solution = name;
+    script.onload = () => resolve();
+    script.onerror = () => reject(new Error(`${script.src} did not load`));
+    document.head.append(script);
+  });
+}
+
+/**
+ * A MediaPipe solution on the CPU (wasm SIMD: several times faster than WebGL here).
+ * @param {string} name
+ * @param {string} global  its constructor on window
+ * @param {object} options
+ */
+async function solution(name, global, options) {
+  await loadScript(name);
+  const Solution = /** @type {any} */ (window)[global];
+  const made = new Solution({ locateFile: (/** @type {string} */ file) => `${VENDOR}/${name}/${file}` });
+  made.setOptions({ selfieMode: false, useCpuInference: true, minDetectionConfidence: 0.5,
+    minTrackingConfidence: 0.5, ...options });
+  await made.initialize();
+  return made;
+}
+
+/** @param {{multiFaceLandmarks?: Array<Array<{x: number, y: number}>>}} results */
+function onFace(results) {
+  const face = results.multiFaceLandmarks?.[0];
+  const offset = face ? noseOffset(face, camera.aspect) : null;
+  if (!offset) return;
+  const sample = { t: performance.now() / 1000, ...offset };
+  if (!camera.head) {
+    calibrating(sample);
+    return;
+  }
+  const event = camera.head.push(sample);
+  if (!event) return;
+  const word = event.value === 1 ? "nod" : "shake";
+  seen(`Seen: a ${word} (${event.value === 1 ? "+1" : "−1"}).`);
+  send({ type: "head", value: event.value, start: event.start, time: event.time });
+}
+
+/** @param {NoseSample} sample */
+function calibrating(sample) {
+  const [name, seconds] = STEPS[camera.step];
+  camera.samples[name].push(sample);
+  if (sample.t - camera.stepSince < seconds) return;
+  camera.step += 1;
+  camera.stepSince = sample.t;
+  if (camera.step < STEPS.length) {
+    element("camera-calibration").textContent = STEPS[camera.step][2];
+    return;
+  }
+  const s = camera.samples;
+  const fitted = calibrate({ still: s.still, nods: s.nods, shakes: s.shakes });
+  if (fitted.problems.length) {
+    element("camera-calibration").textContent = `Again, please: ${fitted.problems.join("; ")}. ${STEPS[0][2]}`;
+    camera.samples = { still: [], nods: [], shakes: [] };
+    camera.step = 0;
+    return;
+  }
+  camera.head = new HeadGestures(fitted.settings);
+  element("camera-calibration").textContent = "Calibrated: nod or shake for feedback, hold a hand pose still to guide.";
+}
+
+/** @param {any} results */
+function onHands(results) {
+  const pose = camera.poses.push(handsFromMediaPipe(results, camera.aspect, false));
+  if (!pose) return;
+  seen(`Seen: a pose of ${pose.hands.map((h) => `the ${h.side} hand`).join(" and ")}, held still.`);
+  send({ type: "pose", hands: pose.hands });
+}
+
+/** Frame by frame: the face while feedback is wanted (or calibrating), hands while guidance is. */
+async function track() {
+  const video = /** @type {HTMLVideoElement} */ (element("camera-video"));
+  while (camera.running) {
+    const phase = state.view?.phase;
+    if (!camera.head || phase === "feedback") await camera.face.send({ image: video });
+    else if (phase === "guidance") await camera.hands.send({ image: video });
+    else camera.poses.push([]);  // no pose is held across a step
+    await new Promise((resolve) => setTimeout(resolve, 0));
+  }
+}
+
+async function start() {
+  const button = /** @type {HTMLButtonElement} */ (element("camera-start"));
+  button.disabled = true;
+  element("camera-calibration").textContent = "Starting the camera…";
+  try {
+    camera.stream = await navigator.mediaDevices.getUserMedia({ video: true, audio: false });
+    const video = /** @type {HTMLVideoElement} */ (element("camera-video"));
+    video.srcObject = camera.stream;
+    await video.play();
+    camera.aspect = video.videoWidth / Math.max(video.videoHeight, 1);
+    element("camera-indicator").hidden = false;
+    element("camera-stop").hidden = false;
+    button.hidden = true;
+    element("camera-calibration").textContent = "Loading the face and hand trackers…";
+    camera.face ??= await solution("face_mesh", "FaceMesh", { maxNumFaces: 1, refineLandmarks: false });
+    camera.face.onResults(onFace);
+    camera.hands ??= await solution("hands", "Hands", { maxNumHands: 2, modelComplexity: 0 });
+    camera.hands.onResults(onHands);
+    camera.samples = { still: [], nods: [], shakes: [] };
+    camera.step = 0;
+    camera.stepSince = performance.now() / 1000;
+    camera.head = null;
+    element("camera-calibration").textContent = STEPS[0][2];
+    camera.running = true;
+    await track();
+  } catch (error) {
+    stop();
+    say(`The camera could not start: ${error}`, "error");
+  }
+}
+
+function stop() {
+  camera.running = false;
+  camera.stream?.getTracks().forEach((t) => t.stop());
+  camera.stream = null;
+  element("camera-indicator").hidden = true;
+  element("camera-stop").hidden = true;
+  const button = /** @type {HTMLButtonElement} */ (element("camera-start"));
+  button.hidden = false;
+  button.disabled = false;
+  element("camera-calibration").textContent = "The camera is off.";
+}
+
+/**
+ * The camera's controls, what it saw, and the robot's pose gestures.
+ * @param {View} view
+ */
+export function build(view) {
+  if (!view.camera) throw new Error("a camera session's view has its camera part");
+  element("palette").replaceChildren();
+  setMarkup(element("signal-input"), html`<div id="camera-panel">
+    <p>Nod or shake at the camera for feedback; hold a hand pose still for a moment to guide the robot. The keys (y, n, space, z) work as ever. Video stays in this browser: only what was recognised is sent.</p>
+    <button id="camera-start" type="button">Start the camera</button>
+    <button id="camera-stop" type="button" hidden>Stop the camera</button>
+    <span id="camera-indicator" class="camera-on" role="status" hidden>● Camera on</span>
+    <p id="camera-calibration" class="note" aria-live="polite">The camera is off.</p>
+    <div id="camera-seen" role="status" aria-live="polite">Nothing seen yet.</div>
+    <video id="camera-video" muted playsinline hidden></video></div>`);
+  setMarkup(element("signal-beliefs"), html`<div id="camera-gestures-panel">
+    <h3>The robot's pose gestures</h3>
+    <p class="note">Each group of poses the robot has found, and what it believes the group means.</p>
+    <ul id="camera-gestures"></ul></div>`);
+  element("camera-start").onclick = () => { start(); };
+  element("camera-stop").onclick = stop;
+}
+
+/** @param {View} view */
+export function draw(view) {
+  const part = view.camera;
+  if (!part) return;
+  const names = view.action_names;
+  const list = element("camera-gestures");
+  list.replaceChildren(...part.gestures.map((g) => {
+    const item = document.createElement("li");
+    item.dataset.gesture = String(g.gesture);
+    item.textContent = `pose gesture ${g.gesture + 1}: ${g.poses} pose(s), means ${names[g.meaning] ?? "nothing yet"}`;
+    return item;
+  }));
+  const reading = part.last_reading;
+  element("camera-seen").dataset.gesture = reading ? String(reading.gesture) : "-1";
+  if (reading && !camera.running) {
+    seen(`The latest pose was read as pose gesture ${reading.gesture + 1}${reading.new ? " (new)" : ""}.`);
+  }
+}
