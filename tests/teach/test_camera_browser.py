@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import CHROMIUM, have_chromium
+from conftest import CHROMIUM, Server, have_chromium
 
 PACKAGE_STATIC = Path(__file__).parents[2] / "src" / "svfb" / "teach" / "static"
 PAGE = Path(__file__).parent / "camera_check"
@@ -286,3 +286,72 @@ def test_nods_and_shakes_on_a_fake_camera_are_recognised_offline(tmp_path):
     print(f"latency after each gesture began: {[round(x, 2) for x in matched]} s")
     off_origin = [url for url in requests if not url.startswith(origin + "/")]
     assert off_origin == []
+
+
+def test_the_console_starts_the_camera_on_a_click_and_shows_it_is_on(tmp_path):
+    """In ``svfb teach --signals camera``: nothing of the camera before the click; after it,
+    the trackers load from the console's own origin, the indicator shows, and calibration
+    begins on the fake camera; stopping turns the camera off and the keyboard still works."""
+    from playwright.sync_api import sync_playwright
+
+    flags = ("--db", str(tmp_path / "t.db"), "--signals", "camera", "--pace", "teacher")
+    server = Server(*flags, "--condition", "small", "--resume", "no", "--seed", "2")
+    problems: list[str] = []
+    loaded: list[str] = []
+    try:
+        with sync_playwright() as playwright:
+            browser = launch(playwright)
+            page = browser.new_page()
+            page.on("pageerror", lambda error: problems.append(f"page error: {error}"))
+            page.on(
+                "console",
+                lambda m: (
+                    problems.append(f"console error: {m.text}") if m.type == "error" else None
+                ),
+            )
+            page.on("requestfailed", lambda r: problems.append(f"failed: {r.url}"))
+            page.on(
+                "response",
+                lambda r: problems.append(f"{r.status}: {r.url}") if r.status >= 400 else None,
+            )
+            page.on("request", lambda r: loaded.append(r.url))
+            page.goto(f"http://127.0.0.1:{server.port}/")
+            page.wait_for_selector("body[data-busy=false]", timeout=TIMEOUT_S * 1000)
+            page.keyboard.press("Escape")  # the first-run guide
+            assert page.is_hidden("#camera-indicator")
+            assert not any("/vendor/" in u for u in loaded)
+            page.click("#camera-start")
+            page.wait_for_selector("#camera-indicator:visible", timeout=TIMEOUT_S * 1000)
+            page.wait_for_function(
+                "document.getElementById('camera-calibration').textContent.includes('still')",
+                timeout=TIMEOUT_S * 1000,
+            )
+            assert any("/static/vendor/mediapipe/face_mesh/" in u for u in loaded)
+            assert any("/static/vendor/mediapipe/hands/" in u for u in loaded)
+            page.click("#camera-stop")
+            assert page.is_hidden("#camera-indicator") and page.is_visible("#camera-start")
+            live = page.evaluate(
+                "() => { const v = document.getElementById('camera-video');"
+                " return v.srcObject ? v.srcObject.getTracks().filter(t => t.readyState === 'live').length : 0; }"
+            )
+            assert live == 0
+            # The keyboard beside the camera: place an object, act unguided, nod by key.
+            page.click("#objects button[data-object='0']")
+            page.wait_for_selector("body[data-busy=false]", timeout=TIMEOUT_S * 1000)
+            page.keyboard.press(" ")
+            page.wait_for_function(
+                "document.getElementById('phase').dataset.phase === 'feedback'",
+                timeout=TIMEOUT_S * 1000,
+            )
+            page.keyboard.press("y")
+            page.wait_for_function(
+                "document.getElementById('c-steps').textContent === '1'", timeout=TIMEOUT_S * 1000
+            )
+            browser.close()
+    finally:
+        server.stop()
+    assert problems == []
+    origin = f"http://127.0.0.1:{server.port}/"
+    assert all(u.startswith(origin) for u in loaded), [
+        u for u in loaded if not u.startswith(origin)
+    ]
