@@ -5,10 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from svfb.engine import STEP_COLUMNS, Experiment, StepRecord, simulate
+from svfb.engine import Experiment, simulate
 from svfb.learners import make_learner
 from svfb.learning_curve import correct_share, settled_trial, steps_to_settled
 from svfb.metrics import steps_to_convergence
+from svfb.record import STEP_COLUMNS, StepRecord
 from svfb.tasks.sorting import make_sorting_task
 
 

@@ -8,17 +8,11 @@ import metrics_reference as reference
 import numpy as np
 import pytest
 
-from svfb.engine import STEP_COLUMNS, Experiment, StepRecord, simulate
+from svfb.engine import Experiment, simulate
 from svfb.learners import LEARNERS, make_learner
-from svfb.metrics import (
-    Resamples,
-    run_metrics,
-    steps_to_convergence,
-    summarize,
-    summarize_many,
-    trial_correctness,
-    trials_between,
-)
+from svfb.metrics import run_metrics, steps_to_convergence, trial_correctness
+from svfb.record import STEP_COLUMNS, StepRecord, trials_between
+from svfb.stats import Resamples, summarize, summarize_many
 from svfb.teacher import GuidanceProtocol, TeacherConfig
 
 TEACHERS = {

@@ -8,20 +8,14 @@ import numpy as np
 import oracle
 import pytest
 
-from svfb.engine import (
-    CONTINUES,
-    STEP_COLUMNS,
-    SUCCEEDED,
-    Experiment,
-    StepRecord,
-    deal_runs,
-    simulate,
-)
+from svfb.engine import Experiment, deal_runs, simulate
 from svfb.errors import ConfigError
 from svfb.learners import make_learner
 from svfb.policy import UNKNOWN, has_greedy_policy, intended_path_states, off_policy_states
+from svfb.record import STEP_COLUMNS, StepRecord
 from svfb.tasks.sorting import make_sorting_task
 from svfb.teacher import GuidanceProtocol, TeacherConfig, plan_intended_actions
+from svfb.world import Outcome
 
 
 @pytest.fixture(scope="module")
@@ -49,12 +43,12 @@ def intended_trials(task, objects, wrong_first: dict[int, int] | None = None) ->
         wrong = (wrong_first or {}).get(trial)
         if wrong is not None:
             assert task.next_world[w, wrong, 0] == w  # does nothing, as the docstring says
-            rows.append((trial, int(task.observation[w]), wrong, -1, CONTINUES))
+            rows.append((trial, int(task.observation[w]), wrong, -1, Outcome.CONTINUES))
         while True:
             s = int(task.observation[w])
             a = int(intended[s])
             ends = bool(task.terminal[w, a, 0])
-            rows.append((trial, s, a, 1, SUCCEEDED if ends else CONTINUES))
+            rows.append((trial, s, a, 1, Outcome.SUCCEEDED if ends else Outcome.CONTINUES))
             w = int(task.next_world[w, a, 0])
             if ends:
                 break

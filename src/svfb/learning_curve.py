@@ -16,8 +16,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from svfb.engine import StepRecord
 from svfb.metrics import trial_correctness
+from svfb.record import StepRecord
 
 SLIP_WINDOW = 20
 """Trials within which a second incorrect trial means learning was not yet settled."""

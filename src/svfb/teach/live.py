@@ -15,8 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from svfb.engine import CONTINUES, SUCCEEDED
-from svfb.errors import ConfigError, SessionError
+from svfb.errors import CommandError, ConfigError, SessionError
 from svfb.session import ActResult, Phase
 from svfb.tasks.finite import FiniteTask
 from svfb.tasks.sorting import SortingTask
@@ -42,10 +41,7 @@ from svfb.teach.store import (
     Event,
     EventStore,
 )
-
-
-class CommandError(SessionError):
-    """A teacher's command that cannot be carried out now; nothing was changed or stored."""
+from svfb.world import Outcome
 
 
 def _is_int(value: Any) -> bool:
@@ -302,12 +298,14 @@ class LiveSession:
         for index, name in groups:
             trials = [t for t, o in enumerate(self.trial_objects) if o == index]
             finished = [
-                t for t in trials if by_trial.get(t) and by_trial[t][-1].outcome != CONTINUES
+                t
+                for t in trials
+                if by_trial.get(t) and by_trial[t][-1].outcome != Outcome.CONTINUES
             ]
-            sorted_ = [t for t in finished if by_trial[t][-1].outcome == SUCCEEDED]
+            sorted_ = [t for t in finished if by_trial[t][-1].outcome == Outcome.SUCCEEDED]
             latest = by_trial[finished[-1]] if finished else None
             alone = latest is not None and (
-                latest[-1].outcome == SUCCEEDED
+                latest[-1].outcome == Outcome.SUCCEEDED
                 and all(s.feedback >= 0 and s.guidance < 0 for s in latest)
             )
             rows.append(
