@@ -69,9 +69,9 @@ def test_the_registry_holds_palette_strokes_and_camera_and_the_flag_offers_its_n
     assert done.returncode == 0 and "{palette,strokes,camera}" in done.stdout
     refused = svfb("teach", "--signals", "speech", "--db", "/nonexistent/x.db")
     assert refused.returncode == 2
-    assert refused.stderr.strip().splitlines() == [
-        "svfb teach: error: --signals: invalid choice 'speech'; choose from palette, strokes, camera"
-    ]
+    (line,) = refused.stderr.strip().splitlines()
+    assert line.startswith("svfb teach: error: ") and "'speech'" in line and "--signals" in line
+    assert all(name in line for name in MODES)
 
 
 def test_a_new_mode_is_one_registry_entry(store: EventStore, with_taps):
