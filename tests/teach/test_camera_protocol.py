@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import signal
+from itertools import pairwise
 
 import numpy as np
 import pytest
@@ -167,7 +168,7 @@ def test_poses_and_nods_teach_the_robot_and_a_replay_is_exact(store, grounding):
         assert camera["last_head"]["gesture"] in ("nod", "shake")
     events = store.events(live.session)
     assert any(e.kind == HAND_POSE for e in events) and any(e.kind == HEAD for e in events)
-    for before, after in zip(events, events[1:], strict=False):
+    for before, after in pairwise(events):
         if before.kind == HAND_POSE:  # stored raw, right before the act it guided
             assert after.kind == ACT and after.payload["guidance"] == before.payload["gesture"]
             assert len(before.payload["hands"][0]["landmarks"]) == 21
