@@ -21,7 +21,7 @@ import numpy as np
 
 from svfb.errors import ConfigError
 from svfb.kernel import RunPlan, kernel_for
-from svfb.learners.base import LearnerConfig
+from svfb.learners.base import LearnerConfig, LearnerParams
 from svfb.record import (
     STEP_FIELDS,
     RunOutputs,
@@ -313,7 +313,7 @@ class _Job:
     first_run: int  # the index of the job's run 0
     plan: RunPlan  # the setup fields hold no runs: each chunk deals its own
     tables: TaskTables
-    learner: tuple
+    learner: LearnerParams
     teacher: TeacherParams
 
     @classmethod

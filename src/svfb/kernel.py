@@ -16,6 +16,7 @@ from numba import njit
 
 from svfb.compiled import step_function
 from svfb.learners import dispatch
+from svfb.learners.base import LearnerParams
 from svfb.run_counter import count_step, no_counts, store_counts
 from svfb.seeding import counter_uniform, uniform
 from svfb.teacher import feedback_signal, guidance_signal, new_teacher_state
@@ -76,7 +77,7 @@ def _tell_meanings(meanings: np.ndarray, signal_table: np.ndarray) -> None:
 def _simulate_runs(
     plan: RunPlan,
     tables: TaskTables,
-    learner: tuple,
+    learner: LearnerParams,
     teacher_params: TeacherParams,
     recording: bool,
     out: Any,  # StepBuffers, a namedtuple built at import from STEP_COLUMNS (mypy cannot see it)
@@ -227,7 +228,7 @@ _simulate_runs_cached = njit(cache=True, nogil=True)(_simulate_runs)
 _simulate_runs_uncached = njit(cache=False, nogil=True)(_simulate_runs)
 
 
-def kernel_for(learner_params: tuple) -> Callable[..., int]:
+def kernel_for(learner_params: LearnerParams) -> Callable[..., int]:
     """The compiled kernel for a learner's params: cached for the package's own learners."""
     packaged = type(learner_params).__module__.startswith("svfb.")
     return _simulate_runs_cached if packaged else _simulate_runs_uncached

@@ -23,6 +23,7 @@ from numba import njit
 from svfb.engine import Experiment
 from svfb.errors import ConfigError
 from svfb.learners import dispatch
+from svfb.learners.base import LearnerParams
 from svfb.record import StepRecord
 from svfb.tasks.finite import FiniteTask
 from svfb.world import Outcome
@@ -172,7 +173,7 @@ def _next_state(
 
 @njit(cache=True, nogil=True)
 def _off_policy_states(
-    params: tuple,
+    params: LearnerParams,
     n_signals: int,
     uses_feedback: bool,
     steps: tuple[np.ndarray, ...],

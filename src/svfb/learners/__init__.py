@@ -27,7 +27,7 @@ from svfb.learners import (
     tamer,
 )
 from svfb.learners.advise import AdviseConfig, AdviseGuidedConfig
-from svfb.learners.base import LearnerConfig, LearnerSpec
+from svfb.learners.base import LearnerConfig, LearnerSpec, LearnerState
 from svfb.learners.coach import CoachConfig
 from svfb.learners.feedback import FeedbackConfig
 from svfb.learners.preprogrammed import PreprogrammedConfig
@@ -99,7 +99,7 @@ def fresh_state(
     n_actions: int,
     n_signals: int = 0,
     meanings: np.ndarray | None = None,
-):
+) -> LearnerState:
     """A fresh state of the learner ``config`` configures, as one run of the engine starts it.
 
     ``meanings[g]`` is the action signal ``g`` means, for a learner that is told; by

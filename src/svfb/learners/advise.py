@@ -35,6 +35,7 @@ import numpy as np
 from svfb.compiled import step_function
 from svfb.learners.base import (
     LearnerConfig,
+    LearnerParams,
     LearnerSpec,
     count_moved,
     no_signal_recalled,
@@ -106,14 +107,16 @@ TABLE_REACH = 127
 
 
 @step_function
-def optimal_probability(consistency, delta):
+def optimal_probability(consistency: float, delta: float) -> float:
     """``C^Δ / (C^Δ + (1-C)^Δ)`` in logistic form, finite for C = 1 and large |Δ|."""
     c = min(max(consistency, 1e-12), 1.0 - 1e-12)
     return 1.0 / (1.0 + math.exp(-delta * math.log(c / (1.0 - c))))
 
 
 @state_builder
-def new_state(params, n_states, n_actions, n_signals, meanings):
+def new_state(
+    params: LearnerParams, n_states: int, n_actions: int, n_signals: int, meanings: np.ndarray
+) -> AdviseState:
     table = np.empty((2, 2 * TABLE_REACH + 1))
     table_consistency = np.empty(2)
     fill_probability_table(params, table, table_consistency)
@@ -130,7 +133,9 @@ def new_state(params, n_states, n_actions, n_signals, meanings):
 
 
 @step_function
-def fill_probability_table(params, table, table_consistency):
+def fill_probability_table(
+    params: LearnerParams, table: np.ndarray, table_consistency: np.ndarray
+) -> None:
     """The run's constants: ``table[row, i]`` is the probability of being optimal at
     Δ = i - TABLE_REACH, under C (row 0) and C_g (row 1)."""
     for i in range(table.shape[1]):
@@ -142,7 +147,7 @@ def fill_probability_table(params, table, table_consistency):
 
 
 @step_function
-def tabulated_probability(table, row, consistency, delta):
+def tabulated_probability(table: np.ndarray, row: int, consistency: float, delta: float) -> float:
     """``optimal_probability(consistency, delta)`` from the run's table where Δ is in it."""
     if -TABLE_REACH <= delta <= TABLE_REACH:
         return table[row, int(delta) + TABLE_REACH]
@@ -150,7 +155,7 @@ def tabulated_probability(table, row, consistency, delta):
 
 
 @step_function
-def perceive(params, state, s, guidance):
+def perceive(params: LearnerParams, state: AdviseState, s: int, guidance: int) -> int:
     """A guidance signal with a known meaning is one advice label on its action in ``s``."""
     if guidance >= 0:
         update_contingency(state, s, guidance)
@@ -161,7 +166,7 @@ def perceive(params, state, s, guidance):
 
 
 @step_function
-def action_probability(params, state, s, a):
+def action_probability(params: LearnerParams, state: AdviseState, s: int, a: int) -> float:
     """The probability that action ``a`` is optimal in ``s``, feedback and advice combined."""
     return optimal_probability(
         params.consistency, state.feedback_labels[s, a]
@@ -169,7 +174,7 @@ def action_probability(params, state, s, a):
 
 
 @step_function
-def choose(params, state, s, stream):
+def choose(params: LearnerParams, state: AdviseState, s: int, stream: np.ndarray) -> int:
     """The most probably optimal action, ties broken at random as ``argmax_random_ties`` does.
 
     The probabilities are those of :func:`action_probability`, read from the run's table
@@ -204,14 +209,24 @@ def choose(params, state, s, stream):
 
 
 @step_function
-def learn(params, state, s, g, a, r, has_reward, s_next, terminal):
+def learn(
+    params: LearnerParams,
+    state: AdviseState,
+    s: int,
+    g: int,
+    a: int,
+    r: float,
+    has_reward: bool,
+    s_next: int,
+    terminal: bool,
+) -> None:
     """A feedback is a label: +1 to ``Δ(s,a)`` if positive, -1 if negative."""
     if has_reward:
         state.feedback_labels[s, a] += 1.0 if r > 0 else -1.0
 
 
 @step_function
-def values_learned(params, state):
+def values_learned(params: LearnerParams, state: AdviseState) -> int:
     return count_moved(state.feedback_labels, params.initial_value)
 
 

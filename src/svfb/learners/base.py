@@ -81,7 +81,7 @@ class LearnerConfig:
         cls._params = derived  # type: ignore[attr-defined]
         return derived
 
-    def params(self) -> tuple:
+    def params(self) -> LearnerParams:
         """The settings as :meth:`params_type`, every one a float (a choice: its index)."""
         return self.params_type()(*(self._number(f.name) for f in fields(self)))
 
@@ -123,10 +123,30 @@ class LearnerConfig:
             raise ConfigError(f"{self.name}: {setting}={value} is out of range ({expected})")
 
 
-LearnerParams: TypeAlias = tuple[float, ...]
-"""A learner's settings as its compiled code takes them: ``config.params()``, a NamedTuple of floats."""
+if TYPE_CHECKING:
+
+    class LearnerParams(tuple[float, ...]):
+        """A learner's settings as its compiled code takes them: ``config.params()``.
+
+        At run time it is the NamedTuple :meth:`LearnerConfig.params_type` derives from
+        the config's fields, which mypy cannot see; what it can know is that every field
+        is a float, read by the setting's name.
+        """
+
+        def __getattr__(self, setting: str) -> float: ...
+
+else:
+    LearnerParams = tuple
+
 LearnerState: TypeAlias = tuple[np.ndarray, ...]
 """A learner's state in one run: a NamedTuple of its tables (the learner module's own)."""
+
+
+class HasTaskValues(Protocol):
+    """A learner's state whose values are its ``task_values`` ``[S, A]`` (Q-values)."""
+
+    @property
+    def task_values(self) -> np.ndarray: ...
 
 
 class Compiled(Protocol):
@@ -245,8 +265,12 @@ class LearnerSpec:
                 )
 
 
-def state_builder(function):
-    """Compile a learner's ``new_state``: run once per run, so it may allocate."""
+def state_builder(function: Callable[..., LearnerState]) -> Any:
+    """Compile a learner's ``new_state``: run once per run, so it may allocate.
+
+    The result is numba's dispatcher, which its stubs leave untyped; :class:`NewState`,
+    the type of ``LearnerSpec.new_state``, says its signature.
+    """
     return njit(cache=True, nogil=True)(function)
 
 
@@ -288,7 +312,7 @@ def count_moved(table: np.ndarray, initial: float) -> int:
 
 
 @step_function
-def task_values_learned(params, state) -> int:
+def task_values_learned(params: LearnerParams, state: HasTaskValues) -> int:
     """``values_learned`` of a learner whose values are its ``task_values`` (Q-values)."""
     return count_moved(state.task_values, params.initial_value)
 

@@ -23,6 +23,7 @@ import numpy as np
 from svfb.compiled import step_function
 from svfb.learners.base import (
     LearnerConfig,
+    LearnerParams,
     LearnerSpec,
     check_learning_rate,
     count_moved,
@@ -62,7 +63,9 @@ class CoachState(NamedTuple):
 
 
 @state_builder
-def new_state(params, n_states, n_actions, n_signals, meanings):
+def new_state(
+    params: LearnerParams, n_states: int, n_actions: int, n_signals: int, meanings: np.ndarray
+) -> CoachState:
     preferences = value_table(n_states, n_actions, params.initial_value)
     weights = np.empty((n_states, n_actions))
     totals = np.empty(n_states)
@@ -72,7 +75,7 @@ def new_state(params, n_states, n_actions, n_signals, meanings):
 
 
 @step_function
-def softmax_terms(preferences, weights):
+def softmax_terms(preferences: np.ndarray, weights: np.ndarray) -> float:
     """``weights[i] = exp(p[i] - max p)`` in place; returns their sum, the softmax's denominator.
 
     Call it for a state's row whenever its preferences change (``learn`` does).
@@ -88,12 +91,12 @@ def softmax_terms(preferences, weights):
 
 
 @step_function
-def perceive(params, state, s, guidance):
+def perceive(params: LearnerParams, state: CoachState, s: int, guidance: int) -> int:
     return -1
 
 
 @step_function
-def choose(params, state, s, stream):
+def choose(params: LearnerParams, state: CoachState, s: int, stream: np.ndarray) -> int:
     """An action drawn from the softmax policy."""
     weights = state.weights[s]
     u = uniform(stream) * state.totals[s]
@@ -109,7 +112,17 @@ def choose(params, state, s, stream):
 
 
 @step_function
-def learn(params, state, s, g, a, r, has_reward, s_next, terminal):
+def learn(
+    params: LearnerParams,
+    state: CoachState,
+    s: int,
+    g: int,
+    a: int,
+    r: float,
+    has_reward: bool,
+    s_next: int,
+    terminal: bool,
+) -> None:
     """θ(s,·) += α f (1[a] - π(·|s)), the feedback f standing in for the advantage."""
     if has_reward:
         row = state.preferences[s]
@@ -124,7 +137,7 @@ def learn(params, state, s, g, a, r, has_reward, s_next, terminal):
 
 
 @step_function
-def values_learned(params, state):
+def values_learned(params: LearnerParams, state: CoachState) -> int:
     return count_moved(state.preferences, params.initial_value)
 
 

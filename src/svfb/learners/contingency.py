@@ -10,10 +10,21 @@ The functions take any learner state with ``signal_counts`` (int32 ``[S, G]``) a
 
 from __future__ import annotations
 
+from typing import Protocol
+
 import numpy as np
 from numba import njit
 
 from svfb.compiled import step_function
+
+
+class HasContingency(Protocol):
+    """A learner state with a Contingency Model (see the module's docstring)."""
+
+    @property
+    def signal_counts(self) -> np.ndarray: ...
+    @property
+    def recalled_signal(self) -> np.ndarray: ...
 
 
 @njit(cache=True, nogil=True)
@@ -23,7 +34,7 @@ def new_signal_counts(n_states: int, n_signals: int) -> np.ndarray:
 
 
 @step_function
-def update_contingency(state, s: int, g: int) -> None:
+def update_contingency(state: HasContingency, s: int, g: int) -> None:
     """Algorithm 1, line 4: count signal ``g`` in state ``s``."""
     counts = state.signal_counts
     counts[s, g] += 1
@@ -34,6 +45,6 @@ def update_contingency(state, s: int, g: int) -> None:
 
 
 @step_function
-def get_contingency(state, s: int) -> int:
+def get_contingency(state: HasContingency, s: int) -> int:
     """Algorithm 1, line 5: the most likely signal for ``s``, or -1 if none was ever given."""
     return state.recalled_signal[s]

@@ -28,10 +28,13 @@ int64 ``[1]`` the candidate acted on. With ``"none"`` every one has ``W = 0`` ro
 
 from __future__ import annotations
 
+from typing import Protocol
+
 import numpy as np
 from numba import njit
 
 from svfb.compiled import step_function
+from svfb.learners.base import LearnerParams
 
 FEEDBACK_CREDITS: tuple[str, ...] = ("none", "auto")
 """The values of a learner's ``feedback_credit`` setting, in the order the compiled code numbers them."""
@@ -42,7 +45,15 @@ AUTO = 1.0
 _STATE, _SIGNAL, _ACTION = 0, 1, 2  # columns of ``steps``
 
 
-def check_credit(config) -> None:
+class CreditConfig(Protocol):
+    """A learner's config with a ``credit_window`` setting (FB's, SVFB's)."""
+
+    @property
+    def credit_window(self) -> float: ...
+    def require(self, setting: str, ok: bool, expected: str) -> None: ...
+
+
+def check_credit(config: CreditConfig) -> None:
     """The range of ``credit_window`` (``feedback_credit`` is checked as a choice)."""
     window = config.credit_window
     config.require(
@@ -51,7 +62,7 @@ def check_credit(config) -> None:
 
 
 @njit(cache=True, nogil=True)
-def candidate_delays(params) -> int:
+def candidate_delays(params: LearnerParams) -> int:
     """How many delays the learner weighs: ``credit_window`` with ``"auto"``, none otherwise."""
     return int(params.credit_window) if params.feedback_credit == AUTO else 0
 

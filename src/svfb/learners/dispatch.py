@@ -11,16 +11,27 @@ from Python the same compiled function is looked up and called.
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
+from types import FunctionType
+from typing import Any, Protocol, TypeVar
 
 import numpy as np
+from numba.core.types import Type as NumbaType
 from numba.extending import overload
 
 from svfb.compiled import STEP_FUNCTION_OPTIONS
 from svfb.learners.base import LearnerParams, LearnerSpec, LearnerState
 
+F = TypeVar("F", bound=Callable[..., Any])
+
 _SPECS: dict[type, LearnerSpec] = {}
 _STEP_OPTIONS: Any = STEP_FUNCTION_OPTIONS  # numba's stubs know no _nrt option
+
+
+class ParamsNumbaType(Protocol):
+    """numba's type of a learner's params NamedTuple, as the overloads below see it."""
+
+    instance_class: type
+    """The params NamedTuple's class: it selects the learner."""
 
 
 def register(spec: LearnerSpec) -> None:
@@ -79,36 +90,78 @@ def values_learned(params: LearnerParams, state: LearnerState) -> int:
 
 
 def _python_function(compiled: Callable[..., Any]) -> Callable[..., Any]:
-    """The Python function a learner's compiled function was made from (numba's ``py_func``)."""
+    """The Python function a learner's compiled function was made from (numba's ``py_func``),
+    as an overload's implementation: :func:`_unannotated`."""
     function: Callable[..., Any] = getattr(compiled, "py_func")  # noqa: B009 (a numba Dispatcher's)
-    return function
+    return _unannotated(function)
 
 
-# The overloads compile each learner's own Python function as the implementation, so the
-# engine calls the learner directly, with no wrapper in between. Building a state
-# allocates, so it is compiled with reference counting, unlike the per-step functions.
+def _unannotated(function: F) -> F:
+    """``function`` without its annotations, as numba must see an overload's functions.
+
+    numba requires an overload's implementation to take the typing function's parameters
+    exactly, annotations included, and the two are annotated for different things (the
+    typing function sees numba's types, the implementation the values). The copy shares
+    the code, globals and defaults; only the annotations are left out.
+    """
+    code: Any = function  # a plain Python function: its attributes are read below
+    copy = FunctionType(
+        code.__code__, code.__globals__, code.__name__, code.__defaults__, code.__closure__
+    )
+    copy.__qualname__ = code.__qualname__
+    copy.__module__ = code.__module__
+    copy.__doc__ = code.__doc__
+    result: F = copy  # type: ignore[assignment]
+    return result
+
+
 @overload(new_state)
-def _new_state_compiled(params, n_states, n_actions, n_signals, meanings):
+@_unannotated
+def _new_state_compiled(
+    params: ParamsNumbaType,
+    n_states: NumbaType,
+    n_actions: NumbaType,
+    n_signals: NumbaType,
+    meanings: NumbaType,
+) -> Callable[..., Any]:
     return _python_function(spec_of(params.instance_class).new_state)
 
 
 @overload(perceive, jit_options=_STEP_OPTIONS)
-def _perceive_compiled(params, state, s, guidance):
+@_unannotated
+def _perceive_compiled(
+    params: ParamsNumbaType, state: NumbaType, s: NumbaType, guidance: NumbaType
+) -> Callable[..., Any]:
     return _python_function(spec_of(params.instance_class).perceive)
 
 
 @overload(choose, jit_options=_STEP_OPTIONS)
-def _choose_compiled(params, state, s, stream):
+@_unannotated
+def _choose_compiled(
+    params: ParamsNumbaType, state: NumbaType, s: NumbaType, stream: NumbaType
+) -> Callable[..., Any]:
     return _python_function(spec_of(params.instance_class).choose)
 
 
 @overload(learn, jit_options=_STEP_OPTIONS)
-def _learn_compiled(params, state, s, g, a, r, has_reward, s_next, terminal):
+@_unannotated
+def _learn_compiled(
+    params: ParamsNumbaType,
+    state: NumbaType,
+    s: NumbaType,
+    g: NumbaType,
+    a: NumbaType,
+    r: NumbaType,
+    has_reward: NumbaType,
+    s_next: NumbaType,
+    terminal: NumbaType,
+) -> Callable[..., Any]:
     return _python_function(spec_of(params.instance_class).learn)
 
 
 @overload(values_learned, jit_options=_STEP_OPTIONS)
-def _values_learned_compiled(params, state):
+@_unannotated
+def _values_learned_compiled(params: ParamsNumbaType, state: NumbaType) -> Callable[..., Any]:
     return _python_function(spec_of(params.instance_class).values_learned)
 
 
@@ -124,7 +177,8 @@ def recalled_signal(state: LearnerState, s: int) -> int:
 
 
 @overload(recalled_signal, jit_options=_STEP_OPTIONS)
-def _recalled_signal_compiled(state, s):
+@_unannotated
+def _recalled_signal_compiled(state: NumbaType, s: NumbaType) -> Callable[..., int]:
     if "recalled_signal" in getattr(state, "fields", ()):
         return lambda state, s: state.recalled_signal[s]
     return lambda state, s: -1

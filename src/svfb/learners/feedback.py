@@ -16,6 +16,7 @@ import numpy as np
 from svfb.compiled import step_function
 from svfb.learners.base import (
     LearnerConfig,
+    LearnerParams,
     LearnerSpec,
     argmax_random_ties,
     check_learning_rate,
@@ -78,7 +79,9 @@ class FeedbackState(NamedTuple):
 
 
 @state_builder
-def new_state(params, n_states, n_actions, n_signals, meanings):
+def new_state(
+    params: LearnerParams, n_states: int, n_actions: int, n_signals: int, meanings: np.ndarray
+) -> FeedbackState:
     window = candidate_delays(params)
     return FeedbackState(
         value_table(n_states, n_actions, params.initial_value),
@@ -92,17 +95,27 @@ def new_state(params, n_states, n_actions, n_signals, meanings):
 
 
 @step_function
-def perceive(params, state, s, guidance):
+def perceive(params: LearnerParams, state: FeedbackState, s: int, guidance: int) -> int:
     return -1
 
 
 @step_function
-def choose(params, state, s, stream):
+def choose(params: LearnerParams, state: FeedbackState, s: int, stream: np.ndarray) -> int:
     return argmax_random_ties(state.task_values[s], stream)
 
 
 @step_function
-def learn(params, state, s, g, a, r, has_reward, s_next, terminal):
+def learn(
+    params: LearnerParams,
+    state: FeedbackState,
+    s: int,
+    g: int,
+    a: int,
+    r: float,
+    has_reward: bool,
+    s_next: int,
+    terminal: bool,
+) -> None:
     task = state.task_values
     if params.feedback_credit == AUTO:
         remember_step(state.credit_steps, state.credit_clock, s, -1, a)

@@ -19,6 +19,7 @@ import numpy as np
 from svfb.compiled import step_function
 from svfb.learners.base import (
     LearnerConfig,
+    LearnerParams,
     LearnerSpec,
     argmax_random_ties,
     check_learning_rate,
@@ -60,7 +61,9 @@ class PreprogrammedState(NamedTuple):
 
 
 @state_builder
-def new_state(params, n_states, n_actions, n_signals, meanings):
+def new_state(
+    params: LearnerParams, n_states: int, n_actions: int, n_signals: int, meanings: np.ndarray
+) -> PreprogrammedState:
     return PreprogrammedState(
         value_table(n_states, n_actions, params.initial_value),
         new_signal_counts(n_states, n_signals),
@@ -70,14 +73,14 @@ def new_state(params, n_states, n_actions, n_signals, meanings):
 
 
 @step_function
-def perceive(params, state, s, guidance):
+def perceive(params: LearnerParams, state: PreprogrammedState, s: int, guidance: int) -> int:
     if guidance >= 0:
         update_contingency(state, s, guidance)
     return get_contingency(state, s)
 
 
 @step_function
-def choose(params, state, s, stream):
+def choose(params: LearnerParams, state: PreprogrammedState, s: int, stream: np.ndarray) -> int:
     """The guided action while no other action is valued above it; else greedy."""
     values = state.task_values[s]
     g = state.recalled_signal[s]
@@ -89,7 +92,17 @@ def choose(params, state, s, stream):
 
 
 @step_function
-def learn(params, state, s, g, a, r, has_reward, s_next, terminal):
+def learn(
+    params: LearnerParams,
+    state: PreprogrammedState,
+    s: int,
+    g: int,
+    a: int,
+    r: float,
+    has_reward: bool,
+    s_next: int,
+    terminal: bool,
+) -> None:
     if has_reward:
         state.task_values[s, a] += params.alpha * (r - state.task_values[s, a])
 

@@ -10,6 +10,7 @@ import numpy as np
 from svfb.compiled import step_function
 from svfb.learners.base import (
     LearnerConfig,
+    LearnerParams,
     LearnerSpec,
     check_exploration,
     check_learning_rate,
@@ -52,24 +53,36 @@ class QLearningState(NamedTuple):
 
 
 @state_builder
-def new_state(params, n_states, n_actions, n_signals, meanings):
+def new_state(
+    params: LearnerParams, n_states: int, n_actions: int, n_signals: int, meanings: np.ndarray
+) -> QLearningState:
     return QLearningState(
         value_table(n_states, n_actions, params.initial_value), exploration_rate(params.epsilon)
     )
 
 
 @step_function
-def perceive(params, state, s, guidance):
+def perceive(params: LearnerParams, state: QLearningState, s: int, guidance: int) -> int:
     return -1
 
 
 @step_function
-def choose(params, state, s, stream):
+def choose(params: LearnerParams, state: QLearningState, s: int, stream: np.ndarray) -> int:
     return epsilon_greedy(state.task_values[s], state.exploration, params.epsilon_decay, stream)
 
 
 @step_function
-def learn(params, state, s, g, a, r, has_reward, s_next, terminal):
+def learn(
+    params: LearnerParams,
+    state: QLearningState,
+    s: int,
+    g: int,
+    a: int,
+    r: float,
+    has_reward: bool,
+    s_next: int,
+    terminal: bool,
+) -> None:
     task = state.task_values
     future = 0.0 if terminal else max_value(task[s_next])
     task[s, a] += params.alpha * (r + params.gamma * future - task[s, a])

@@ -9,13 +9,14 @@ rule) or about the one the teacher's delay says (``"auto"``, :mod:`svfb.learners
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import ClassVar, Literal, NamedTuple
+from typing import ClassVar, Literal, NamedTuple, Protocol
 
 import numpy as np
 
 from svfb.compiled import step_function
 from svfb.learners.base import (
     LearnerConfig,
+    LearnerParams,
     LearnerSpec,
     argmax_random_ties,
     check_learning_rate,
@@ -24,7 +25,12 @@ from svfb.learners.base import (
     task_values_learned,
     value_table,
 )
-from svfb.learners.contingency import get_contingency, new_signal_counts, update_contingency
+from svfb.learners.contingency import (
+    HasContingency,
+    get_contingency,
+    new_signal_counts,
+    update_contingency,
+)
 from svfb.learners.credit import (
     AUTO,
     FEEDBACK_CREDITS,
@@ -93,8 +99,19 @@ class SVFBState(NamedTuple):
     credit_teaching: np.ndarray
 
 
+class ThreeModels(HasContingency, Protocol):
+    """A state with SVFB's Task, Teaching and Contingency Models (SVFB's and SVRL's)."""
+
+    @property
+    def task_values(self) -> np.ndarray: ...
+    @property
+    def teaching_values(self) -> np.ndarray: ...
+
+
 @state_builder
-def new_state(params, n_states, n_actions, n_signals, meanings):
+def new_state(
+    params: LearnerParams, n_states: int, n_actions: int, n_signals: int, meanings: np.ndarray
+) -> SVFBState:
     window = candidate_delays(params)
     return SVFBState(
         value_table(n_states, n_actions, params.initial_value),
@@ -112,7 +129,7 @@ def new_state(params, n_states, n_actions, n_signals, meanings):
 
 
 @step_function
-def recall_and_transfer(params, state, s, guidance):
+def recall_and_transfer(params: LearnerParams, state: ThreeModels, s: int, guidance: int) -> int:
     """Lines 2-8 on one Task and Teaching Model (SVRL's perceive too): take the signal (if
     any), recall the state's signal, transfer its values."""
     task = state.task_values
@@ -128,7 +145,7 @@ def recall_and_transfer(params, state, s, guidance):
 
 
 @step_function
-def perceive(params, state, s, guidance):
+def perceive(params: LearnerParams, state: SVFBState, s: int, guidance: int) -> int:
     """Lines 2-8; with ``"auto"`` credit, every candidate delay's models transfer alike."""
     if params.feedback_credit != AUTO:
         return recall_and_transfer(params, state, s, guidance)
@@ -152,13 +169,23 @@ def perceive(params, state, s, guidance):
 
 
 @step_function
-def choose(params, state, s, stream):
+def choose(params: LearnerParams, state: SVFBState, s: int, stream: np.ndarray) -> int:
     """Line 9: greedy on the Task Model."""
     return argmax_random_ties(state.task_values[s], stream)
 
 
 @step_function
-def learn(params, state, s, g, a, r, has_reward, s_next, terminal):
+def learn(
+    params: LearnerParams,
+    state: SVFBState,
+    s: int,
+    g: int,
+    a: int,
+    r: float,
+    has_reward: bool,
+    s_next: int,
+    terminal: bool,
+) -> None:
     """Lines 10-14: the feedback updates the Task Model and, with a signal, the Teaching Model."""
     task = state.task_values
     teaching = state.teaching_values

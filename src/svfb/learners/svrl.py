@@ -17,6 +17,7 @@ from svfb.compiled import step_function
 from svfb.learners import svfb
 from svfb.learners.base import (
     LearnerConfig,
+    LearnerParams,
     LearnerSpec,
     check_exploration,
     check_learning_rate,
@@ -66,7 +67,9 @@ class SVRLState(NamedTuple):
 
 
 @state_builder
-def new_state(params, n_states, n_actions, n_signals, meanings):
+def new_state(
+    params: LearnerParams, n_states: int, n_actions: int, n_signals: int, meanings: np.ndarray
+) -> SVRLState:
     return SVRLState(
         value_table(n_states, n_actions, params.initial_value),
         value_table(max(n_signals, 1), n_actions, params.initial_value),
@@ -81,12 +84,22 @@ perceive = svfb.recall_and_transfer
 
 
 @step_function
-def choose(params, state, s, stream):
+def choose(params: LearnerParams, state: SVRLState, s: int, stream: np.ndarray) -> int:
     return epsilon_greedy(state.task_values[s], state.exploration, params.epsilon_decay, stream)
 
 
 @step_function
-def learn(params, state, s, g, a, r, has_reward, s_next, terminal):
+def learn(
+    params: LearnerParams,
+    state: SVRLState,
+    s: int,
+    g: int,
+    a: int,
+    r: float,
+    has_reward: bool,
+    s_next: int,
+    terminal: bool,
+) -> None:
     alpha = params.alpha
     gamma = params.gamma
     task = state.task_values
