@@ -92,7 +92,8 @@ BAD_MESSAGES = [
     ("head", {"value": True, "start": 0, "time": 1}, "1 (nod) or -1 (shake)"),
     ("head", {"start": 0, "time": 1}, "1 (nod) or -1 (shake)"),
     ("head", {"value": 1, "start": "now", "time": 1}, "'start' must be a number"),
-    ("head", {"value": 1, "start": 0, "time": 1e999}, "'time' must be finite"),
+    # Infinity never reaches the mode: the socket's strict JSON refuses it first, in one line.
+    ("head", {"value": 1, "start": 0, "time": 1e999}, "Infinity is not a number"),
     ("head", {"value": 1, "start": 2, "time": 1}, "cannot begin"),
 ]
 
