@@ -34,6 +34,8 @@ function shifted(hand, d) {
   return { side: hand.side, landmarks: hand.landmarks.map((p) => p.map((v, j) => v + d[j])) };
 }
 
+// 1e-12: a few double-precision operations on numbers of order 1, each within 2**-53
+// relative, so the result is within about 1e-15 of the exact value; a margin of a thousand.
 test("frame motion by hand: every landmark 0.5 away over a palm radius of 2", () => {
   const hand = axisHand("right");
   assert.ok(Math.abs(frameMotion([hand], [shifted(hand, [0.3, 0, 0.4])]) - 0.25) < 1e-12);

@@ -34,6 +34,8 @@ function swing(t, t0, a, cycles = 2) {
   return a * Math.sin(2 * Math.PI * phase);
 }
 
+// 1e-12: a few double-precision operations on numbers of order 1, each within 2**-53
+// relative, so the result is within about 1e-15 of the exact value; a margin of a thousand.
 test("the nose offset is in face widths from the face's centre", () => {
   const landmarks = [];
   landmarks[FACE_LEFT] = { x: 0.4, y: 0.5 };

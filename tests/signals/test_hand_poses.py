@@ -2,6 +2,12 @@
 
 Hand-worked cases use a "hand" whose palm is six points at distance ``r`` from a centre
 ``c`` along the axes, so its palm centroid is ``c`` and its palm radius is ``r`` exactly.
+
+Tolerances: the distances and motions are computed elementwise from direct differences
+(no matrix product, so no BLAS kernel decides their rounding): a root of a mean of at most
+63 squared differences of numbers of order 1. Each operation rounds by at most 2**-53
+relative, so the result is within about 70 * 2**-53 (8e-15) relative of the exact value;
+rel=1e-12 leaves a margin of a hundred, and a copy shifted by a constant is within an ulp.
 """
 
 from __future__ import annotations
