@@ -17,6 +17,8 @@ replay is checked against the engine's own count of values learned, run by run.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numba import njit
 
@@ -30,6 +32,10 @@ from svfb.world import Outcome
 
 UNKNOWN = -1
 """The count of a run whose final values cannot be rebuilt from its record."""
+
+_PERCEIVED: Any = np.int32
+"""The engine's type of a perceived state (its observation table's), which the replay
+hands the learner too: one compiled specialisation of the learner serves both."""
 
 
 def has_greedy_policy(experiment: Experiment) -> bool:
@@ -208,7 +214,10 @@ def _off_policy_states(
                     belief[0] = trial_starts[run, trial[i]]
                 else:  # any world state behind its first state
                     size = worlds_from[s + 1] - worlds_from[s]
-                    belief[:size] = order[worlds_from[s] : worlds_from[s + 1]]
+                    # A loop, not a slice assignment: numba compiles a slice's shape
+                    # check with its formatted error message, seconds of a first run.
+                    for j in range(size):
+                        belief[j] = order[worlds_from[s] + j]
             ends = i == last
             if not ends:
                 ends = trial[i + 1] != trial[i]
@@ -218,7 +227,9 @@ def _off_policy_states(
             if s_next < 0:
                 known = False
                 s_next = s
-            g = dispatch.perceive(params, learner, s, guidance[i])
+            # The learner's functions get the engine's argument types (the record keeps
+            # narrower ones), so the engine's compiled specialisations serve here too.
+            g = dispatch.perceive(params, learner, s, int(guidance[i]))
             if g != recalled[i]:
                 known = False
             if uses_feedback:
@@ -228,7 +239,15 @@ def _off_policy_states(
                 r = float(reward[i])
                 has_reward = True
             dispatch.learn(
-                params, learner, s, g, action[i], r, has_reward, s_next, ends and not truncated
+                params,
+                learner,
+                s,
+                g,
+                int(action[i]),
+                r,
+                has_reward,
+                _PERCEIVED(s_next),
+                ends and not truncated,
             )
         if dispatch.values_learned(params, learner) != values_learned[run]:
             known = False
