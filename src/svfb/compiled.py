@@ -158,10 +158,12 @@ def step_function(function: Callable[..., object]) -> Any:
     return njit(**options)(function)
 
 
-def compile_ahead(experiments: Iterable[Experiment]) -> None:
+def compile_ahead(experiments: Iterable[Experiment], replay: bool = False) -> None:
     """Compile the engine for every distinct learner of ``experiments`` at once, in
     processes side by side, into numba's cache, so that the first run of many learners
-    does not compile them one after another.
+    does not compile them one after another; with ``replay``, each learner's replay of a
+    step record (:func:`svfb.policy.off_policy_states`) too, in the same process as its
+    engine, which compiles the learner's own functions for both.
 
     A learner compiled this way before (a marker beside the cache says so), one from
     outside the package (never cached) and a single learner (as fast here) are skipped,
@@ -178,38 +180,67 @@ def compile_ahead(experiments: Iterable[Experiment]) -> None:
     others = [t for t in threading.enumerate() if t is not threading.main_thread()]
     if not folder or any(not t.daemon for t in others):
         return
-    todo: dict[str, tuple[Experiment, Path]] = {}
+    todo: dict[str, tuple[Experiment, list[Path]]] = {}
     for experiment in experiments:
         params_type = type(experiment.learner.params())
-        if not params_type.__module__.startswith("svfb."):
+        name = params_type.__qualname__
+        if not params_type.__module__.startswith("svfb.") or name in todo:
             continue
-        marker = Path(folder) / f"svfb-engine-{params_type.__qualname__}.compiled"
-        if params_type.__qualname__ not in todo and not marker.exists():
-            todo[params_type.__qualname__] = (experiment, marker)
+        markers = [Path(folder) / f"svfb-engine-{name}.compiled"]
+        if replay:
+            markers.append(Path(folder) / f"svfb-replay-{name}.compiled")
+        if not all(marker.exists() for marker in markers):
+            todo[name] = (experiment, markers)
     if len(todo) < 2:
         return
     _AHEAD.clear()
     _AHEAD.extend(
-        replace(experiment, n_trials=1, switch_trial=None if experiment.changed_task is None else 1)
+        (
+            replace(
+                experiment,
+                n_trials=1,
+                switch_trial=None if experiment.changed_task is None else 1,
+            ),
+            replay,
+        )
         for experiment, _ in todo.values()
     )
-    # Forked children share the imported modules, so each starts compiling at once.
+    # With a core for each learner, each compiles in its own child, all at once, and
+    # every child compiles the functions the learners share (the world, the teacher, the
+    # counts, the random streams). With fewer cores, compiling those more than once would
+    # cost more than it overlaps: the first learner is compiled here, and with it the
+    # shared functions, which the children forked after it have compiled already.
+    cores = os.cpu_count() or 1
+    first = 0 if cores >= len(todo) else 1
     context = multiprocessing.get_context("fork")
     try:
-        with context.Pool(min(len(todo), os.cpu_count() or 1)) as pool:
-            pool.map(_compile_one, range(len(_AHEAD)))
+        if first:
+            _compile_one(0)
+        with context.Pool(min(len(todo) - first, cores)) as pool:
+            pool.map(_compile_one, range(first, len(_AHEAD)))
     finally:
         _AHEAD.clear()
-    for _, marker in todo.values():
-        with contextlib.suppress(OSError):
-            marker.touch()
+    for _, markers in todo.values():
+        for marker in markers:
+            with contextlib.suppress(OSError):
+                marker.touch()
 
 
-_AHEAD: list[Experiment] = []
-"""The experiments :func:`compile_ahead` hands its forked children, by index."""
+_AHEAD: list[tuple[Experiment, bool]] = []
+"""What :func:`compile_ahead` hands its forked children, by index: an experiment, and
+whether its replay is compiled too."""
 
 
 def _compile_one(index: int) -> None:
-    from svfb.engine import simulate
+    from svfb.engine import deal_runs, simulate
 
-    simulate(_AHEAD[index], 1, workers=1, record=False)
+    experiment, replay = _AHEAD[index]
+    if not replay:
+        simulate(experiment, 1, workers=1, record=False)
+        return
+    from svfb.policy import has_greedy_policy, off_policy_states
+
+    record = simulate(experiment, 1, workers=1)
+    if has_greedy_policy(experiment):
+        dealt = deal_runs(experiment.task, experiment.teacher, 1, experiment.n_trials, 0)
+        off_policy_states(record, experiment, dealt.starts)

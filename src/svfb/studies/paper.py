@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from svfb import readings
+from svfb.compiled import compile_ahead
 from svfb.engine import Experiment, deal_runs, simulate
 from svfb.errors import ConfigError
 from svfb.learners import LEARNERS, make_learner
@@ -387,8 +388,12 @@ class SimulationStudy(Study[SimulationConfig, SimulationResult]):
         task = make_sorting_task(condition="large", take_picture=False)
         teacher = TeacherConfig(guidance=GuidanceProtocol.NEW_STATES)
         result = SimulationResult(config)
-        for model in config.models:
-            experiment = Experiment(task, make_learner(model), teacher, n_trials=config.trials)
+        experiments = {
+            model: Experiment(task, make_learner(model), teacher, n_trials=config.trials)
+            for model in config.models
+        }
+        compile_ahead(experiments.values(), replay=True)
+        for model, experiment in experiments.items():
             record = simulate(experiment, config.runs, seed=config.seed, progress=progress)
             result.convergence[model] = {
                 reading: readings.steps_to_convergence(record, reading, task)
@@ -569,6 +574,10 @@ class RobotProtocolStudy(Study[RobotConfig, RobotResult]):
         orders = presentation_orders(config.seed)
         result = RobotResult(config, orders)
         teacher = TeacherConfig(guidance=GuidanceProtocol.NEW_OR_WRONG)
+        small = make_sorting_task(condition=CONDITIONS[0], take_picture=True)
+        compile_ahead(
+            (Experiment(small, make_learner(m), teacher) for m in config.models), replay=True
+        )
         for condition in CONDITIONS:
             task = make_sorting_task(condition=condition, take_picture=True)
             schedules = []
