@@ -5,11 +5,12 @@ from __future__ import annotations
 from collections.abc import Mapping
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
+
+# A Figure of its own, not pyplot: pyplot keeps figures alive until closed and costs
+# a fifth of a second to import; PNG files are written by the Agg renderer either way.
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 
 MODEL_COLOURS = {"svfb": "#1f77b4", "fb": "#d62728", "svrl": "#2ca02c", "q-learning": "#9467bd"}
 
@@ -55,7 +56,8 @@ def plot_convergence(
     converged = [v[~np.isnan(v)] for v in arrays.values()]
     top = max([float(v.max()) for v in converged if v.size] + [10.0])
     grid = np.unique(np.concatenate([np.arange(0, 11), np.geomspace(1, top * 1.5, 400).round()]))
-    fig, ax = plt.subplots(figsize=(8.4, 4.0 + 0.22 * (len(arrays) + 1)), dpi=120)
+    fig = Figure(figsize=(8.4, 4.0 + 0.22 * (len(arrays) + 1)), dpi=120)
+    ax = fig.subplots()
     for i, (model, values) in enumerate(arrays.items()):
         colour = MODEL_COLOURS.get(model, f"C{(i + 4) % 10}")
         converged_runs = int(np.count_nonzero(~np.isnan(values)))
@@ -74,12 +76,11 @@ def plot_convergence(
     ax.grid(alpha=0.3)
     handles, labels = ax.get_legend_handles_labels()
     if paper_max:
-        handles.append(plt.Line2D([], [], color="grey", ls=":"))
+        handles.append(Line2D([], [], color="grey", ls=":"))
         labels.append("paper's maximum")
     # Below the axes, off the curves: the entries are long (counts of runs).
     ax.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, -0.16), fontsize=9)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path)
-    plt.close(fig)
     return path

@@ -7,11 +7,11 @@ from __future__ import annotations
 from collections.abc import Mapping
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
+
+# A Figure of its own, not pyplot: pyplot keeps figures alive until closed and costs
+# a fifth of a second to import; PNG files are written by the Agg renderer either way.
+from matplotlib.figure import Figure
 
 Curve = tuple[np.ndarray, np.ndarray, np.ndarray]
 """x values, cumulative guidance, cumulative negative feedback (means over runs)."""
@@ -52,13 +52,8 @@ def plot_fig6_rows(
         path: where to write the PNG.
     """
     n_columns = max(len(panels) for panels in rows.values())
-    fig, axes = plt.subplots(
-        len(rows),
-        n_columns,
-        figsize=(5.2 * n_columns, 3.8 * len(rows)),
-        dpi=120,
-        squeeze=False,
-    )
+    fig = Figure(figsize=(5.2 * n_columns, 3.8 * len(rows)), dpi=120)
+    axes = fig.subplots(len(rows), n_columns, squeeze=False)
     for axes_row, (x_label, panels) in zip(axes, rows.items(), strict=True):
         for ax, (condition, models) in zip(axes_row, panels.items(), strict=False):
             for model, (x, guidance, negative) in models.items():
@@ -75,5 +70,4 @@ def plot_fig6_rows(
             ax.legend(fontsize=8, loc="upper left")
     fig.tight_layout()
     fig.savefig(path)
-    plt.close(fig)
     return path
