@@ -10,7 +10,7 @@ import pytest
 
 from svfb.engine import Experiment, deal_runs, simulate
 from svfb.errors import ConfigError
-from svfb.learners import make_learner
+from svfb.learners import LEARNERS, make_learner
 from svfb.policy import UNKNOWN, has_greedy_policy, intended_path_states, off_policy_states
 from svfb.record import STEP_COLUMNS, StepRecord
 from svfb.tasks.sorting import make_sorting_task
@@ -153,3 +153,21 @@ def test_the_replayed_values_are_the_oracles(monkeypatch, learner, teacher, pict
     # identified, at its 100th step) leaves the next state unknown; every other run agrees.
     without = off_policy_states(record, experiment)
     assert all(got in (want, UNKNOWN) for got, want in zip(without, expected, strict=True))
+
+
+@pytest.mark.parametrize("name", list(LEARNERS))
+def test_the_state_fields_read_from_new_states_declared_type_are_those_of_a_built_state(
+    name, task, monkeypatch
+):
+    import svfb.policy
+    from svfb.learners import dispatch
+
+    params = make_learner(name).params()
+    meanings = np.full(1, -1, np.int32)
+    built = dispatch.new_state(params, 1, task.n_actions, 1, meanings)
+
+    def no_building(*args):
+        raise AssertionError("the declared return type should have answered")
+
+    monkeypatch.setattr(svfb.policy.dispatch, "new_state", no_building)
+    assert svfb.policy._state_fields(params, task.n_actions) == type(built)._fields

@@ -17,6 +17,8 @@ replay is checked against the engine's own count of values learned, run by run.
 
 from __future__ import annotations
 
+import contextlib
+import typing
 from typing import Any
 
 import numpy as np
@@ -46,9 +48,21 @@ def has_greedy_policy(experiment: Experiment) -> bool:
     learner = experiment.learner
     if learner.told_signal_meanings or experiment.changed_task is not None:
         return False
+    return "task_values" in _state_fields(learner.params(), experiment.task.n_actions)
+
+
+def _state_fields(params: LearnerParams, n_actions: int) -> tuple[str, ...]:
+    """The fields of the learner's state NamedTuple: from the return type its ``new_state``
+    declares, or else from a state built (which compiles ``new_state`` to be called from
+    Python, a second or so on a fresh cache, for this question alone)."""
+    builder = dispatch.spec_of(type(params)).new_state
+    with contextlib.suppress(NameError, TypeError):
+        declared = typing.get_type_hints(builder.py_func).get("return")
+        if isinstance(getattr(declared, "_fields", None), tuple):
+            return declared._fields  # type: ignore[union-attr]
     meanings = np.full(1, -1, np.int32)
-    state = dispatch.new_state(learner.params(), 1, experiment.task.n_actions, 1, meanings)
-    return "task_values" in getattr(type(state), "_fields", ())  # a NamedTuple of its own
+    state = dispatch.new_state(params, 1, n_actions, 1, meanings)
+    return getattr(type(state), "_fields", ())  # a NamedTuple of its own
 
 
 def intended_path_states(task: FiniteTask, intended: np.ndarray) -> np.ndarray:
