@@ -19,6 +19,7 @@ from svfb.cli.listening import listen
 from svfb.teach.modes import MODES
 
 if TYPE_CHECKING:
+    from svfb.teach.audience import Audience
     from svfb.teach.live import LiveSession
     from svfb.teach.settings import SessionSettings
     from svfb.teach.store import EventStore
@@ -75,6 +76,23 @@ class TeachFlags:
     signals: Annotated[SignalName, tyro.conf.arg(help=SIGNALS_HELP)] = DEFAULT_SIGNALS
     grounding: Literal["feedback", "clustering"] = "feedback"
     """How a mode's raw signals (drawn strokes) become gestures: feedback lets the feedback re-ground misread ones; clustering joins the nearest known gesture or starts a new one."""
+    participant: bool = False
+    """Serve the participant's page, as a study shows it: the table, the robot's action, the signals, feedback, undo and progress, without the learner's name, its Teaching Model, the chart, state numbers, the pace or Table I (the server does not send them)."""
+    transparency: Literal["none", "robot-screen"] = "none"
+    """With --participant: what of the robot the page shows. none: nothing of its insides; robot-screen: the paper's robot screen (the state it perceives, the guidance signal it recalls, its action, the reward it perceived)."""
+    instructions: str = ""
+    """With --participant: instructions shown in the page's guide, as a study's condition shows its own."""
+
+
+def _audience(flags: TeachFlags) -> Audience:
+    """Whom the page serves: the researcher, or (--participant) a study's participant."""
+    from svfb.teach.audience import Audience
+
+    if not flags.participant:
+        if flags.transparency != "none" or flags.instructions:
+            raise CommandError("--transparency and --instructions apply only with --participant")
+        return Audience()
+    return Audience(True, flags.transparency, flags.instructions.strip())
 
 
 def main(argv: list[str]) -> int:
@@ -99,6 +117,7 @@ def main(argv: list[str]) -> int:
         raise CommandError(
             "--session names a session to resume; it cannot be combined with --resume no"
         )
+    audience = _audience(flags)
     if flags.token is not None and len(flags.token) < 16:
         raise CommandError("--token must be at least 16 characters")
     token = flags.token
@@ -145,7 +164,7 @@ def main(argv: list[str]) -> int:
             webbrowser.open(address)
         server = uvicorn.Server(
             uvicorn.Config(
-                create_app(live, policy),
+                create_app(live, policy, audience),
                 log_level="warning",
                 lifespan="off",
                 # A frame beyond the message limit is refused by uvicorn before it is read whole.

@@ -2,7 +2,10 @@
 
 The first tab to connect teaches; any other tab gets a read-only view and says so, and
 the longest-waiting viewer becomes the teacher when the teaching tab closes. Every
-request passes :mod:`svfb.teach.access` first (Host, Origin, token). Every teacher message is answered: ``ack`` once its event is committed, or ``error``
+request passes :mod:`svfb.teach.access` first (Host, Origin, token). A console serves an
+:class:`~svfb.teach.audience.Audience`: a participant's tabs are sent only what the study
+shows them (never the learner's insides), and their console refuses the researcher's
+messages (pace, new session, digest). Every teacher message is answered: ``ack`` once its event is committed, or ``error``
 with a one-line reason (nothing is stored then). After each change every tab gets the
 new ``view``. In the timed pace the server itself gives the null signals when a window
 closes, as Algorithm 1 allows.
@@ -26,6 +29,7 @@ from svfb import strict_json
 from svfb.errors import ConfigError
 from svfb.session import Phase
 from svfb.teach.access import TOKEN_COOKIE, AccessPolicy, GuardedApp
+from svfb.teach.audience import PARTICIPANT_REFUSED, Audience
 from svfb.teach.live import CommandError, LiveSession
 from svfb.teach.modes import handler_for, message_types
 from svfb.teach.store import StoreError
@@ -51,8 +55,9 @@ CONSOLE_COMMANDS = (
 class TeachingConsole:
     """The live session shared by the tabs, and whose turn it is."""
 
-    def __init__(self, live: LiveSession) -> None:
+    def __init__(self, live: LiveSession, audience: Audience | None = None) -> None:
         self.live = live
+        self.audience = Audience() if audience is None else audience
         self.teacher: WebSocket | None = None
         self.sockets: list[WebSocket] = []  # in the order they connected
         self.lock = asyncio.Lock()
@@ -129,6 +134,11 @@ class TeachingConsole:
             return
         reply_id = message.get("id")
         kind = message["type"]
+        if self.audience.participant and kind in PARTICIPANT_REFUSED:
+            await self.send(
+                socket, {"type": "error", "id": reply_id, "message": PARTICIPANT_REFUSED[kind]}
+            )
+            return
         if kind == "digest":
             await self.send(
                 socket,
@@ -202,6 +212,7 @@ class TeachingConsole:
     # --- sending ----------------------------------------------------------------------
 
     def view(self) -> dict[str, Any]:
+        """The view every tab is sent: all of it for the researcher, a participant's part else."""
         view = self.live.view()
         mode = self.live.settings.signal_mode()
         view["signals"] = {"mode": mode.name, "page": f"/static/{mode.page}"}
@@ -209,7 +220,7 @@ class TeachingConsole:
             None if self.deadline is None else max(0.0, self.deadline - time.time())
         )
         view["broken"] = self.broken
-        return view
+        return self.audience.view(view)
 
     async def send(self, socket: WebSocket, message: dict[str, Any]) -> None:
         try:
@@ -282,6 +293,12 @@ class TeachingConsole:
                 await self.send(self.teacher, self.view())
 
 
+def console_page(audience: Audience) -> str:
+    """The console's page for ``audience`` (under ``svfb/teach/static``): a participant's
+    holds none of the researcher's panels, not even hidden."""
+    return "participant.html" if audience.participant else "index.html"
+
+
 def _parse(text: str | None) -> dict[str, Any]:
     if text is None:
         raise CommandError("messages must be JSON text")
@@ -303,10 +320,14 @@ def _parse(text: str | None) -> dict[str, Any]:
     return message
 
 
-def create_app(live: LiveSession, policy: AccessPolicy | None = None) -> FastAPI:
-    """The console's app for one live session; ``policy`` defaults to this machine only."""
+def create_app(
+    live: LiveSession, policy: AccessPolicy | None = None, audience: Audience | None = None
+) -> FastAPI:
+    """The console's app for one live session; ``policy`` defaults to this machine only,
+    ``audience`` to the researcher (a participant's gets the participant's page)."""
     policy = AccessPolicy() if policy is None else policy
-    console = TeachingConsole(live)
+    console = TeachingConsole(live, audience)
+    page = console_page(console.audience)
     app = FastAPI(title="svfb teaching console", docs_url=None, redoc_url=None, openapi_url=None)
     app.add_middleware(GuardedApp, policy=policy)
     static = resources.files("svfb.teach") / "static"
@@ -314,7 +335,7 @@ def create_app(live: LiveSession, policy: AccessPolicy | None = None) -> FastAPI
 
     @app.get("/")
     async def index(request: Request) -> FileResponse:
-        response = FileResponse(str(static / "index.html"), media_type="text/html")
+        response = FileResponse(str(static / page), media_type="text/html")
         if policy.token is not None:
             # The link's token becomes a cookie, so the page's own requests and its
             # WebSocket carry it; SameSite keeps other sites' pages from sending it.

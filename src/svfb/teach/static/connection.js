@@ -16,10 +16,12 @@ export function say(text, kind = "info") {
 }
 
 /**
- * Open the connection; `receive` gets every message the server sends.
+ * Open the connection; `receive` gets every message the server sends, `lost` is called
+ * each time the connection drops (the page turns its controls off until it is back).
  * @param {(message: import("./state.js").ServerMessage) => void} receive
+ * @param {() => void} [lost]
  */
-export function connect(receive) {
+export function connect(receive, lost) {
   const scheme = location.protocol === "https:" ? "wss" : "ws";
   const was = state.lastRole ? `?was=${state.lastRole}` : "";
   const socket = new WebSocket(`${scheme}://${location.host}/ws${was}`);
@@ -34,29 +36,33 @@ export function connect(receive) {
     state.role = null;
     state.pending.clear();
     document.body.dataset.role = "disconnected";
-    say("Connection to the server lost; reconnecting… Every acknowledged event is saved.", "error");
-    setTimeout(() => connect(receive), state.retryDelay + (wasTeacher ? 0 : 300));
+    say("Connection to the server lost; reconnecting… Every acknowledged signal is saved.", "error");
+    if (lost) lost();
+    setTimeout(() => connect(receive, lost), state.retryDelay + (wasTeacher ? 0 : 300));
     state.retryDelay = Math.min(state.retryDelay * 2, 5000);
   };
 }
 
 /**
- * Send one teacher message; its reply carries the id it is given here.
+ * Send one teacher message; its reply carries the id it is given here (returned; null
+ * when nothing was sent, and the page says why).
  * @param {{type: string} & Record<string, unknown>} message
+ * @returns {number | null}
  */
 export function send(message) {
   const socket = state.socket;
   if (!socket || socket.readyState !== WebSocket.OPEN) {
-    say("Not connected to the server.", "error");
-    return;
+    say("Not connected to the server: nothing was sent.", "error");
+    return null;
   }
   if (state.role !== "teacher") {
     say("This tab is a read-only view: the session is being taught in another tab.", "error");
-    return;
+    return null;
   }
   const id = state.nextId++;
   state.pending.add(id);
   document.body.dataset.busy = "true";
   element("saved").textContent = "saving…";
   socket.send(JSON.stringify({ ...message, id }));
+  return id;
 }

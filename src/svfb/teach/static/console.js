@@ -6,6 +6,7 @@
 // view names (svfb.teach.modes), is loaded once the first view says which it is.
 import { connect, say, send } from "./connection.js";
 import { all, element, elementOf, html, setMarkup, setTextFrame } from "./dom.js";
+import { shortLabels } from "./labels.js";
 import { GESTURE_KEYS, guide } from "./palette.js";
 import { state } from "./state.js";
 
@@ -17,6 +18,25 @@ import { state } from "./state.js";
 const COLOURS = /** @type {Record<string, string>} */ ({ Red: "#d33", Green: "#2a2", Blue: "#36d" });
 const ZONE_X = /** @type {Record<string, number>} */ ({ z3: 100, z2: 300, z1: 500 });  // robot's left to right
 const GUIDE_SEEN = "svfb-console-guide-seen";
+/**
+ * A study participant's page (participant.html): none of the researcher's panels is in it,
+ * and the server sends it none of their data (svfb.teach.audience).
+ */
+const PARTICIPANT = document.body.dataset.audience === "participant";
+
+/** How the guide says to give guidance, by signal mode; another mode gets the last line. */
+const GUIDANCE_STEP = /** @type {Record<string, import("./dom.js").Markup>} */ ({
+  palette: html`<strong>Guide</strong> (optional): press a gesture symbol (or its key) before the robot acts.`,
+  strokes: html`<strong>Guide</strong> (optional): draw one stroke on the pad before the robot acts (or press a shape button, which draws its shape for you).`,
+  camera: html`<strong>Guide</strong> (optional): hold a hand pose still in front of the camera before the robot acts.`,
+});
+const ANY_GUIDANCE = html`<strong>Guide</strong> (optional): give the robot a guidance signal before it acts.`;
+
+/**
+ * The element with this id if this page has it (the participant's page has fewer parts).
+ * @param {string} id
+ */
+function optional(id) { return document.getElementById(id); }
 
 // --- what the server sends ------------------------------------------------------------
 
@@ -26,13 +46,15 @@ function receive(message) {
     const reconnected = document.body.dataset.role === "disconnected";
     state.role = message.role;
     document.body.dataset.role = message.role;
+    element("disconnected").hidden = true;
     if (message.message) say(message.message, message.role === "viewer" ? "warning" : "info");
     else say(reconnected ? "Reconnected." : "");
     if (state.view) draw(state.view);
   } else if (message.type === "view") {
     const first = state.view === null;
+    const fresh = state.view === null || state.view.session !== message.session;
     state.view = message;
-    if (first && !message.ended) firstRun();
+    if ((first || (PARTICIPANT && fresh)) && !message.ended) firstRun(message);
     draw(message);
     if (state.awaitingView && state.pending.size === 0) state.awaitingView = false;
     settled();
@@ -40,13 +62,32 @@ function receive(message) {
     state.pending.delete(message.id);
     state.awaitingView = true;
     if (message.kind === "pace") state.paceDirty = false;
-    element("saved").textContent = `saved ✓ (event ${message.seq})`;
+    element("saved").textContent = PARTICIPANT ? "saved ✓" : `saved ✓ (event ${message.seq})`;
+    const undone = state.undoing.get(message.id);
+    if (undone !== undefined) {
+      state.undoing.delete(message.id);
+      say(undone === "act" ? "Undone: your guidance and the action it caused were taken back."
+        : "Undone: your last feedback was taken back; give it again.");
+    }
   } else if (message.type === "error") {
-    if (typeof message.id === "number") state.pending.delete(message.id);
+    if (typeof message.id === "number") {
+      state.pending.delete(message.id);
+      state.undoing.delete(message.id);
+    }
     if (state.pending.size === 0) settled();
     element("saved").textContent = "";
     say(message.message, "error");
+    // The mode's page learns that its signal was refused (a drawn stroke leaves the pad).
+    const page = state.page;
+    if (page && page.module.refused && message.id !== undefined) page.module.refused(message.id, message.message);
   }
+}
+
+/** The connection dropped: every control is off (and says so) until the page reconnects. */
+function disconnected() {
+  element("disconnected").hidden = false;
+  element("saved").textContent = "";
+  if (state.view) draw(state.view);
 }
 
 /** The page is idle once every message is answered, its view drawn, its mode's page built. */
@@ -64,7 +105,15 @@ function placeObject(choice) { say(""); send({ type: "place", object: choice });
 function actWithoutGuidance() { say(""); send({ type: "act" }); }
 /** @param {1 | -1 | null} value */
 function feedback(value) { say(""); send({ type: "feedback", value }); }
-function undo() { say(""); send({ type: "undo" }); }
+function undo() {
+  say("");
+  const what = state.view ? state.view.undoable : null;
+  const id = send({ type: "undo" });
+  if (id !== null && what) state.undoing.set(id, what);
+}
+
+/** Whether the "r" key and its button draw a start: the researcher's, or a task with no named starts. */
+function drawsStarts() { return !PARTICIPANT || (state.view !== null && state.view.starts.length === 0); }
 
 /**
  * Keys go to the console unless the teacher is typing: a radio or a button keeps them.
@@ -83,7 +132,7 @@ const KEYS = {
   n: () => feedback(-1),
   ".": () => feedback(null),
   " ": actWithoutGuidance,
-  r: () => placeObject("random"),
+  r: () => { if (drawsStarts()) placeObject("random"); },
 };
 
 document.addEventListener("keydown", (event) => {
@@ -112,6 +161,24 @@ function wireControls() {
   element("shake").onclick = () => feedback(-1);
   element("no-feedback").onclick = () => feedback(null);
   element("undo").onclick = undo;
+  element("open-guide").onclick = () => dialog("guide").showModal();
+  element("close-guide").onclick = () => { dialog("guide").close(); };
+  dialog("guide").addEventListener("close", () => {
+    try { localStorage.setItem(GUIDE_SEEN, "1"); } catch (e) { /* private mode */ }
+  });
+  element("open-keys").onclick = () => dialog("keys").showModal();
+  element("close-keys").onclick = () => dialog("keys").close();
+  element("end-session").onclick = () => {
+    if (state.view && state.view.ended && !PARTICIPANT) dialog("summary").showModal();
+    else if (!(state.view && state.view.ended)) dialog("end-dialog").showModal();
+  };
+  element("cancel-end").onclick = () => dialog("end-dialog").close();
+  element("confirm-end").onclick = () => { dialog("end-dialog").close(); send({ type: "end" }); };
+  if (!PARTICIPANT) wireResearcherControls();
+}
+
+/** The pace form, the summary and the new session: the researcher's page only. */
+function wireResearcherControls() {
   const pace = elementOf("pace-form", HTMLFormElement);
   pace.addEventListener("input", () => { state.paceDirty = true; });
   pace.addEventListener("change", (event) => {
@@ -129,20 +196,7 @@ function wireControls() {
       feedback_window: parseFloat(input("feedback-window").value),
     });
   };
-  element("open-guide").onclick = () => dialog("guide").showModal();
-  element("close-guide").onclick = () => { dialog("guide").close(); };
-  dialog("guide").addEventListener("close", () => {
-    try { localStorage.setItem(GUIDE_SEEN, "1"); } catch (e) { /* private mode */ }
-  });
-  element("open-keys").onclick = () => dialog("keys").showModal();
-  element("close-keys").onclick = () => dialog("keys").close();
-  element("end-session").onclick = () => {
-    if (state.view && state.view.ended) dialog("summary").showModal();
-    else dialog("end-dialog").showModal();
-  };
   element("close-summary").onclick = () => dialog("summary").close();
-  element("cancel-end").onclick = () => dialog("end-dialog").close();
-  element("confirm-end").onclick = () => { dialog("end-dialog").close(); send({ type: "end" }); };
   elementOf("new-session-form", HTMLFormElement).onsubmit = (event) => {
     event.preventDefault();
     send({
@@ -153,10 +207,22 @@ function wireControls() {
   };
 }
 
-function firstRun() {
+/**
+ * The guide opens by itself: once per browser for the researcher, and for a participant
+ * as each session (a study's condition) starts, since each has its own instructions.
+ * @param {View} view
+ */
+function firstRun(view) {
+  if (PARTICIPANT) {
+    const key = `svfb-guide-shown-${view.session}`;
+    let shown = null;
+    try { shown = sessionStorage.getItem(key); sessionStorage.setItem(key, "1"); } catch (e) { shown = null; }
+    if (!shown) state.guideDue = true;
+    return;
+  }
   let seen = null;
   try { seen = localStorage.getItem(GUIDE_SEEN); } catch (e) { seen = null; }
-  if (!seen) dialog("guide").showModal();
+  if (!seen) state.guideDue = true;
 }
 
 // --- the signal mode's page module ----------------------------------------------------
@@ -240,11 +306,51 @@ function buildStarts(view) {
       objects.append(choice);
     });
   }
+  // A participant places what the study names: a draw only where a task names no start.
+  if (PARTICIPANT && view.starts.length > 0) return;
   const random = document.createElement("button");
   random.id = "random-object";
-  setMarkup(random, sorting ? html`random <kbd>r</kbd>` : html`let the task draw a start <kbd>r</kbd>`);
+  setMarkup(random, PARTICIPANT ? html`start the next trial <kbd>r</kbd>`
+    : sorting ? html`random <kbd>r</kbd>` : html`let the task draw a start <kbd>r</kbd>`);
   random.onclick = () => placeObject("random");
   objects.append(random);
+}
+
+/**
+ * The guide's words for this session: the condition's instructions (a study's), the task
+ * (the sorting rules only for the sorting task), and how this signal mode guides.
+ * @param {View} view
+ */
+function buildGuide(view) {
+  const sorting = isSorting(view);
+  const instructions = view.audience ? view.audience.instructions : "";
+  const box = optional("guide-instructions");
+  if (box) {
+    box.hidden = !instructions;
+    box.textContent = instructions;
+  }
+  element("guide-sorting").hidden = !sorting;
+  element("guide-other").hidden = sorting;
+  setMarkup(element("guide-other"), html`<strong>The task.</strong> ${view.task.help}`);
+  const guidance = element("guide-guidance");
+  setMarkup(guidance, GUIDANCE_STEP[view.signals.mode] || ANY_GUIDANCE);
+  guidance.hidden = !view.uses_guidance;
+  const meaning = optional("guide-meaning");
+  if (meaning) meaning.hidden = !view.uses_guidance;
+  all("#keys .guidance-key").forEach((row) => { row.hidden = !view.uses_guidance || view.gestures === 0; });
+  if (PARTICIPANT) {
+    if (!sorting) {
+      setMarkup(element("guide-start"), view.starts.length
+        ? html`<strong>Start</strong> a trial from the start the study page names (its button).`
+        : html`<strong>Start</strong> a trial: the button (or <kbd>r</kbd>) starts the next one.`);
+    }
+    return;
+  }
+  if (!sorting) {
+    setMarkup(element("guide-start"), html`<strong>Start</strong> a trial: pick one of the task's starts, or <kbd>r</kbd> to let the task draw one.`);
+    element("guide-end").textContent = "When the robot reaches the goal from every start on its own, end the session to see its Table I.";
+    element("key-r").textContent = "start a trial the task draws";
+  }
 }
 
 /**
@@ -256,25 +362,25 @@ function build(view) {
   buildStarts(view);
   // The words of the page follow the task: the sorting task keeps its table's.
   element("start-title").textContent = sorting ? "Place an object on z2" : "Start a trial";
-  element("progress-title").textContent = sorting ? "Progress per object" : "Progress per start";
+  if (!PARTICIPANT) element("progress-title").textContent = sorting ? "Progress per object" : "Progress per start";
   setMarkup(element("scene-title"), sorting ? html`The table <small>(seen from behind the robot)</small>`
     : html`The world <small>(${view.task.name})</small>`);
   element("table").style.display = sorting ? "" : "none";
   element("task-frame").hidden = sorting;
   element("p-task-fields").hidden = sorting;
   all(".sorting-field").forEach((e) => { e.hidden = !sorting; });
-  element("guide-sorting").hidden = !sorting;
-  element("guide-other").hidden = sorting;
-  setMarkup(element("guide-other"), html`<strong>The task.</strong> ${view.task.help}`);
-  if (!sorting) {
-    setMarkup(element("guide-start"), html`<strong>Start</strong> a trial: pick one of the task's starts, or <kbd>r</kbd> to let the task draw one.`);
-    element("guide-end").textContent = "When the robot reaches the goal from every start on its own, end the session to see its Table I.";
-    element("key-r").textContent = "start a trial the task draws";
+  buildGuide(view);
+  const screen = optional("robot-screen");  // the participant's page: the study chooses it
+  if (screen) screen.hidden = !(view.audience && view.audience.transparency === "robot-screen");
+  if (PARTICIPANT) {
+    element("guidance-part").hidden = !view.uses_guidance;
+    element("no-guidance").hidden = view.uses_guidance;
+  } else {
+    element("new-condition-label").hidden = !sorting;
+    element("learned").textContent = sorting
+      ? "The robot has learned: it sorted all six objects on its own, every action right."
+      : "The robot has learned: it reached the goal from every start on its own, every action right.";
   }
-  element("new-condition-label").hidden = !sorting;
-  element("learned").textContent = sorting
-    ? "The robot has learned: it sorted all six objects on its own, every action right."
-    : "The robot has learned: it reached the goal from every start on its own, every action right.";
 
   setMarkup(element("zones"), html`${["z3", "z2", "z1"].map((z) => html`
     <rect x="${ZONE_X[z] - 90}" y="150" width="180" height="130" rx="10" class="zone"></rect>
@@ -301,33 +407,62 @@ function objectShape(o, x, y, scale = 1) {
 /** @param {View} view */
 function draw(view) {
   if (state.builtFor !== view.session) build(view);
-  const task = view.task.spec ? view.task.name
-    : `${view.condition} condition · ${view.picture ? "with" : "without"} TakePicture`;
-  element("session-info").textContent =
-    `session ${view.session} · ${view.learner.toUpperCase()} · ${task} · ` +
-    `${state.role === "teacher" ? "you teach" : "read-only view"}`;
+  const role = state.role === "teacher" ? "you teach" : state.role === "viewer" ? "read-only view" : "not connected";
+  if (PARTICIPANT) {
+    element("session-info").textContent = role;
+  } else {
+    const task = view.task.spec ? view.task.name
+      : `${view.condition} condition · ${view.picture ? "with" : "without"} TakePicture`;
+    element("session-info").textContent =
+      `session ${view.session} · ${view.learner.toUpperCase()} · ${task} · ${role}`;
+  }
   if (isSorting(view)) drawTable(view);
   else drawFrame(view);
+  drawMoments(view);
   drawTransparency(view);
-  drawCounters(view);
   drawControls(view);
-  drawHeatmap(view);
-  drawChart(view);
   drawProgress(view);
-  drawEnd(view);
+  if (!PARTICIPANT) {
+    drawCounters(view);
+    drawHeatmap(view);
+    drawChart(view);
+    drawEnd(view);
+  }
   drawMode(view);
+  if (state.guideDue && !view.ended) {
+    state.guideDue = false;
+    const guide = dialog("guide");
+    if (!guide.open) guide.showModal();
+  }
   document.body.dataset.signals = view.signals.mode;
   document.body.dataset.phase = view.phase;
   if (view.broken) say(view.broken, "error");
 }
 
+/**
+ * Which moment the table and the perceived state show: while the robot waits for feedback
+ * the table shows what its action did, the perceived state what it acted on.
+ * @param {View} view
+ */
+function drawMoments(view) {
+  const judging = view.phase === "feedback";
+  element("table-moment").textContent = view.world === null ? ""
+    : judging ? "Now: after the robot's action." : "Now.";
+  element("perceived-moment").textContent = view.perceived === null ? ""
+    : judging ? "When it chose its action (before it acted)." : "Now.";
+}
+
 /** @param {View} view */
 function drawProgress(view) {
+  const count = optional("trial-count");
+  if (count) count.textContent = view.phase === "ended" ? "This part has ended."
+    : view.counters.trial === 0 ? "No trial yet." : `Trial ${view.counters.trial}.`;
   const goal = isSorting(view) ? "sorted" : "reached the goal";
   setMarkup(element("progress"), html`${view.progress.map((p) => html`<li data-object="${p.object}" data-alone="${p.alone}">${
     p.alone ? "✓" : "·"} ${p.label}: ${p.sorted} of ${p.trials} trial${p.trials === 1 ? "" : "s"} ${goal}${
     p.alone ? ", last one on its own" : ""}</li>`)}`);
-  const learned = element("learned");
+  const learned = optional("learned");
+  if (!learned) return;
   const was = !learned.hidden;
   learned.hidden = !view.learned;
   if (view.learned && !was) learned.classList.add("celebrate");
@@ -382,7 +517,8 @@ function drawFrame(view) {
     const outcome = view.last ? view.last.outcome : null;
     setMarkup(box, html`<p class="state-name">state: ${f.state}</p><p>actions:</p><ul class="actions">${
       names.map((n, a) => html`<li data-last="${last !== null && last.action === a}">${n}</li>`)}</ul>${
-      view.last ? html`<p>last outcome: <strong>${outcome}</strong> · the task's reward: <strong>${view.last.task_reward}</strong></p>` : ""}${
+      view.last ? html`<p>last outcome: <strong>${outcome}</strong>${view.last.task_reward === undefined ? ""
+        : html` · the task's reward: <strong>${view.last.task_reward}</strong>`}</p>` : ""}${
       // A picture that failed mid-session: this panel stands in for it, and says so.
       f.note ? html`<p class="note" id="frame-note">${f.note}</p>` : ""}`);
   }
@@ -413,6 +549,7 @@ function drawTable(view) {
   element("hand-R").style.transform = `translate(${handX("R", right)}px, 0px)`;
   if (!w) {
     layer.replaceChildren();
+    element("label-layer").replaceChildren();
     element("table-text").textContent = `No object on the table; the left hand is over ${left}, the right hand over ${right}.`;
     return;
   }
@@ -420,13 +557,16 @@ function drawTable(view) {
   const { x, y } = objectPosition(w);
   let group = document.getElementById("object");
   if (!group || group.dataset.object !== String(o.index) || group.dataset.trial !== String(view.counters.trial)) {
-    setMarkup(layer, html`<g id="object" data-object="${o.index}" data-trial="${view.counters.trial}">${objectShape(o, 0, 0)}<text x="0" y="-38" class="object-label"></text></g>`);
+    setMarkup(layer, html`<g id="object" data-object="${o.index}" data-trial="${view.counters.trial}">${objectShape(o, 0, 0)}</g>`);
+    // The label is drawn above the hands (its own layer), so a held object keeps it in sight.
+    setMarkup(element("label-layer"), html`<g id="object-label-group"><text x="0" y="0" class="object-label" id="object-label"></text></g>`);
     group = element("object");
   }
   group.style.transform = `translate(${x}px, ${y}px)`;
+  const held = w.location === "lh" || w.location === "rh";
+  element("object-label-group").style.transform = `translate(${x}px, ${y + (held ? 48 : -38)}px)`;
   const kind = o.type === "Plain" ? "Plain (unicolour)" : "Pattern (striped)";
-  const text = group.querySelector("text");
-  if (text) text.textContent = `${o.size} ${o.colour} ${kind}${w.photographed ? "" : " · not yet photographed"}`;
+  element("object-label").textContent = `${o.size} ${o.colour} ${kind}${w.photographed ? "" : " · not yet photographed"}`;
   const where = { lh: "in the left hand", rh: "in the right hand", unknown: "on z2" }[w.location] || `on ${w.location}`;
   element("table-text").textContent = `The ${o.size} ${o.colour} ${kind} object is ${where}` +
     `${w.photographed ? "" : " (not yet photographed)"}; the left hand is over ${w.left_hand}, the right hand over ${w.right_hand}.`;
@@ -486,9 +626,11 @@ function doing(view, last) {
 /** @param {View} view */
 function drawRobot(view) {
   const p = view.perceived;
-  const perceived = element("perceived");
-  perceived.dataset.state = String(p ? p.index : -1);
-  perceived.textContent = p ? `#${p.index}` : "–";
+  const perceived = optional("perceived");  // the state number: the researcher's page only
+  if (perceived) {
+    perceived.dataset.state = String(p ? p.index : -1);
+    perceived.textContent = p ? `#${p.index}` : "–";
+  }
   const recalled = element("recalled");
   const g = (view.phase === "guidance" ? view.recalled : view.last ? view.last.recalled : -1) ?? -1;
   recalled.dataset.gesture = String(g);
@@ -538,21 +680,37 @@ function drawCounters(view) {
 
 /** @param {View} view */
 function drawControls(view) {
-  const teacher = state.role === "teacher";
+  const teacher = state.role === "teacher";  // not while disconnected (role null)
   all("#objects button").forEach((b) => { setDisabled(b, !teacher || view.phase !== "object"); });
   all("#palette button").forEach((b) => {
     setDisabled(b, !teacher || view.phase !== "guidance" || !view.uses_guidance);
   });
+  button("act-now").disabled = !teacher || view.phase !== "guidance";
+  ["nod", "shake", "no-feedback"].forEach((id) => { button(id).disabled = !teacher || view.phase !== "feedback"; });
+  const undoButton = button("undo");
+  undoButton.disabled = !teacher || !view.undoable;
+  undoButton.title = view.undoable === "act" ? "take back the guidance and the act it caused" : view.undoable ? "take back the last feedback" : "nothing to undo";
+  const end = button("end-session");
+  if (PARTICIPANT) {
+    end.disabled = !teacher || view.ended;
+    end.textContent = view.ended ? "this part has ended" : "I have finished this part…";
+  } else {
+    drawResearcherControls(view, teacher);
+  }
+  drawCountdown(view);
+}
+
+/**
+ * The learner's note, the end button's summary and the pace form: the researcher's page only.
+ * @param {View} view
+ * @param {boolean} teacher
+ */
+function drawResearcherControls(view, teacher) {
   const noGuidance = `The ${view.learner.toUpperCase()} learner learns from feedback only: it takes no guidance, so the gestures are off and it has no Teaching Model. Teach it with nod and shake.`;
   element("palette-note").hidden = view.uses_guidance;
   element("palette-note").textContent = view.uses_guidance ? "" : noGuidance;
   element("beliefs-note").hidden = view.uses_guidance;
   element("beliefs-note").textContent = view.uses_guidance ? "" : noGuidance;
-  button("act-now").disabled = !teacher || view.phase !== "guidance";
-  ["nod", "shake", "no-feedback"].forEach((id) => { button(id).disabled = !teacher || view.phase !== "feedback"; });
-  const undoButton = button("undo");
-  undoButton.disabled = !teacher || !view.undoable;
-  undoButton.title = view.undoable === "act" ? "take back the gesture and the act it caused" : view.undoable ? "take back the last feedback" : "nothing to undo";
   const end = button("end-session");
   end.disabled = !teacher && !view.ended;
   end.textContent = view.ended ? "show the summary" : "end the session…";
@@ -565,7 +723,6 @@ function drawControls(view) {
     input("guidance-window").value = String(pace.guidance_window);
     input("feedback-window").value = String(pace.feedback_window);
   }
-  drawCountdown(view);
 }
 
 /**
@@ -618,7 +775,10 @@ function heatCell(v, initial, name) {
 function drawHeatmap(view) {
   const { values, initial, meanings } = view.teaching;
   const names = view.action_names;
-  const head = html`<tr><th scope="col">gesture</th>${names.map((n) => html`<th scope="col" class="action-name" title="${n}">${n}</th>`)}<th scope="col">believed meaning</th></tr>`;
+  // Short labels that still tell every action apart (a long name is clipped exactly where
+  // actions differ); the full name is the header's tooltip and accessible name.
+  const labels = shortLabels(names);
+  const head = html`<tr><th scope="col">gesture</th>${names.map((n, a) => html`<th scope="col" class="action-name" title="${n}" aria-label="${n}">${labels[a]}</th>`)}<th scope="col">believed meaning</th></tr>`;
   const rows = values.map((row, g) => {
     const m = meanings[g];
     return html`<tr data-gesture="${g}"><th scope="row" aria-label="gesture ${g + 1}">${g + 1}</th>${
@@ -672,4 +832,4 @@ function drawChart(view) {
 }
 
 wireControls();
-connect(receive);
+connect(receive, disconnected);

@@ -58,7 +58,7 @@ export function build(view) {
  * @param {View} view
  */
 export function draw(view) {
-  const recalled = element("recalled");
+  const recalled = element("recalled");  // hidden on a participant's page without the robot's screen
   const r = Number(recalled.dataset.gesture);
   if (r >= 0) setMarkup(recalled, symbolLabel(r));
   all("#heatmap tr[data-gesture]").forEach((row) => {

@@ -49,7 +49,7 @@
  * @property {string} action_name
  * @property {boolean} changed
  * @property {string} outcome
- * @property {number} task_reward
+ * @property {number} [task_reward]  The researcher's page only.
  * @property {number | null} reward
  *
  * @typedef {object} Progress  One named start's trials.
@@ -133,6 +133,13 @@
  * @property {{mode: string, page: string}} signals  The signal mode and its page module.
  * @property {Strokes} [strokes]  The strokes mode's gestures and readings.
  * @property {Camera} [camera]  The camera mode's pose gestures and what it saw.
+ * @property {Audience} [audience]  Whom the page serves (svfb.teach.audience).
+ *
+ * @typedef {object} Audience  The researcher ("researcher"), or a participant and what the
+ *   study's transparency shows them of the robot ("none" or "robot-screen").
+ * @property {boolean} participant
+ * @property {"researcher" | "none" | "robot-screen"} transparency
+ * @property {string} instructions  The condition's own, shown in the guide.
  *
  * @typedef {{type: "welcome", role: "teacher" | "viewer", session: number, message: string | null}
  *   | View
@@ -145,6 +152,8 @@
  * @property {(view: View) => void} build  Build the mode's parts once per session.
  * @property {(view: View) => void} draw  Draw a view, after the console has drawn its own parts.
  * @property {string} [stylesheet]  Its stylesheet's address, linked before it builds.
+ * @property {(id: number | string, message: string) => void} [refused]  A message the page
+ *   sent (by its id) was refused with `message`: nothing of it was stored.
  */
 
 /**
@@ -161,6 +170,8 @@
  * @property {number | null} builtFor  The session the page's static parts were built for.
  * @property {number | null} summaryShownFor  The summary opens by itself once per session.
  * @property {number | undefined} countdownTimer
+ * @property {Map<number, string>} undoing  Undo messages sent, with what they take back.
+ * @property {boolean} guideDue  The guide opens once the page has drawn the next view.
  * @property {{url: string, module: PageModule, builtFor: number | null} | null} page
  *   The signal mode's page module once loaded, and the session it was built for.
  */
@@ -179,5 +190,7 @@ export const state = {
   builtFor: null,
   summaryShownFor: null,
   countdownTimer: undefined,
+  undoing: new Map(),
+  guideDue: false,
   page: null,
 };

@@ -7,6 +7,7 @@
 import { send, say } from "./connection.js";
 import { all, element, html, setMarkup } from "./dom.js";
 import { buildPalette } from "./palette.js";
+import { state } from "./state.js";
 
 /** The mode's stylesheet: the console links it before the module builds. */
 export const stylesheet = "/static/stroke_pad.css";
@@ -20,10 +21,11 @@ const MIN_STEP = 1.0;  // pad units between kept points: sub-pixel jitter adds n
 const MAX_POINTS = 10000;  // the server's limit
 
 /**
- * The stroke being drawn: this module's own state, between pointer events.
- * @type {{active: number | null, pointer: string, points: Path, times: number[], start: number}}
+ * The stroke being drawn: this module's own state, between pointer events; `sent` is the
+ * id of the last stroke sent, so that its refusal clears it from the pad.
+ * @type {{active: number | null, pointer: string, points: Path, times: number[], start: number, sent: number | null}}
  */
-const pad = { active: null, pointer: "mouse", points: [], times: [], start: 0 };
+const pad = { active: null, pointer: "mouse", points: [], times: [], start: 0, sent: null };
 
 /** @param {Path} points */
 function svgPath(points) {
@@ -73,11 +75,29 @@ export function build(view) {
       <rect width="${PAD}" height="${PAD}"></rect><polyline id="pad-ink" points=""></polyline></svg>
     <p id="pad-keyboard" class="note">Without a pointer, the shape buttons above (keys 1…0, q, w) draw a shape for you.</p>
     <div id="stroke-reading" role="status" aria-live="polite" data-gesture="-1" data-new="" data-seq="-1">No stroke yet.</div></div>`);
+  if (!(view.audience && view.audience.participant)) buildGesturesPanel();
+  // The palette draws stamps: one shape per key.
+  drawStamps(strokes);
+  const svg = element("stroke-pad");
+  svg.addEventListener("pointerdown", down);
+  svg.addEventListener("pointermove", move);
+  svg.addEventListener("pointerup", up);
+  svg.addEventListener("pointercancel", cancel);
+}
+
+/** The robot's gestures panel (the researcher's page): each gesture and its meaning. */
+function buildGesturesPanel() {
   setMarkup(element("signal-beliefs"), html`<div id="stroke-gestures-panel">
     <h3>The robot's gestures</h3>
     <p class="note">Each drawing it has grouped as one gesture, shown by its latest stroke (the dot is where it starts), and what the robot believes it means.</p>
     <ul id="stroke-gestures"></ul></div>`);
-  // The palette draws stamps: one shape per key.
+}
+
+/**
+ * The palette's buttons draw the stamps' shapes.
+ * @param {import("./state.js").Strokes} strokes
+ */
+function drawStamps(strokes) {
   strokes.stamps.forEach((stamp) => {
     const button = all(`#palette button[data-gesture='${stamp.index}']`)[0];
     if (!button) return;
@@ -87,11 +107,6 @@ export function build(view) {
     button.setAttribute("aria-label", `draw the shape ${stamp.name}, key ${key}`);
     button.title = `draw the shape ${stamp.name} (key ${key})`;
   });
-  const svg = element("stroke-pad");
-  svg.addEventListener("pointerdown", down);
-  svg.addEventListener("pointermove", move);
-  svg.addEventListener("pointerup", up);
-  svg.addEventListener("pointercancel", cancel);
 }
 
 /**
@@ -114,10 +129,27 @@ function add(event) {
   pad.times.push(Math.round(event.timeStamp - pad.start) / 1000);
 }
 
+/**
+ * Why the pad takes no stroke now, or null when it does: connected, teaching, and the
+ * robot about to act.
+ */
+function closed() {
+  const view = state.view;
+  if (state.role === null) return "Not connected: the pad takes a stroke once the page has reconnected.";
+  if (state.role !== "teacher") return "This tab is a read-only view: the session is being taught in another tab.";
+  if (!view || view.phase !== "guidance") return "The robot takes a stroke only when it is about to act.";
+  return null;
+}
+
 /** @param {PointerEvent} event */
 function down(event) {
   if (pad.active !== null || (event.pointerType === "mouse" && event.button !== 0)) return;
   event.preventDefault();
+  const why = closed();
+  if (why !== null) {
+    say(why, "error");
+    return;
+  }
   pad.active = event.pointerId;
   pad.pointer = ["mouse", "pen", "touch"].includes(event.pointerType) ? event.pointerType : "mouse";
   pad.points = [];
@@ -144,7 +176,25 @@ function up(event) {
   ink();
   // The server checks the stroke (and whether the robot waits for guidance) and answers.
   say("");
-  send({ type: "stroke", points: pad.points, times: pad.times, pointer: pad.pointer });
+  pad.sent = send({ type: "stroke", points: pad.points, times: pad.times, pointer: pad.pointer });
+  if (pad.sent === null) clearPad();  // not sent (the page said why): it does not stay drawn
+}
+
+function clearPad() {
+  pad.points = [];
+  ink();
+}
+
+/**
+ * The server refused a message: a refused stroke leaves the pad, and the reading says why.
+ * @param {number | string} id
+ * @param {string} message
+ */
+export function refused(id, message) {
+  if (id !== pad.sent) return;
+  pad.sent = null;
+  clearPad();
+  element("stroke-reading").textContent = `That stroke was not taken: ${message}`;
 }
 
 /** @param {PointerEvent} event */
@@ -179,15 +229,24 @@ function drawReading(view, strokes) {
     return;
   }
   if (shown === reading.seq) return;
+  if (reading.gesture === undefined) {  // a participant's page without the robot's screen
+    box.dataset.seq = String(reading.seq);
+    setMarkup(box, html`${thumbnail(reading.thumbnail, 40, null)} <span>Your stroke was taken.</span>`);
+    return;
+  }
   const names = view.action_names;
   const gesture = strokes.gestures.find((g) => g.gesture === reading.gesture);
-  const meaning = gesture && gesture.meaning >= 0 ? names[gesture.meaning] : null;
+  // What the robot believes a gesture means is the researcher's to see (a participant's
+  // view has no meanings).
+  const meaning = gesture && gesture.meaning !== undefined && gesture.meaning >= 0 ? names[gesture.meaning] : null;
   box.dataset.seq = String(reading.seq);
   box.dataset.gesture = String(reading.gesture);
   box.dataset.new = String(reading.new);
   setMarkup(box, reading.new
     ? html`${thumbnail(reading.thumbnail, 40, null)} <span>Read as <strong>a new gesture</strong> (gesture ${reading.gesture + 1}).</span>`
-    : html`${gesture ? gestureThumb(gesture, 40, null) : ""} <span>Read as <strong>gesture ${reading.gesture + 1}</strong>${meaning ? `, which the robot believes means ${meaning}` : ", whose meaning the robot does not know yet"}.</span>`);
+    : html`${gesture ? gestureThumb(gesture, 40, null) : ""} <span>Read as <strong>gesture ${reading.gesture + 1}</strong>${
+      state.view && state.view.audience && state.view.audience.participant ? ""
+      : meaning ? `, which the robot believes means ${meaning}` : ", whose meaning the robot does not know yet"}.</span>`);
 }
 
 /**
@@ -227,7 +286,23 @@ function drawGestures(view, strokes) {
 export function draw(view) {
   const strokes = view.strokes;
   if (!strokes) return;
-  element("stroke-pad").classList.toggle("waiting", view.phase === "guidance" && view.uses_guidance);
+  const surface = element("stroke-pad");
+  surface.classList.toggle("waiting", view.phase === "guidance" && view.uses_guidance && state.role === "teacher");
+  surface.classList.toggle("off", closed() !== null);
   drawReading(view, strokes);
-  drawGestures(view, strokes);
+  // The robot's gestures and their meanings: the researcher's panel (a participant's
+  // view holds them only for the robot's screen, without meanings).
+  if (!(view.audience && view.audience.participant)) drawGestures(view, strokes);
+  else drawRecalled(strokes);
+}
+
+/**
+ * The robot's screen's recalled gesture, as the gesture's thumbnail.
+ * @param {import("./state.js").Strokes} strokes
+ */
+function drawRecalled(strokes) {
+  const recalled = element("recalled");
+  const r = Number(recalled.dataset.gesture);
+  const known = strokes.gestures.find((g) => g.gesture === r);
+  if (r >= 0) setMarkup(recalled, html`${known ? gestureThumb(known, 24, null) : ""} gesture ${r + 1}`);
 }
