@@ -53,7 +53,9 @@ CONDITION_KEYS = {
     "instructions",
     "time_limit",
     "at_time_limit",
+    "transparency",
 }
+TRANSPARENCIES = ("none", "robot-screen")  # what the participant's console shows of the robot
 FORM_ITEM_KEYS = {"id", "text", "kind", "options", "min", "max", "required", "expect"}
 
 Design = Literal["within", "between"]
@@ -90,6 +92,7 @@ class Condition:
     at_time_limit: str = "end"
     presentations: int | None = None  # the practice round: its first N presentations only
     actions: int = 0  # the task's actions (a gesture palette needs one gesture for each)
+    transparency: str = "none"  # of the robot, in the participant's console (svfb.teach.audience)
 
     @property
     def task_key(self) -> tuple[str, str]:
@@ -227,6 +230,7 @@ class _Reader:
         self.positions = positions
         self.source = source
         self.folder = folder
+        self.transparency: str | None = "none"  # the study's (from [study]), conditions' default
 
     def fail(self, path: tuple[str | int, ...], message: str) -> ProtocolError:
         line = line_of(self.positions, path)
@@ -321,6 +325,7 @@ class _Reader:
                 "decline_redirect",
                 "timeout_redirect",
                 "abandon_after",
+                "transparency",
             },
         )
         name = self.get(study, ("study",), "name", str)
@@ -356,6 +361,8 @@ class _Reader:
             Literal["within", "between"],
             self.choice(design_table, ("design",), "kind", DESIGNS),
         )
+        # The study's transparency is every condition's that names none of its own.
+        self.transparency = self.choice(study, ("study",), "transparency", TRANSPARENCIES, "none")
         conditions = self.conditions(root)
         practice = self.practice(root)
         orders, presentations, free_choice = self.presentation(root, conditions)
@@ -506,6 +513,7 @@ class _Reader:
         if "at_time_limit" in entry and time_limit is None:
             raise self.fail((*path, "at_time_limit"), "needs a time_limit")
         instructions = self.get(entry, path, "instructions", str, "").strip()
+        transparency = self.choice(entry, path, "transparency", TRANSPARENCIES, self.transparency)
         return Condition(
             id=condition_id,
             learner=self.choice(entry, path, "learner", lab_learners()),
@@ -521,6 +529,7 @@ class _Reader:
             time_limit=None if time_limit is None else float(time_limit),
             at_time_limit=at_limit,
             actions=actions,
+            transparency=str(transparency),
         )
 
     def task_spec(self, task: str | None) -> str | None:

@@ -40,7 +40,7 @@ from svfb.lab.simulated import (
 )
 from svfb.learners import LEARNERS
 from svfb.tasks.finite import FiniteTask
-from svfb.tasks.sorting import make_sorting_task
+from svfb.tasks.sorting import SortingTask, make_sorting_task
 from svfb.tasks.specs import load_task_spec
 from svfb.teacher import plan_intended_actions
 
@@ -108,7 +108,7 @@ class RemoteParticipant:
         self.log = ParticipantLog(number)
         self.token: str | None = None
         self.gesture_of_action = self.rng.permutation(protocol.gestures)
-        self._tasks: dict[tuple[str, Any], tuple[FiniteTask, np.ndarray]] = {}
+        self._tasks: dict[str, _SeenTask] = {}
 
     # --- HTTP ------------------------------------------------------------------------
 
@@ -201,25 +201,29 @@ class RemoteParticipant:
 
     # --- one condition in the console's WebSocket ---------------------------------------
 
-    def _task(self, view: dict[str, Any]) -> tuple[FiniteTask, np.ndarray]:
-        """The task the console's view names, and the teacher's intended action in each state."""
-        spec = view["task"]["spec"]
-        key = (spec, view["task"]["name"]) if spec else (view["condition"], bool(view["picture"]))
-        if key not in self._tasks:
-            task: FiniteTask
-            if spec:
-                # The view names the spec; its arguments are the protocol condition's.
-                practice = [self.protocol.practice] if self.protocol.practice else []
-                tasks = (
-                    load_task_spec(str(c.task), c.task_kwargs)
-                    for c in (*self.protocol.conditions, *practice)
-                    if c.task == spec
+    def _task(self, view: dict[str, Any]) -> _SeenTask:
+        """The task the console's view names, as a participant can tell it: by its name."""
+        name = view["task"]["name"]
+        if name not in self._tasks:
+            practice = [self.protocol.practice] if self.protocol.practice else []
+            found: dict[tuple[str, str], FiniteTask] = {}
+            for c in (*self.protocol.conditions, *practice):
+                task: FiniteTask = (
+                    make_sorting_task(condition=c.state_space, take_picture=c.take_picture)
+                    if c.sorting
+                    else load_task_spec(str(c.task), c.task_kwargs)
                 )
-                task = next(t for t in tasks if t.name == view["task"]["name"])
-            else:
-                task = make_sorting_task(condition=key[0], take_picture=bool(key[1]))
-            self._tasks[key] = (task, plan_intended_actions(task))
-        return self._tasks[key]
+                if task.name == name:
+                    found[c.task_key if not c.sorting else (c.state_space, str(c.take_picture))] = (
+                        task
+                    )
+            if len(found) != 1:
+                raise SimulationError(
+                    f"the console teaches task {name!r}, which {len(found)} of the protocol's"
+                    " conditions teach: a simulated participant tells tasks apart by their names"
+                )
+            self._tasks[name] = _SeenTask(next(iter(found.values())))
+        return self._tasks[name]
 
     def _teach(self) -> None:
         """Teach the current condition until its session ends, reconnecting if the server goes."""
@@ -277,7 +281,8 @@ class RemoteParticipant:
             phase = view["phase"]
             if phase == "ended":
                 return
-            task, intended = self._task(view)
+            seen = self._task(view)
+            task, intended = seen.task, seen.intended
             time.sleep(self.delays.draw(rng, self.delays.signal))
             if phase == "object":
                 placed = view["counters"]["trial"]
@@ -286,11 +291,13 @@ class RemoteParticipant:
                 else:
                     session.command({"type": "end"})
             elif phase == "guidance":
-                # The view names the perceived state, as the page's transparency panel shows it.
-                state_index = int(view["perceived"]["index"])
+                # The state the robot perceives in the world the table shows (a participant's
+                # page shows no state numbers).
+                state_index = seen.state_of(view["world"])
                 wanted = int(self.gesture_of_action[int(intended[state_index])])
                 gesture = None
-                if view["uses_guidance"] and view["recalled"] != wanted:
+                # The robot's screen shows the signal it recalls; without it, guide anyway.
+                if view["uses_guidance"] and view.get("recalled") != wanted:
                     if rng.random() >= behaviour.missing_guidance:
                         gesture = wanted
                         if rng.random() < behaviour.wrong_guidance:
@@ -306,13 +313,52 @@ class RemoteParticipant:
                 else:
                     session.command({"type": "guide", "gesture": gesture})
             elif phase == "feedback":
+                # Judged in the state it acted in: the table as it was before the action.
                 last = view["last"]
-                right = last["action"] == int(intended[last["state"]])
+                right = last["action"] == int(intended[seen.state_of(view["world_before"])])
                 if rng.random() < behaviour.wrong_feedback:
                     right = not right
                 session.command({"type": "feedback", "value": 1 if right else -1})
             else:
                 raise SimulationError(f"unknown console phase {phase!r}")
+
+
+class _SeenTask:
+    """A task as a participant sees it: the perceived state of the world the table shows."""
+
+    def __init__(self, task: FiniteTask) -> None:
+        self.task = task
+        self.intended = plan_intended_actions(task)
+        self._by_name: dict[Any, set[int]] = {}
+        for world in range(task.n_worlds):
+            key = self._key_of_world(world)
+            self._by_name.setdefault(key, set()).add(int(task.observation[world]))
+
+    def _key_of_world(self, world: int) -> Any:
+        if isinstance(self.task, SortingTask):
+            w = self.task.decode_world(world)
+            return (w.left_hand, w.right_hand, w.location, w.object_index, w.photographed)
+        return self.task.world_names[world]
+
+    def state_of(self, shown: dict[str, Any]) -> int:
+        """The perceived state of the world ``shown`` (a view's ``world``)."""
+        if isinstance(self.task, SortingTask):
+            key: Any = (
+                shown["left_hand"],
+                shown["right_hand"],
+                shown["location"],
+                shown["object"]["index"],
+                shown["photographed"],
+            )
+        else:
+            key = shown["name"]
+        states = self._by_name.get(key, set())
+        if len(states) != 1:
+            raise SimulationError(
+                f"task {self.task.name!r}: the world shown ({key!r}) is perceived as"
+                f" {len(states)} states; a simulated participant needs world names that tell them apart"
+            )
+        return next(iter(states))
 
 
 class Conversation:

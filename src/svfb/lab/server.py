@@ -58,7 +58,8 @@ from svfb.lab.quality import repeated_platform_ids
 from svfb.lab.questionnaires import Form
 from svfb.teach import modes
 from svfb.teach.access import LOOPBACK_NAMES, AccessPolicy, GuardedApp, is_loopback, is_wildcard
-from svfb.teach.server import MAX_MESSAGE_CHARS, TeachingConsole
+from svfb.teach.audience import Audience, Transparency
+from svfb.teach.server import MAX_MESSAGE_CHARS, TeachingConsole, console_page
 from svfb.teach.store import OPEN, EventStore
 
 PARTICIPANT_COOKIE = "svfb_lab"  # "ID:TOKEN": the participant's pages, API and console socket
@@ -245,7 +246,7 @@ class StudyServer:
             return {**base, "step": "done", **self._completion(record, record.completion_code)}
         reference = self.current_reference(record)
         if reference is not None:
-            console = self.console(participant, reference.session)
+            console = self.console(participant, reference)
             if not console.live.closed:
                 return {**base, **self.teaching_state(record, reference, console)}
             # Ended, but the server stopped before it moved on: move on now.
@@ -327,7 +328,7 @@ class StudyServer:
         left = self.time_left(reference, condition)
         if left is None or left > 0 or condition.at_time_limit != "end":
             return
-        console = self.console(participant, reference.session)
+        console = self.console(participant, reference)
         if console.live.closed or console.lock.locked():
             return
         console.live.end()
@@ -383,7 +384,11 @@ class StudyServer:
 
     # --- the console of a participant's condition ---------------------------------------
 
-    def console(self, participant: str, session: int) -> TeachingConsole:
+    def console(self, participant: str, reference: ConditionSession) -> TeachingConsole:
+        """The console of a participant's condition session: always a participant's console,
+        showing what the condition's ``transparency`` shows of the robot, its instructions
+        in the guide."""
+        session = reference.session
         with self._consoles_lock:
             console = self.consoles.get(session)
             if console is None:
@@ -396,14 +401,20 @@ class StudyServer:
                     live = modes.rebuilt(cast(EventStore, store), session, store.events(session))
                 else:
                     live = modes.resume(cast(EventStore, store), session)
-                console = self.consoles[session] = TeachingConsole(live)
+                condition = self.database.condition(reference)
+                audience = Audience(
+                    participant=True,
+                    transparency=cast(Transparency, condition.transparency),
+                    instructions=condition.instructions,
+                )
+                console = self.consoles[session] = TeachingConsole(live, audience)
             return console
 
     def current_console(self, participant: str) -> TeachingConsole | None:
         reference = self.current_reference(self.database.current(participant))
         if reference is None:
             return None
-        return self.console(participant, reference.session)
+        return self.console(participant, reference)
 
     def forget(self, console: TeachingConsole) -> None:
         with self._consoles_lock:
@@ -690,8 +701,10 @@ def _participant_routes(app: FastAPI, server: StudyServer) -> None:
         return _with_participant_cookie(_page("participant.html"), participant, token or "")
 
     @app.get("/p/{participant}/console/")
-    def console_page(participant: ReadingParticipant) -> Response:
-        response = FileResponse(str(_CONSOLE_STATIC / "index.html"), media_type="text/html")
+    def participant_console(participant: ReadingParticipant) -> Response:
+        """The console in the study page's frame: always the participant's page."""
+        page = console_page(Audience(participant=True))
+        response = FileResponse(str(_CONSOLE_STATIC / page), media_type="text/html")
         response.headers["Cache-Control"] = "no-store"
         return response
 
@@ -714,7 +727,7 @@ def _participant_routes(app: FastAPI, server: StudyServer) -> None:
         if not isinstance(position, int) or isinstance(position, bool):
             raise Refused(400, "start needs 'condition': the condition's number from its state")
         reference = database.start_condition(participant, position)
-        server.console(participant, reference.session)
+        server.console(participant, reference)
         return JSONResponse(server.state(participant))
 
     @app.post("/p/{participant}/api/answers")

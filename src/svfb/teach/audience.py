@@ -110,6 +110,7 @@ def participant_view(view: dict[str, Any], audience: Audience) -> dict[str, Any]
         "objects": view["objects"],
         "phase": view["phase"],
         "world": _world(view["world"]),
+        "world_before": _world(view["world_before"]),  # the table before the robot's action
         "frame": view["frame"],
         "perceived": _perceived(view["perceived"]) if screen else None,
         "recalled": view["recalled"] if screen else None,
