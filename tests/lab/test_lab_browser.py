@@ -41,11 +41,44 @@ pytestmark = [
     ),
 ]
 
-READ_CONSOLE = """() => ({
-  phase: document.getElementById("phase").dataset.phase,
-  state: +document.getElementById("perceived").dataset.state,
-  action: +document.getElementById("chosen").dataset.action,
-})"""
+# What the participant's console shows, read as a person reads it: the phase, the table
+# (as its data attributes mirror it) and the robot's action. No state number is on the page.
+READ_CONSOLE = """() => {
+  const table = document.getElementById("table").dataset;
+  return {
+    phase: document.body.dataset.phase,
+    world: table.object ? [table.leftHand, table.rightHand, table.location, +table.object,
+                           table.photographed === "true"] : null,
+    action: +document.getElementById("robot-action").dataset.action,
+  };
+}"""
+
+# Any of the researcher's panels or words, anywhere in a document (hidden parts too).
+RESEARCHER_PARTS = """() => {
+  const ids = ["heatmap", "chart", "chart-panel", "beliefs", "transparency", "counters",
+               "pace-form", "summary", "summary-table", "new-session-form", "perceived",
+               "random-object", "palette-note", "beliefs-note", "stroke-gestures-panel", "learned"];
+  const text = document.documentElement.textContent;
+  const words = [/\\bS?VFB\\b/i, /\\bFB\\b/, /Teaching Model/i, /Table I\\b/, /\\brandom\\b/i,
+                 /\\blearner\\b/i, /believes/i, /state number/i, /Cumulative/, /\\bpace\\b/i];
+  return [...ids.filter((id) => document.getElementById(id)),
+          ...words.filter((w) => w.test(text)).map(String)];
+}"""
+
+
+def no_researcher_panel(page, frame) -> None:
+    """Neither the study page nor its console holds a researcher's panel or word."""
+    for document in (page, frame):
+        assert document.evaluate(RESEARCHER_PARTS) == [], document.url
+
+
+def state_of_world(task, world) -> int:
+    """The perceived state of the table the page shows (left, right, location, object, photo)."""
+    for w in range(task.n_worlds):
+        d = task.decode_world(w)
+        if (d.left_hand, d.right_hand, d.location, d.object_index, d.photographed) == tuple(world):
+            return int(task.observation[w])
+    raise AssertionError(f"no world of the task looks like {world}")
 
 
 def draw_a_stroke(page, frame) -> None:
@@ -62,19 +95,39 @@ def draw_a_stroke(page, frame) -> None:
     page.mouse.up()
 
 
-def teach_in_the_frame(page, intended, strokes: int = 0) -> None:
+def teach_in_the_frame(
+    page, intended, strokes: int = 0, guide: list | None = None, undo: bool = False
+) -> None:
     """Present the objects the page names, let the robot act, nod or shake; end the session.
 
     The first ``strokes`` guidance phases get a stroke drawn on the pad (a drawn condition).
+    The console's guide, open as the condition starts, is read into ``guide`` (if given);
+    with ``undo`` the first feedback is taken back once (the page says so) and given again.
+    At every step neither page holds any of the researcher's panels.
     """
+    task = make_sorting_task(condition="small", take_picture=True)
     page.wait_for_selector("body[data-step=teaching]", timeout=TIMEOUT_MS)
     frame = page.wait_for_selector("#console", timeout=TIMEOUT_MS).content_frame()
     assert frame is not None
     frame.wait_for_selector("body[data-role=teacher][data-busy=false]", timeout=TIMEOUT_MS)
-    if frame.is_visible("#guide"):
-        frame.click("#close-guide")
+    frame.wait_for_selector("#guide[open]", timeout=TIMEOUT_MS)  # opens as each condition starts
+    if guide is not None:
+        guide.append(
+            {
+                "instructions": frame.inner_text("#guide-instructions"),
+                "guidance": frame.inner_text("#guide-guidance")
+                if frame.is_visible("#guide-guidance")
+                else None,
+                "sorting": frame.is_visible("#guide-sorting"),
+                "robot_screen": frame.evaluate("!document.getElementById('robot-screen').hidden"),
+            }
+        )
+    no_researcher_panel(page, frame)
+    frame.click("#close-guide")
+    acted_in = None  # the state the robot acted in, from the table before its action
     for _ in range(MAX_CLICKS):
         frame.wait_for_selector("body[data-busy=false]", timeout=TIMEOUT_MS)
+        no_researcher_panel(page, frame)
         seen = frame.evaluate(READ_CONSOLE)
         if seen["phase"] == "object":
             following = page.get_attribute("#next-object", "data-next")
@@ -89,7 +142,10 @@ def teach_in_the_frame(page, intended, strokes: int = 0) -> None:
                 arg=following,
                 timeout=TIMEOUT_MS,
             )
-        elif seen["phase"] == "guidance" and strokes > 0:
+            continue
+        if seen["phase"] == "guidance":
+            acted_in = state_of_world(task, seen["world"])
+        if seen["phase"] == "guidance" and strokes > 0:
             strokes -= 1
             before = frame.get_attribute("#stroke-reading", "data-seq")
             draw_a_stroke(page, frame)
@@ -105,8 +161,20 @@ def teach_in_the_frame(page, intended, strokes: int = 0) -> None:
         elif seen["phase"] == "guidance":
             frame.click("#act-now")
         elif seen["phase"] == "feedback":
-            right = seen["action"] == int(intended[seen["state"]])
+            assert acted_in is not None
+            right = seen["action"] == int(intended[acted_in])
             frame.click("#nod" if right else "#shake")
+            if undo:
+                undo = False
+                frame.wait_for_selector("body[data-busy=false]", timeout=TIMEOUT_MS)
+                frame.click("#undo")
+                frame.wait_for_function(
+                    "() => document.getElementById('message').textContent.startsWith('Undone')",
+                    timeout=TIMEOUT_MS,
+                )
+                assert "feedback was taken back" in frame.inner_text("#message")
+                frame.wait_for_selector("body[data-phase=feedback]", timeout=TIMEOUT_MS)
+                continue
         else:
             raise AssertionError(f"unexpected console phase {seen['phase']!r}")
         message = frame.inner_text("#message")
@@ -217,7 +285,10 @@ def test_a_participant_through_a_study_with_people_in_a_browser(tmp_path):
     from playwright.sync_api import sync_playwright
 
     protocol_file = tmp_path / "people-study.toml"
-    protocol_file.write_text(PEOPLE_STUDY)
+    # The palette condition shows the paper's robot screen; the others show nothing of it.
+    protocol_file.write_text(
+        PEOPLE_STUDY.replace('id = "palette"\n', 'id = "palette"\ntransparency = "robot-screen"\n')
+    )
     db = tmp_path / "study.db"
     intended = plan_intended_actions(make_sorting_task(condition="small", take_picture=True))
     errors: list[str] = []
@@ -249,7 +320,8 @@ def test_a_participant_through_a_study_with_people_in_a_browser(tmp_path):
             page.click("#begin")
             page.wait_for_selector("body[data-step=teaching]")
             assert "Practice round" in page.inner_text("#teaching-title")
-            teach_in_the_frame(page, intended)
+            guides: list = []
+            teach_in_the_frame(page, intended, guide=guides)
 
             seen = []
             for part in (1, 2):
@@ -260,7 +332,7 @@ def test_a_participant_through_a_study_with_people_in_a_browser(tmp_path):
                 page.click("#begin")
                 page.wait_for_selector("body[data-step=teaching]")
                 assert page.inner_text("#teaching-title") == f"Part {part} of 2"
-                teach_in_the_frame(page, intended, strokes)
+                teach_in_the_frame(page, intended, strokes, guide=guides, undo=not strokes)
                 seen.append((instruction_text, answer_scales(page), answer_scales(page)))
             sus = answer_scales(page)
             page.wait_for_selector("body[data-step=questionnaire]")
@@ -283,6 +355,18 @@ def test_a_participant_through_a_study_with_people_in_a_browser(tmp_path):
     assert sus["part"] == "About the whole study"
     assert sus["anchors"][:2] == ["Strongly disagree", "Strongly agree"]
     assert "two ways of showing" in debrief
+    # The console's guide opened as each part started, with that part's own instructions,
+    # the sorting rules (a sorting task), and how this part's signals guide the robot.
+    practice, *parts = guides
+    assert practice["instructions"].startswith("A practice round")
+    assert practice["guidance"] is None  # the practice learner takes no guidance
+    for guide, (text, _, _) in zip(parts, seen, strict=True):
+        assert guide["instructions"] == text and guide["sorting"]
+        drawn = "Draw a stroke" in text
+        assert ("draw one stroke" in guide["guidance"]) == drawn
+        assert ("gesture symbol" in guide["guidance"]) == (not drawn)
+        assert guide["robot_screen"] == (not drawn)  # as the protocol chose, per condition
+    assert not practice["robot_screen"]
     study = StudyDatabase(db)
     try:
         (participant,) = study.participants()

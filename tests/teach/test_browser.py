@@ -117,7 +117,8 @@ def test_a_whole_session_through_the_page_with_undo_a_kill_and_the_summary(tmp_p
             # First run: the guide says the task and how to teach; it closes and reopens.
             assert page.is_visible("#guide")
             guide = page.inner_text("#guide")
-            assert "Plain" in guide and "z1" in guide and "one gesture per action" in guide
+            assert "Plain" in guide and "z1" in guide and "one signal per action" in guide
+            assert "press a gesture symbol" in guide
             # The sorting task's own fields, not the panel other tasks get.
             assert page.is_visible("#p-type") and not page.is_visible("#p-task-fields")
             assert not page.is_visible("#task-frame")
@@ -210,6 +211,10 @@ def test_a_whole_session_through_the_page_with_undo_a_kill_and_the_summary(tmp_p
             assert page.evaluate("document.documentElement.scrollWidth <= window.innerWidth")
             assert audit(page) == []
             assert "steps" in page.inner_text("#chart-text")
+            # Teaching-Model headers tell the actions apart; the full name is the tooltip.
+            heads = page.query_selector_all("#heatmap th.action-name")
+            assert [h.inner_text() for h in heads][1:3] == ["LHMoveLeft", "LHMoveRight"]
+            assert heads[1].get_attribute("title") == "LeftHandMoveLeft"
             label = page.get_attribute("#palette button[data-gesture='0']", "aria-label")
             assert label and label.startswith("gesture 1")
 

@@ -152,6 +152,11 @@ def test_a_teacher_draws_its_own_gestures_and_the_robot_learns_to_sort_all_six(t
                             )
                             undone = True
                             drawn_for.pop(seen["state"])
+                            settle(page)
+                            # The page says what the undo took back (then clears it).
+                            said = page.inner_text("#message")
+                            assert said.startswith("Undone: your guidance"), said
+                            continue
                 else:
                     right = seen["action"] == intended[seen["state"]]
                     if not right:
