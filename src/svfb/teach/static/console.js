@@ -548,12 +548,20 @@ function drawTable(view) {
   element("hand-L").style.transform = `translate(${handX("L", left)}px, 0px)`;
   element("hand-R").style.transform = `translate(${handX("R", right)}px, 0px)`;
   if (!w) {
+    element("table").dataset.object = "";
     layer.replaceChildren();
     element("label-layer").replaceChildren();
     element("table-text").textContent = `No object on the table; the left hand is over ${left}, the right hand over ${right}.`;
     return;
   }
   const o = w.object;
+  // What the table shows, for tests and tools that read the page as a person sees it.
+  const table = element("table");
+  table.dataset.leftHand = w.left_hand;
+  table.dataset.rightHand = w.right_hand;
+  table.dataset.location = w.location;
+  table.dataset.photographed = String(w.photographed);
+  table.dataset.object = String(o.index);
   const { x, y } = objectPosition(w);
   let group = document.getElementById("object");
   if (!group || group.dataset.object !== String(o.index) || group.dataset.trial !== String(view.counters.trial)) {
