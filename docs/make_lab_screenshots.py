@@ -1,12 +1,14 @@
 """Draw docs/images/lab-participant-*.png: a participant's page of ``svfb lab serve``.
 
 Run from the repository root: ``.venv/bin/python docs/make_lab_screenshots.py``. A study
-of examples/people-study.toml is made in a temporary folder; one participant joins and
-consents through the lab's own database, is taught through the practice round and their
-first condition by the simulated participant, and then the real server is started on
-that database and the participant's page is photographed in Debian's Chromium at its
-consent and at the NASA-TLX questions after the first part (a slider moved, the others
-not yet).
+of examples/people-study.toml, with the paper's robot screen chosen for every condition
+(``transparency = "robot-screen"``), is made in a temporary folder; participants join and
+consent through the lab's own database, one is taught through the practice round and
+their first condition by the simulated participant, another through the practice round
+only, and then the real server is started on that database and the participants' pages
+are photographed in Debian's Chromium: at the consent, at the NASA-TLX questions after
+the first part (a slider moved, the others not yet), and teaching their first part (the
+console in its frame, with the robot's action shown and the robot's screen beside it).
 """
 
 from __future__ import annotations
@@ -33,7 +35,11 @@ def main() -> int:
 
     folder = Path(tempfile.mkdtemp())
     db = folder / "study.db"
-    study = StudyDatabase(db, load_protocol(PROTOCOL))
+    protocol = folder / PROTOCOL.name
+    protocol.write_text(
+        PROTOCOL.read_text().replace("[study]\n", '[study]\ntransparency = "robot-screen"\n', 1)
+    )
+    study = StudyDatabase(db, load_protocol(protocol))
     rng = np.random.default_rng(0)
     consenting = study.enroll("p-consent")
     taught = study.enroll("p-taught")
@@ -44,8 +50,14 @@ def main() -> int:
         reference = study.start_condition(taught.participant, position)
         teach_condition(study, taught.participant, reference, gestures, rng, SimulatedParticipant())
         study.finish_condition(taught.participant, position)
+    teaching = study.enroll("p-teaching")
+    study.record_consent(teaching.participant, True)
+    answer_due(study, teaching.participant, rng)
+    reference = study.start_condition(teaching.participant, PRACTICE)
+    teach_condition(study, teaching.participant, reference, gestures, rng, SimulatedParticipant())
+    study.finish_condition(teaching.participant, PRACTICE)
     study.close()
-    with LabServerProcess(PROTOCOL, db) as server, sync_playwright() as playwright:
+    with LabServerProcess(protocol, db) as server, sync_playwright() as playwright:
         browser = playwright.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox"])
         page = browser.new_page(viewport={"width": 1100, "height": 760})
         for enrollment, name in ((consenting, "consent"), (taught, "questionnaire")):
@@ -60,8 +72,34 @@ def main() -> int:
             out = IMAGES / f"lab-participant-{name}.png"
             page.screenshot(path=str(out), full_page=False)
             print(f"wrote {out.relative_to(ROOT)}")
+        page.set_viewport_size({"width": 1280, "height": 1000})
+        page.goto(f"{server.url}/p/{teaching.participant}/?token={teaching.token}")
+        photograph_teaching(page)
         browser.close()
     return 0
+
+
+def photograph_teaching(page) -> None:
+    """The first part begun, its object placed and the robot's first action on the table."""
+    page.wait_for_selector("body[data-step=start]")
+    page.click("#begin")
+    page.wait_for_selector("body[data-step=teaching]")
+    handle = page.wait_for_selector("#console")
+    frame = handle.content_frame() if handle is not None else None
+    assert frame is not None
+    frame.wait_for_selector("#guide[open]")
+    frame.click("#close-guide")
+    frame.wait_for_selector("body[data-role=teacher][data-busy=false]")
+    following = page.get_attribute("#next-object", "data-next")
+    frame.click(f"#objects button[data-object='{following}']")
+    frame.wait_for_selector("body[data-phase=guidance][data-busy=false]")
+    frame.click("#act-now")
+    frame.wait_for_selector("body[data-phase=feedback][data-busy=false]")
+    page.wait_for_timeout(600)  # the hands' move (a CSS transition) has ended
+    page.evaluate("document.getElementById('console').style.height = '880px'")
+    out = IMAGES / "lab-participant-teaching.png"
+    page.screenshot(path=str(out), full_page=True)
+    print(f"wrote {out.relative_to(ROOT)}")
 
 
 if __name__ == "__main__":

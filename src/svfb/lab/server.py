@@ -468,7 +468,7 @@ class StudyServer:
         word = live.task_view.start_word
         if kind in ("place", "start"):
             if placed >= len(schedule):
-                return f"all {len(schedule)} presentations are done: end the session"
+                return f"all {len(schedule)} presentations are done: finish this part (end the session)"
             if self.protocol.free_choice:
                 return None  # any choice, recorded as made; the export flags deviations
             wanted = schedule[placed]

@@ -166,7 +166,7 @@ function showTeaching(state) {
   const placed = state.placed ?? 0;
   const word = state.start_word === "object" ? "presentation" : "start";
   let next;
-  if (placed >= total) next = `All ${total} ${word}s are done: end the session in the console.`;
+  if (placed >= total) next = `All ${total} ${word}s are done: press "I have finished this part" below.`;
   else if (state.free_choice) next = `Choose what to present (${word} ${placed + 1} of ${total}).`;
   else if (state.start_word === "object") next = `Next: put the ${state.next_label} on the table (${word} ${placed + 1} of ${total}).`;
   else next = `Next: start from ${state.next_label} (${word} ${placed + 1} of ${total}).`;
