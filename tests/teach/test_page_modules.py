@@ -129,11 +129,13 @@ def test_every_page_module_is_type_checked_and_only_the_dom_module_writes_markup
     lab = Path(svfb.lab.__file__).parent / "static"
     modules = sorted([*static.glob("*.js"), *lab.glob("*.js")])
     assert {m.name for m in modules} >= {"console.js", "dom.js", "palette.js", "participant.js"}
-    for page in (static / "index.html", lab / "participant.html", lab / "admin.html"):
+    pages = ("index.html", "participant.html")
+    for page in (*(static / p for p in pages), lab / "participant.html", lab / "admin.html"):
         assert re.search(r"<script(?! type=\"module\")", page.read_text()) is None, page.name
     for module in modules:
         text = module.read_text()
         assert text.startswith("// @ts-check\n"), module.name
         writes_markup = re.search(r"innerHTML|outerHTML|insertAdjacentHTML|document\.write", text)
         assert (writes_markup is not None) == (module.name == "dom.js"), module.name
-    assert '<script type="module" src="/static/console.js">' in (static / "index.html").read_text()
+    for page in pages:  # the researcher's console and the participant's: one module
+        assert '<script type="module" src="/static/console.js">' in (static / page).read_text()
