@@ -196,3 +196,16 @@ def test_transparency_and_instructions_need_the_participant_flag(tmp_path):
     last_line = done.stderr.strip().splitlines()[-1]
     assert last_line.endswith("--transparency and --instructions apply only with --participant")
     assert not (tmp_path / "t.db").exists()
+
+
+def test_guidance_to_a_learner_that_takes_none_is_refused_without_naming_it(store):
+    for signals in ("palette", "strokes"):
+        client, live = participant_client(store, learner="fb", signals=signals)
+        with client, client.websocket_connect("/ws") as socket:
+            tab = Tab(socket)
+            assert tab.send({"type": "place", "object": 0})["type"] == "ack"
+            before = len(store.events(live.session))
+            reply = tab.send({"type": "guide", "gesture": 1})
+        assert reply["type"] == "error" and "takes no guidance" in reply["message"]
+        assert "fb" not in reply["message"].lower().split()
+        assert len(store.events(live.session)) == before

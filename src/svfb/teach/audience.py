@@ -32,6 +32,9 @@ PARTICIPANT_REFUSED = {
 }
 """Messages a participant's console refuses, and why (one line each)."""
 
+NO_GUIDANCE = "in this part the robot takes no guidance: let it act, then give feedback"
+"""A participant's guidance when the learner takes none (the learner's own refusal names it)."""
+
 
 @dataclass(frozen=True)
 class Audience:

@@ -29,7 +29,7 @@ from svfb import strict_json
 from svfb.errors import ConfigError
 from svfb.session import Phase
 from svfb.teach.access import TOKEN_COOKIE, AccessPolicy, GuardedApp
-from svfb.teach.audience import PARTICIPANT_REFUSED, Audience
+from svfb.teach.audience import NO_GUIDANCE, PARTICIPANT_REFUSED, Audience
 from svfb.teach.live import CommandError, LiveSession
 from svfb.teach.modes import handler_for, message_types
 from svfb.teach.store import StoreError
@@ -134,11 +134,13 @@ class TeachingConsole:
             return
         reply_id = message.get("id")
         kind = message["type"]
-        if self.audience.participant and kind in PARTICIPANT_REFUSED:
-            await self.send(
-                socket, {"type": "error", "id": reply_id, "message": PARTICIPANT_REFUSED[kind]}
-            )
-            return
+        if self.audience.participant:
+            refused = PARTICIPANT_REFUSED.get(kind)
+            if kind not in CONSOLE_COMMANDS and not self.live.run.learner.uses_guidance:
+                refused = NO_GUIDANCE  # a mode's message is guidance (a gesture, a stroke)
+            if refused is not None:
+                await self.send(socket, {"type": "error", "id": reply_id, "message": refused})
+                return
         if kind == "digest":
             await self.send(
                 socket,

@@ -143,7 +143,7 @@ document.addEventListener("keydown", (event) => {
   const key = event.key.toLowerCase();
   const gesture = GESTURE_KEYS.indexOf(key);
   if (KEYS[key]) KEYS[key]();
-  else if (gesture >= 0 && gesture < view.gestures) guide(gesture);
+  else if (gesture >= 0 && gesture < view.gestures && view.uses_guidance) guide(gesture);
   else return;
   event.preventDefault();
 });
