@@ -166,6 +166,8 @@ def check(argv: list[str]) -> int:
 
     protocol = load_protocol(flags.protocol)
     rows = len(assignment_arms(protocol.design, len(protocol.conditions)))
+    practice = [protocol.practice] if protocol.practice is not None else []
+    cameras = [c.id for c in (*protocol.conditions, *practice) if c.signal == "camera"]
     print(
         f"{flags.protocol}: study {protocol.name!r}, {protocol.design}-subject, "
         f"{len(protocol.conditions)} conditions ({', '.join(c.id for c in protocol.conditions)}), "
@@ -183,6 +185,11 @@ def check(argv: list[str]) -> int:
         )
         + f"; questionnaires after each condition: {', '.join(protocol.asked_after_each) or 'none'}"
         + f"; at the end: {', '.join(protocol.asked_at_end) or 'none'}"
+        + (
+            f"; the camera in {', '.join(cameras)}; the consent text says what it records"
+            if cameras
+            else ""
+        )
         + (
             f"; abandoned after {protocol.abandon_after:g} minutes"
             if protocol.abandon_after

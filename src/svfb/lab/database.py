@@ -31,7 +31,7 @@ from typing import Any
 
 from svfb.errors import SessionError, StoreError
 from svfb.lab.design import assignment_arms, least_filled, lowest_least_filled
-from svfb.lab.protocol import Condition, Protocol, parse_protocol
+from svfb.lab.protocol import CONSOLE_SIGNALS, Condition, Protocol, parse_protocol
 from svfb.teach.settings import SessionSettings
 from svfb.teach.store import EventStore, connect
 
@@ -587,7 +587,7 @@ class StudyDatabase:
             # A sorting condition's task is its state space and picture; any other is its spec.
             task="" if condition.sorting else str(condition.task),
             task_kwargs=dict(condition.task_kwargs),
-            signals="strokes" if condition.signal == "strokes" else "palette",
+            signals=CONSOLE_SIGNALS[condition.signal],
             grounding=condition.grounding,  # type: ignore[arg-type]
         )
 

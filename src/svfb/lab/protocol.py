@@ -29,11 +29,25 @@ from svfb.lab.questionnaires import (
 from svfb.lab.toml_positions import key_lines, line_of
 
 STATE_SPACES = ("small", "large")
-SIGNAL_KINDS = ("gesture", "strokes")  # the console's gesture palette, or its stroke pad
+# The console's gesture palette, its stroke pad, or the webcam (nods, shakes, hand poses).
+SIGNAL_KINDS = ("gesture", "strokes", "camera")
+CONSOLE_SIGNALS = {"gesture": "palette", "strokes": "strokes", "camera": "camera"}
+"""Each signal kind's console signal mode (``svfb teach --signals``)."""
+RAW_SIGNALS = ("strokes", "camera")  # the kinds whose signals a grounding reads as gestures
 GROUNDINGS = (
     "feedback",
     "clustering",
-)  # how drawn strokes get their meaning (svfb.teach.modes.strokes)
+)  # how drawn strokes or hand poses get their meaning (svfb.teach.modes.grounded)
+CAMERA_CONSENT = (
+    "Some parts of this study use your camera. It starts only when you click to start it, "
+    "and a sign shows while it is on. The video is read in your browser and never leaves "
+    "it: no picture or video is sent or stored. What is recorded is only what the browser "
+    "recognised: each nod or shake of the head (with when it began and ended), and the "
+    "positions of the points of your hand (21 per hand) when you hold a hand pose still."
+)
+"""Added to a study's consent text when a condition or the practice round uses the camera:
+what the camera mode (svfb.teach.modes.camera) records, in the participant's words, so the
+text agreed to always says it, whatever the protocol's own text says."""
 AT_TIME_LIMIT = ("end", "notify")  # the condition ends there, or the page only says time is up
 PACES = ("teacher", "timed")
 DESIGNS = ("within", "between")
@@ -84,7 +98,7 @@ class Condition:
     task: str | None = None
     task_kwargs: dict[str, Any] = field(default_factory=dict)
     starts: int = 0  # a non-sorting task's named starts (the console's `start` choices)
-    grounding: str = "feedback"  # drawn strokes only: how a stroke's meaning is learned
+    grounding: str = "feedback"  # strokes and camera only: how a signal's meaning is learned
     instructions: str = ""  # shown as the condition starts
     time_limit: float | None = None  # minutes of teaching, from the condition's start
     at_time_limit: str = "end"
@@ -116,7 +130,7 @@ class Protocol:
     conditions: tuple[Condition, ...]
     orders: tuple[tuple[int, ...], ...]  # object presentation orders
     presentations: dict[str, int]  # presentations of each object, per state space
-    consent: str
+    consent: str  # the text agreed to; with CAMERA_CONSENT after it if the camera is used
     instructions: str
     after_each_condition: tuple[str, ...]  # questionnaire ids
     at_end: tuple[str, ...]
@@ -362,6 +376,8 @@ class _Reader:
         for condition in (*conditions, *([practice] if practice is not None else [])):
             self.check_gestures(condition, gestures)
         consent = self.text_table(root, "consent")
+        if any(c.signal == "camera" for c in (*conditions, *([practice] if practice else []))):
+            consent = f"{consent}\n\n{CAMERA_CONSENT}"
         instructions = self.text_table(root, "instructions")
         debrief = self.text_table(root, "debrief") if "debrief" in root else ""
         questionnaires = dict(BUILT_IN)
@@ -495,8 +511,8 @@ class _Reader:
             actions = _sorting_actions(state_space, True if picture is None else picture)
         signal = self.choice(entry, path, "signal", SIGNAL_KINDS, "gesture")
         grounding = self.choice(entry, path, "grounding", GROUNDINGS, "feedback")
-        if "grounding" in entry and signal != "strokes":
-            raise self.fail((*path, "grounding"), 'applies only to signal = "strokes"')
+        if "grounding" in entry and signal not in RAW_SIGNALS:
+            raise self.fail((*path, "grounding"), 'applies only to signal = "strokes" or "camera"')
         time_limit = self.get(entry, path, "time_limit", (int, float), None)
         if time_limit is not None and not 0 < time_limit <= 600:
             raise self.fail(

@@ -33,12 +33,14 @@ from svfb.errors import UserError
 from svfb.lab.database import AT_END, AT_START
 from svfb.lab.protocol import Protocol
 from svfb.lab.simulated import (
+    FULL,
     SimulatedParticipant,
     simulated_answers,
     simulated_form_answers,
     wrong_gesture,
 )
 from svfb.learners import LEARNERS
+from svfb.signals.posing_teacher import PosingTeacher
 from svfb.tasks.finite import FiniteTask
 from svfb.tasks.sorting import make_sorting_task
 from svfb.tasks.specs import load_task_spec
@@ -109,6 +111,8 @@ class RemoteParticipant:
         self.token: str | None = None
         self.gesture_of_action = self.rng.permutation(protocol.gestures)
         self._tasks: dict[tuple[str, Any], tuple[FiniteTask, np.ndarray]] = {}
+        self._posers: dict[tuple[str, str], PosingTeacher] = {}
+        self._clock = 0.0  # a camera page's clock, for the nods and shakes sent
 
     # --- HTTP ------------------------------------------------------------------------
 
@@ -221,6 +225,13 @@ class RemoteParticipant:
             self._tasks[key] = (task, plan_intended_actions(task))
         return self._tasks[key]
 
+    def _poser(self, view: dict[str, Any], task: FiniteTask) -> PosingTeacher:
+        """This participant's hand poses for the task's actions, the same all study long."""
+        key = (str(view["task"]["spec"]), task.name)
+        if key not in self._posers:
+            self._posers[key] = PosingTeacher(task.n_actions, self.rng)
+        return self._posers[key]
+
     def _teach(self) -> None:
         """Teach the current condition until its session ends, reconnecting if the server goes."""
         lost_since: float | None = None  # when the server went away, if it has not come back
@@ -299,20 +310,42 @@ class RemoteParticipant:
                                 self.gesture_of_action,
                                 task.n_actions,
                                 self.protocol.gestures,
-                                "strokes" in view,  # a stroke session's view
+                                "strokes" in view or "camera" in view,
                             )
-                if gesture is None:
-                    session.command({"type": "act"})
-                else:
-                    session.command({"type": "guide", "gesture": gesture})
+                self._guide(session, view, task, gesture)
             elif phase == "feedback":
                 last = view["last"]
                 right = last["action"] == int(intended[last["state"]])
                 if rng.random() < behaviour.wrong_feedback:
                     right = not right
-                session.command({"type": "feedback", "value": 1 if right else -1})
+                self._feed_back(session, view, 1 if right else -1)
             else:
                 raise SimulationError(f"unknown console phase {phase!r}")
+
+    def _guide(
+        self, session: Conversation, view: dict[str, Any], task: FiniteTask, gesture: int | None
+    ) -> None:
+        if gesture is None:
+            session.command({"type": "act"})
+        elif "camera" in view:  # the pose this participant makes for that action
+            meant = int(np.flatnonzero(self.gesture_of_action == gesture)[0])
+            pose, _ = self._poser(view, task).draw_for(meant)
+            try:
+                session.command({"type": "pose", "hands": pose.to_json()["hands"]})
+            except SimulationError as refused:
+                if FULL not in str(refused):
+                    raise
+                session.command({"type": "act"})  # nothing was stored: unguided, then
+        else:
+            session.command({"type": "guide", "gesture": gesture})
+
+    def _feed_back(self, session: Conversation, view: dict[str, Any], value: int) -> None:
+        if "camera" in view:  # a nod or shake, recognised half a second after it began
+            self._clock += 2.0
+            start, seen = self._clock, self._clock + 0.5
+            session.command({"type": "head", "value": value, "start": start, "time": seen})
+        else:
+            session.command({"type": "feedback", "value": value})
 
 
 class Conversation:

@@ -77,7 +77,17 @@ REFUSED_IN_STUDY = {
 }
 WITHDRAWN = "your data in this study were withdrawn and deleted; nothing more is stored"
 PART_OVER = "this part of the study is over: the study page shows what comes next"
-STATE_CHANGING = {"start", "place", "guide", "act", "feedback", "undo", "end", "stroke"}
+# The console's messages that change a session, and every signal mode's (stroke, pose, head).
+STATE_CHANGING = {
+    "start",
+    "place",
+    "guide",
+    "act",
+    "feedback",
+    "undo",
+    "end",
+    *modes.message_types(),
+}
 
 
 @dataclass

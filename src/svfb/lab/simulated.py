@@ -24,8 +24,11 @@ from svfb.lab.questionnaires import (
 )
 from svfb.learners import LEARNERS
 from svfb.session import Phase
+from svfb.signals.posing_teacher import PosingTeacher
 from svfb.teach import modes
-from svfb.teach.store import OPEN
+from svfb.teach.live import CommandError
+from svfb.teach.modes.camera import CameraSession
+from svfb.teach.store import OPEN, Event
 from svfb.teacher import plan_intended_actions
 
 
@@ -117,8 +120,12 @@ def teach_condition(
     condition = database.condition(reference)
     schedule = database.protocol.schedule(condition, record.presentation_order)
     uses_guidance = live.run.learner.uses_guidance
-    strokes = live.settings.signals == "strokes"
+    raw = live.settings.signals != "palette"
     n_gestures = database.protocol.gestures
+    camera = live if isinstance(live, CameraSession) else None
+    # Before the camera, the participant makes one hand pose of their own for each action.
+    poser = PosingTeacher(task.n_actions, rng) if camera is not None and uses_guidance else None
+    clock = 0.0  # the camera page's clock: seconds since it loaded
     for obj in schedule:
         live.place_object(obj)
         while live.phase is not Phase.OBJECT:
@@ -130,13 +137,38 @@ def teach_condition(
                     gesture = wanted
                     if rng.random() < behaviour.wrong_guidance:
                         gesture = wrong_gesture(
-                            rng, gesture_of_action, task.n_actions, n_gestures, strokes
+                            rng, gesture_of_action, task.n_actions, n_gestures, raw
                         )
-            event = live.act(gesture)  # in a stroke session, the gesture's stamp drawn
+            if poser is not None and camera is not None and gesture is not None:
+                meant = int(np.flatnonzero(gesture_of_action == gesture)[0])
+                event = show_pose(camera, poser, meant)
+            else:
+                event = live.act(gesture)  # in a stroke session, the gesture's stamp drawn
             right = event.payload["action"] == intended[state]
             if rng.random() < behaviour.wrong_feedback:
                 right = not right
-            live.give_feedback(1 if right else -1)
+            if camera is not None:  # a nod or shake, recognised half a second after it began
+                clock += 2.0
+                camera.head_gesture(1 if right else -1, clock, clock + 0.5)
+            else:
+                live.give_feedback(1 if right else -1)
+
+
+FULL = "the most a session holds"
+"""Words of the console's refusal of a signal once the grounding has all its gestures."""
+
+
+def show_pose(camera: CameraSession, poser: PosingTeacher, action: int) -> Event:
+    """Hold up the hand pose meaning ``action``; when the robot has found all the gestures a
+    session holds and reads this pose as a new one, the console refuses it (nothing is
+    stored) and the participant lets the robot act unguided, as its page suggests."""
+    pose, _ = poser.draw_for(action)
+    try:
+        return camera.guide_pose(pose.to_json()["hands"])
+    except CommandError as refused:
+        if FULL not in str(refused):
+            raise
+        return camera.act(None)
 
 
 def wrong_gesture(
@@ -144,12 +176,12 @@ def wrong_gesture(
     gesture_of_action: np.ndarray,
     n_actions: int,
     n_gestures: int,
-    strokes: bool,
+    raw: bool,
 ) -> int:
-    """A slip of guidance: any gesture of the palette; in a drawn condition, the shape the
-    participant draws for another action (a person draws the shapes they use, and a
-    stroke session holds only so many gestures)."""
-    if strokes:
+    """A slip of guidance: any gesture of the palette; in a drawn or camera condition, the
+    shape or pose the participant makes for another action (a person makes the signals they
+    use, and such a session holds only so many gestures)."""
+    if raw:
         return int(gesture_of_action[int(rng.integers(n_actions))])
     return int(rng.integers(n_gestures))
 
