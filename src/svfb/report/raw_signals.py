@@ -15,6 +15,7 @@ from svfb.signals.drawing_teacher import DrawingNoise, DrawingTeacher
 from svfb.signals.shapes import SHAPE_NAMES
 from svfb.studies.base import study_json
 from svfb.studies.raw_signals import (
+    POSES,
     ConditionResult,
     RawSignalsConfig,
     RawSignalsResult,
@@ -28,6 +29,8 @@ _LABELS = {
     "feedback": "SVFB, feedback-informed grounding",
     "symbolic": "symbolic SVFB (upper bound)",
     "fb": "FB (lower bound)",
+    POSES + "clustering": "SVFB, hand poses, online clustering",
+    POSES + "feedback": "SVFB, hand poses, feedback-informed grounding",
 }
 
 
@@ -196,8 +199,11 @@ def report_text(result: RawSignalsResult) -> str:
         gestures = (
             "—" if c.gestures_found is None else f"{c.gestures_found:.1f} / {c.gestures_used:.1f}"
         )
+        noise = "—" if c.noise is None else f"{c.noise:g}"
+        if c.matched_noise is not None:
+            noise += f" (matches drawing {c.matched_noise:g})"
         lines.append(
-            f"| {_LABELS[c.condition]} | {'—' if c.noise is None else f'{c.noise:g}'} | {quality} "
+            f"| {_LABELS[c.condition]} | {noise} | {quality} "
             f"| {100 * c.converged_share:.0f}% | {_median_ci(c.steps)} | {_median_ci(c.settled_steps)} "
             f"| {_share(c.correct_share)} | {_median_ci(c.teaching_signals)} "
             f"| {gestures} | {_number(c.final_ari, 3)} |"
@@ -227,8 +233,15 @@ def report_text(result: RawSignalsResult) -> str:
             f"**{'met' if verdict['signals_at_most_half_fb'] else 'not met'}**; "
             f"at noise {verdict['sloppy']['noise']:g}, teaching signals "
             f"{_number(verdict['sloppy']['signals_ratio_to_fb'], 2)}x FB's (target < 1): "
-            f"**{'met' if verdict['sloppy']['fewer_signals_than_fb'] else 'not met'}**."
+            f"**{'met' if verdict['sloppy']['fewer_signals_than_fb'] else 'not met'}**"
+            + (
+                f" (posing noise {verdict['pose_noise']:g} and {verdict['sloppy_pose_noise']:g},"
+                " matched to these drawing levels)."
+                if "pose_noise" in verdict
+                else "."
+            )
         )
+    lines += _pose_section(result)
     lines += [
         "",
         f"Symbolic SVFB: {_median_ci(symbolic.steps)} steps, {_median_ci(symbolic.teaching_signals)} "
@@ -278,6 +291,39 @@ def report_text(result: RawSignalsResult) -> str:
         "",
     ]
     return "\n".join(lines)
+
+
+def _pose_section(result: RawSignalsResult) -> list[str]:
+    """Hand poses beside strokes, level by level, at matched signal quality."""
+    config = result.config
+    if not config.hand_poses:
+        return []
+    lines = [
+        "",
+        "## Hand poses beside strokes, at matched signal quality",
+        "",
+        "The posing teacher's hand poses (one or two hands, 21 landmarks each) at the posing "
+        "noise whose signal quality, by the same estimator (leave-one-out 1-NN accuracy, "
+        f"{config.quality_sessions} sessions of {config.quality_strokes_per_action} signals "
+        f"per action), is nearest each drawing level's; searched over posing levels "
+        f"{min(config.pose_levels):g} to {max(config.pose_levels):g}. Both groundings keep "
+        "the strokes' thresholds. Medians with 95% bootstrap CIs.",
+        "",
+        "| drawing noise | stroke quality | posing noise | pose quality | grounding "
+        "| steps: strokes / poses | teaching signals: strokes / poses | final ARI: strokes / poses |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for noise, match in sorted(result.pose_matches.items()):
+        for name in config.groundings:
+            stroke, pose = result.condition(name, noise), result.matched(name, noise)
+            lines.append(
+                f"| {noise:g} | {100 * match['stroke_quality']:.1f}% | {match['pose_noise']:g} "
+                f"| {100 * match['pose_quality']:.1f}% | {name} "
+                f"| {_median_ci(stroke.steps)} / {_median_ci(pose.steps)} "
+                f"| {_median_ci(stroke.teaching_signals)} / {_median_ci(pose.teaching_signals)} "
+                f"| {_number(stroke.final_ari, 3)} / {_number(pose.final_ari, 3)} |"
+            )
+    return lines
 
 
 def _percent(result: RawSignalsResult, noise: float, key: str) -> str:

@@ -1,4 +1,4 @@
-"""The raw-signals study: SVFB taught with drawn strokes that it grounds itself.
+"""The raw-signals study: SVFB taught with drawn strokes, and with hand poses, that it grounds itself.
 
 It compares symbolic SVFB (exact glyphs, the upper bound), SVFB with each grounding of
 noisy strokes, and FB (feedback only, the lower bound) on the paper's simulation (large
@@ -6,6 +6,12 @@ sorting condition without TakePicture), at a sweep of drawing-noise levels, each
 its signal quality (nearest-neighbour accuracy given true meanings). Symbolic SVFB and
 FB come from the compiled engine; the stroke runs are stepped in Python with the same
 learner code, which is checked to reproduce the engine's symbolic runs exactly.
+
+Hand poses (the posing teacher, :mod:`svfb.signals.posing_teacher`) are compared at
+matched signal quality: for each drawing-noise level, the posing-noise level (of the
+grid ``pose_levels``) whose quality, by the same estimator with the same number of
+sessions and signals per action, is nearest the strokes' own; those pose runs are
+reported beside the strokes of that level (conditions ``poses-<grounding>``).
 
 ``n_signals`` is sized as ``max_gestures`` (default 64): the learner's Teaching Model gets
 that many rows, unused rows change nothing, and a grounding that would need more stops
@@ -32,7 +38,9 @@ from svfb.record import StepRecord
 from svfb.signals.drawing_teacher import DrawingNoise, DrawingTeacher
 from svfb.signals.grounded_run import CHECKPOINTS, GroundedRun, concatenate_records, grounded_run
 from svfb.signals.grounding import FeedbackGrounding, OnlineClustering
-from svfb.signals.kinds import GlyphKind
+from svfb.signals.hand_poses import HandPoseKind
+from svfb.signals.kinds import GlyphKind, SignalKind
+from svfb.signals.posing_teacher import PosingNoise, PosingTeacher
 from svfb.signals.quality import nearest_neighbour_accuracy
 from svfb.signals.strokes import StrokeKind
 from svfb.stats import bootstrap_ci, summarize
@@ -42,6 +50,12 @@ from svfb.tasks.sorting import make_sorting_task
 from svfb.teacher import TeacherConfig, plan_intended_actions
 
 GROUNDINGS = ("clustering", "feedback")
+POSES = "poses-"
+"""The prefix of a hand-pose condition's name: ``poses-feedback``, ``poses-clustering``."""
+POSE_LEVELS = tuple(k / 4 for k in range(33))
+"""Posing-noise levels searched for each drawing-noise level's quality: 0 to 8 by 0.25."""
+_POSE_STREAM = 0x9053
+"""Added to a pose teacher's seed, so its draws never share a stream with a stroke teacher's."""
 
 
 @dataclass(frozen=True)
@@ -88,6 +102,10 @@ class RawSignalsConfig:
     """Runs stepped in Python with exact glyphs to check them against the engine."""
     workers: int = 2
     """Processes the stroke runs are spread over (results do not depend on it)."""
+    hand_poses: bool = True
+    """Also run hand poses, at the posing noise whose quality matches each stroke level."""
+    pose_levels: tuple[float, ...] = POSE_LEVELS
+    """The posing-noise levels searched for the match (PosingNoise's defaults are level 1)."""
 
     def validate(self) -> None:
         if self.runs < 1 or self.trials < 1:
@@ -116,6 +134,10 @@ class RawSignalsConfig:
             )
         if self.check_runs < 0:
             raise ConfigError("check_runs must be non-negative")
+        if self.hand_poses and (
+            not self.pose_levels or any(not level >= 0 for level in self.pose_levels)
+        ):
+            raise ConfigError("pose_levels must be one or more non-negative numbers")
 
 
 @dataclass(frozen=True)
@@ -139,6 +161,7 @@ class ConditionResult:
     gestures_used: float | None = None
     regroundings: float | None = None
     quality_many: float | None = None  # 1-NN accuracy, quality_many_strokes_per_action per action
+    matched_noise: float | None = None  # hand poses: the drawing noise whose quality this matches
 
 
 @dataclass(frozen=True)
@@ -152,12 +175,22 @@ class RawSignalsResult:
     targets: dict
     breakdown: dict[str, dict]
     seconds: float
+    pose_quality: dict[float, dict] = field(default_factory=dict)  # posing noise -> as quality
+    pose_matches: dict[float, dict] = field(default_factory=dict)  # drawing noise -> its match
+    pose_curve: dict[float, float] = field(default_factory=dict)  # posing noise -> accuracy
 
     def condition(self, name: str, noise: float | None = None) -> ConditionResult:
         for c in self.conditions:
             if c.condition == name and c.noise == noise:
                 return c
         raise KeyError((name, noise))
+
+    def matched(self, grounding: str, drawing_noise: float) -> ConditionResult:
+        """The hand-pose condition of ``grounding`` matched to the strokes at ``drawing_noise``."""
+        for c in self.conditions:
+            if c.condition == POSES + grounding and c.matched_noise == drawing_noise:
+                return c
+        raise KeyError((POSES + grounding, drawing_noise))
 
     def to_json(self) -> dict:
         """A JSON-ready dict of everything above."""
@@ -176,6 +209,15 @@ class RawSignalsResult:
             "targets": self.targets,
             "breakdown": self.breakdown,
             "seconds": self.seconds,
+            **(
+                {
+                    "pose_quality": {str(k): v for k, v in self.pose_quality.items()},
+                    "pose_matches": {str(k): v for k, v in self.pose_matches.items()},
+                    "pose_curve": {str(k): v for k, v in self.pose_curve.items()},
+                }
+                if self.config.hand_poses
+                else {}
+            ),
         }
 
 
@@ -184,13 +226,31 @@ def study_task() -> FiniteTask:
     return make_sorting_task(condition="large", take_picture=False)
 
 
-def _teacher_rng(seed: int, run: int, noise: float) -> np.random.Generator:
+def _teacher_rng(seed: int, run: int, noise: float, poses: bool = False) -> np.random.Generator:
     # The shape assignment is drawn first, so a run has the same shapes at every level.
+    if poses:
+        return np.random.default_rng([seed, run, round(noise * 1000), _POSE_STREAM])
     return np.random.default_rng([seed, run, round(noise * 1000)])
 
 
-def _make_grounding(config: RawSignalsConfig, name: str, n_actions: int) -> OnlineClustering:
-    kind = StrokeKind()
+def _kind(poses: bool) -> SignalKind:
+    return HandPoseKind() if poses else StrokeKind()
+
+
+def _teacher(
+    config: RawSignalsConfig, n_actions: int, rng: np.random.Generator, noise: float, poses: bool
+) -> DrawingTeacher | PosingTeacher:
+    if poses:
+        return PosingTeacher(n_actions, rng, PosingNoise().at_level(noise), config.synonyms)
+    return DrawingTeacher(n_actions, rng, DrawingNoise().at_level(noise), config.synonyms)
+
+
+def _make_grounding(
+    config: RawSignalsConfig, name: str, n_actions: int, poses: bool = False
+) -> OnlineClustering:
+    # One threshold for both kinds: strokes and hand poses are both measured in RMS
+    # distances of normalised points (the stroke's radius, the palm's).
+    kind = _kind(poses)
     if name == "clustering":
         return OnlineClustering(kind, config.clustering_threshold, config.max_gestures)
     return FeedbackGrounding(
@@ -203,19 +263,18 @@ def _make_grounding(config: RawSignalsConfig, name: str, n_actions: int) -> Onli
     )
 
 
-def _stroke_runs(job: tuple[RawSignalsConfig, str, float, int, int]) -> list[GroundedRun]:
-    """Runs ``first..last-1`` of one grounding at one noise level (a worker's unit of work)."""
-    config, name, noise, first, last = job
+def _stroke_runs(job: tuple[RawSignalsConfig, str, float, int, int, bool]) -> list[GroundedRun]:
+    """Runs ``first..last-1`` of one grounding at one noise level (a worker's unit of work),
+    of strokes or, with ``poses``, of hand poses."""
+    config, name, noise, first, last, poses = job
     task = study_task()
     intended = plan_intended_actions(task)
     setup = deal_runs(task, TeacherConfig(), last, config.trials, config.seed)
-    level = DrawingNoise().at_level(noise)
     done = []
     for run in range(first, last):
-        teacher = DrawingTeacher(
-            task.n_actions, _teacher_rng(config.seed, run, noise), level, config.synonyms
-        )
-        grounding = _make_grounding(config, name, task.n_actions)
+        rng = _teacher_rng(config.seed, run, noise, poses)
+        teacher = _teacher(config, task.n_actions, rng, noise, poses)
+        grounding = _make_grounding(config, name, task.n_actions, poses)
         done.append(
             grounded_run(
                 task,
@@ -273,13 +332,14 @@ def symbolic_runs_match_engine(
     return True
 
 
-def signal_quality(config: RawSignalsConfig, noise: float, n_actions: int) -> dict:
+def signal_quality(
+    config: RawSignalsConfig, noise: float, n_actions: int, poses: bool = False
+) -> dict:
     """Leave-one-out 1-nearest-neighbour accuracy given true meanings, over simulated
-    sessions of strokes: with about a run's strokes per action ("accuracy") and with many
-    ("accuracy_many"), each with a bootstrap 95% CI over sessions."""
-    few = _nearest_neighbour_quality(
-        config, noise, n_actions, config.quality_sessions, config.quality_strokes_per_action, 0
-    )
+    sessions of strokes (or hand poses): with about a run's signals per action
+    ("accuracy") and with many ("accuracy_many"), each with a bootstrap 95% CI over
+    sessions."""
+    few = _run_sized_quality(config, noise, n_actions, poses)
     many = _nearest_neighbour_quality(
         config,
         noise,
@@ -287,8 +347,51 @@ def signal_quality(config: RawSignalsConfig, noise: float, n_actions: int) -> di
         config.quality_many_sessions,
         config.quality_many_strokes_per_action,
         500_000,
+        poses,
     )
     return {"accuracy": few[0], "ci95": few[1], "accuracy_many": many[0], "ci95_many": many[1]}
+
+
+def _run_sized_quality(
+    config: RawSignalsConfig, noise: float, n_actions: int, poses: bool
+) -> tuple[float, list[float]]:
+    return _nearest_neighbour_quality(
+        config,
+        noise,
+        n_actions,
+        config.quality_sessions,
+        config.quality_strokes_per_action,
+        0,
+        poses,
+    )
+
+
+def match_pose_levels(
+    config: RawSignalsConfig, quality: dict[float, dict], n_actions: int
+) -> tuple[dict[float, dict], dict[float, dict], dict[float, float]]:
+    """For each drawing-noise level, the posing-noise level whose run-sized quality
+    ("accuracy", the same estimator, sessions and signals per action) is nearest the
+    strokes' (the lower level on a tie), with the whole searched curve.
+
+    Returns (posing level -> quality of the matched levels, as :func:`signal_quality`),
+    (drawing level -> {"pose_noise", "stroke_quality", "pose_quality"}), and the searched
+    curve (posing level -> run-sized accuracy).
+    """
+    curve = {
+        level: _run_sized_quality(config, level, n_actions, True)[0]
+        for level in sorted(config.pose_levels)
+    }
+    matches: dict[float, dict] = {}
+    for noise, stroke in quality.items():
+        target = stroke["accuracy"]
+        level = min(curve, key=lambda lv: (abs(curve[lv] - target), lv))
+        matches[noise] = {
+            "pose_noise": level,
+            "stroke_quality": target,
+            "pose_quality": curve[level],
+        }
+    levels = sorted({m["pose_noise"] for m in matches.values()})
+    return {lv: signal_quality(config, lv, n_actions, True) for lv in levels}, matches, curve
 
 
 def _nearest_neighbour_quality(
@@ -298,13 +401,14 @@ def _nearest_neighbour_quality(
     sessions: int,
     per_action: int,
     first_session: int,
+    poses: bool = False,
 ) -> tuple[float, list[float]]:
-    kind = StrokeKind()
-    level = DrawingNoise().at_level(noise)
+    kind = _kind(poses)
     accuracies = []
     for session in range(first_session, first_session + sessions):
-        rng = np.random.default_rng([config.seed, 1_000_000 + session, round(noise * 1000)])
-        teacher = DrawingTeacher(n_actions, rng, level, config.synonyms)
+        seed = [config.seed, 1_000_000 + session, round(noise * 1000)]
+        rng = np.random.default_rng([*seed, _POSE_STREAM] if poses else seed)
+        teacher = _teacher(config, n_actions, rng, noise, poses)
         meanings = np.tile(np.arange(n_actions), per_action)
         features = np.array([kind.features(teacher.draw_for(int(a))[0]) for a in meanings])
         accuracies.append(nearest_neighbour_accuracy(kind, features, meanings))
@@ -326,7 +430,13 @@ def _summaries(metrics: RunMetrics, record: StepRecord, seed: int) -> dict:
 
 
 def _grounded_condition(
-    name: str, noise: float, quality: dict, runs: list[GroundedRun], task: FiniteTask, seed: int
+    name: str,
+    noise: float,
+    quality: dict,
+    runs: list[GroundedRun],
+    task: FiniteTask,
+    seed: int,
+    matched_noise: float | None = None,
 ) -> ConditionResult:
     record = concatenate_records([r.record for r in runs])
     ari: dict[int, float] = {}
@@ -349,6 +459,7 @@ def _grounded_condition(
         gestures_found=float(np.mean([r.gestures_found for r in runs])),
         gestures_used=float(np.mean([r.gestures_used for r in runs])),
         regroundings=float(np.mean([r.regroundings for r in runs])),
+        matched_noise=matched_noise,
     )
 
 
@@ -379,16 +490,25 @@ def _verdicts(
     symbolic: ConditionResult,
     fb: ConditionResult,
 ) -> tuple[dict, dict]:
-    """Each grounding's targets (at the default and the sloppy noise) and where it breaks down."""
-    targets = {}
+    """Each grounding's targets (at the default and the sloppy noise) and where it breaks
+    down; a hand-pose grounding's at the posing noise matched to those drawing levels."""
+    targets: dict[str, dict] = {}
     breakdown = {}
     fb_signals = fb.teaching_signals["median"] or np.inf
-    for name in config.groundings:
-        mine = [c for c in conditions if c.condition == name]
-        at = {c.noise: c for c in mine}
+    poses = [POSES + g for g in config.groundings] if config.hand_poses else []
+    for name in (*config.groundings, *poses):
+        at = {_drawing_noise(c): c for c in conditions if c.condition == name}
+        mine = [at[level] for level in sorted(at)]
         sloppy = at[config.sloppy_noise]
         sloppy_signals = sloppy.teaching_signals["median"]
+        # A hand-pose grounding's posing noise of each match, beside the drawing noise.
+        matched = (
+            {"pose_noise": at[config.default_noise].noise, "sloppy_pose_noise": sloppy.noise}
+            if name in poses
+            else {}
+        )
         targets[name] = {
+            **matched,
             **_meets(at[config.default_noise], symbolic, fb),
             "noise": config.default_noise,
             "quality": at[config.default_noise].quality,
@@ -403,6 +523,13 @@ def _verdicts(
         }
         breakdown[name] = _breakdown(mine, symbolic, fb, fb_signals)
     return targets, breakdown
+
+
+def _drawing_noise(condition: ConditionResult) -> float:
+    """The drawing-noise level a grounded condition stands at: its own, or its match's."""
+    noise = condition.noise if condition.matched_noise is None else condition.matched_noise
+    assert noise is not None, "a grounded condition has a noise level"
+    return noise
 
 
 def _breakdown(
@@ -453,7 +580,7 @@ def run_raw_signals(
     levels = tuple(sorted(config.noise_levels))
     stroke_cells = [(name, noise) for noise in levels for name in config.groundings]
     if on_start is not None:
-        on_start(config.runs * (2 + len(stroke_cells)))
+        on_start(_total_runs(config))
 
     # The upper bound gives exact glyphs with as many synonyms as the drawing teacher.
     symbolic_teacher = TeacherConfig(synonyms=config.synonyms)
@@ -494,19 +621,36 @@ def run_raw_signals(
     )
     matches = symbolic_runs_match_engine(task, check_record, checked, config.trials, config.seed)
     quality = {noise: signal_quality(config, noise, task.n_actions) for noise in levels}
+    pose_quality: dict[float, dict] = {}
+    pose_matches: dict[float, dict] = {}
+    pose_curve: dict[float, float] = {}
+    if config.hand_poses:
+        pose_quality, pose_matches, pose_curve = match_pose_levels(config, quality, task.n_actions)
+    # Each posing level is run once, however many drawing levels it matches.
+    pose_cells = [(name, level) for level in pose_quality for name in config.groundings]
+    matched_by = {
+        level: sum(m["pose_noise"] == level for m in pose_matches.values())
+        for level in pose_quality
+    }
 
     chunk = max(1, -(-config.runs // (4 * config.workers)))
     jobs = [
-        (config, name, noise, lo, min(lo + chunk, config.runs))
-        for name, noise in stroke_cells
+        (config, name, noise, lo, min(lo + chunk, config.runs), poses)
+        for cells, poses in ((stroke_cells, False), (pose_cells, True))
+        for name, noise in cells
         for lo in range(0, config.runs, chunk)
     ]
-    results: dict[tuple[str, float], list[GroundedRun]] = {cell: [] for cell in stroke_cells}
+    results: dict[tuple[str, float, bool], list[GroundedRun]] = {
+        (name, noise, poses): []
+        for cells, poses in ((stroke_cells, False), (pose_cells, True))
+        for name, noise in cells
+    }
 
     def collect(job: tuple, runs: list[GroundedRun]) -> None:
-        results[(job[1], job[2])].extend(runs)  # jobs finish in order: runs stay in order
+        name, noise, poses = job[1], job[2], job[5]
+        results[(name, noise, poses)].extend(runs)  # jobs finish in order: runs stay in order
         if progress is not None:
-            progress(len(runs))
+            progress(len(runs) * (matched_by[noise] if poses else 1))
 
     if config.workers == 1:
         for job in jobs:
@@ -523,9 +667,23 @@ def run_raw_signals(
     for name, noise in stroke_cells:
         conditions.append(
             _grounded_condition(
-                name, noise, quality[noise], results[(name, noise)], task, config.seed
+                name, noise, quality[noise], results[(name, noise, False)], task, config.seed
             )
         )
+    for noise, match in pose_matches.items():
+        level = match["pose_noise"]
+        for name in config.groundings:
+            conditions.append(
+                _grounded_condition(
+                    POSES + name,
+                    level,
+                    pose_quality[level],
+                    results[(name, level, True)],
+                    task,
+                    config.seed,
+                    matched_noise=noise,
+                )
+            )
     targets, breakdown = _verdicts(config, conditions, symbolic, fb)
     return RawSignalsResult(
         config=config,
@@ -535,7 +693,17 @@ def run_raw_signals(
         targets=targets,
         breakdown=breakdown,
         seconds=round(time.perf_counter() - started, 2),
+        pose_quality=pose_quality,
+        pose_matches=pose_matches,
+        pose_curve=pose_curve,
     )
+
+
+def _total_runs(config: RawSignalsConfig) -> int:
+    """Symbolic SVFB and FB, then every grounding at every noise level (for strokes, and
+    for hand poses matched to each)."""
+    cells = len(config.noise_levels) * len(config.groundings)
+    return config.runs * (2 + cells * (2 if config.hand_poses else 1))
 
 
 def run_with_progress(config: RawSignalsConfig = RawSignalsConfig()) -> RawSignalsResult:
@@ -558,12 +726,13 @@ def run_with_progress(config: RawSignalsConfig = RawSignalsConfig()) -> RawSigna
 
 
 class RawSignalsStudy(Study[RawSignalsConfig, RawSignalsResult]):
-    """Drawn gestures: SVFB with each grounding against symbolic SVFB and FB, by signal quality."""
+    """Drawn gestures and hand poses: SVFB with each grounding against symbolic SVFB and FB,
+    by signal quality."""
 
     name = "raw-signals"
     summary = (
-        "drawn gestures grounded from feedback: SVFB with each grounding against symbolic"
-        " SVFB and FB, by signal quality"
+        "drawn gestures and hand poses grounded from feedback: SVFB with each grounding"
+        " against symbolic SVFB and FB, by signal quality"
     )
     renderer = "svfb.report.studies:RAW_SIGNALS"
 
@@ -572,9 +741,7 @@ class RawSignalsStudy(Study[RawSignalsConfig, RawSignalsResult]):
         return cls(RawSignalsConfig(runs=runs, trials=trials, seed=seed))
 
     def total_runs(self) -> int:
-        # Symbolic SVFB and FB, then every grounding at every noise level.
-        config = self.config
-        return config.runs * (2 + len(config.noise_levels) * len(config.groundings))
+        return _total_runs(self.config)
 
     def run(self, progress: Callable[[int], None] | None = None) -> RawSignalsResult:
         return run_raw_signals(self.config, progress=progress)
