@@ -8,6 +8,12 @@ const total = Number(params.get("frames"));
 const windows = JSON.parse(params.get("calibration")); // frame ranges
 const from = Number(params.get("from"));
 const lead = Number(params.get("lead")); // a start this early in the clip needs no wait
+// For the frame-rate benchmark (defaults: what the test runs): "none" runs the frame loop
+// without the model (the baseline); `width` is the width of the image the model is given
+// (0: the camera's own); `refine` asks FaceMesh for its refined (iris) landmarks.
+const model = params.get("model") || "face";
+const inputWidth = Number(params.get("width") || 0);
+const refine = params.get("refine") === "1";
 
 const state = {
   phase: "starting",
@@ -16,6 +22,8 @@ const state = {
   lost: 0,
   processed: 0,
   seconds: 0,
+  sendSeconds: 0,
+  inputSize: null,
   initSeconds: 0,
   error: null,
   done: false,
@@ -25,6 +33,8 @@ window.cameraCheck = state;
 const video = document.getElementById("video");
 const canvas = document.getElementById("canvas");
 const context = canvas.getContext("2d", { willReadFrequently: true });
+const input = document.createElement("canvas");
+const inputContext = input.getContext("2d");
 
 function readBarcode() {
   // The bottom band: `bits` blocks across, white for 1, most significant first.
@@ -73,7 +83,7 @@ async function main() {
   });
   faceMesh.setOptions({
     maxNumFaces: 1,
-    refineLandmarks: false,
+    refineLandmarks: refine,
     selfieMode: false,
     useCpuInference: true,
     minDetectionConfidence: 0.5,
@@ -84,13 +94,16 @@ async function main() {
     lastResult = face ? noseOffset(face, canvas.width / canvas.height) : null;
   });
   const started = performance.now();
-  await faceMesh.initialize();
+  if (model !== "none") await faceMesh.initialize();
   state.initSeconds = (performance.now() - started) / 1000;
   const stream = await navigator.mediaDevices.getUserMedia({ video: true });
   video.srcObject = stream;
   await video.play();
   canvas.width = video.videoWidth;
   canvas.height = video.videoHeight;
+  input.width = inputWidth || canvas.width;
+  input.height = Math.round((input.width * canvas.height) / canvas.width);
+  state.inputSize = [input.width, input.height];
   state.phase = "waiting";
   let previous = -1;
   let recordingSince = 0;
@@ -113,7 +126,16 @@ async function main() {
     }
     current = frame;
     lastResult = null;
-    await faceMesh.send({ image: canvas });
+    const sending = performance.now();
+    if (model !== "none") {
+      let image = canvas;
+      if (inputWidth) {
+        inputContext.drawImage(canvas, 0, 0, input.width, input.height);
+        image = input;
+      }
+      await faceMesh.send({ image });
+    }
+    state.sendSeconds += (performance.now() - sending) / 1000;
     state.processed += 1;
     record(current, lastResult);
     state.seconds = (performance.now() - recordingSince) / 1000;

@@ -5,7 +5,8 @@
 // the console's own origin, run on the CPU): a nod or shake (head_gestures.js, after a
 // short calibration) is sent as a `head` message, and a hand pose held still
 // (hand_poses.js) as a `pose` message of landmarks. Video never leaves the page. The
-// keyboard keeps working beside it (y, n, space, z); there is no palette.
+// keyboard keeps working beside it (y, n, space, z); there is no palette. An optional
+// preview draws the landmarks over a small copy of the frame, in this page only.
 import { send, say } from "../connection.js";
 import { element, html, setMarkup } from "../dom.js";
 import { state } from "../state.js";
@@ -16,6 +17,12 @@ import { HoldSegmenter, handsFromMediaPipe } from "./hand_poses.js";
 /** @typedef {import("./head_gestures.js").NoseSample} NoseSample */
 
 const VENDOR = "/static/vendor/mediapipe";
+/** Width in pixels of the frame given to the trackers: a webcam's frame scaled down to it
+ * (never up). The models take 128-192 px inputs; a smaller frame costs less to convert
+ * (benchmarks/bench_camera.py: 49 ms a frame at 192 px against 80 ms at 640 px). */
+const INPUT_WIDTH = 256;
+/** Width in pixels of the landmark preview. */
+const PREVIEW_WIDTH = 192;
 /** Seconds of each calibration step: hold still, nod twice, shake twice. */
 const STEPS = /** @type {const} */ ([
   ["still", 2, "Hold your head still…"],
@@ -27,13 +34,47 @@ const STEPS = /** @type {const} */ ([
  * The camera's state in this page, between frames.
  * @type {{stream: MediaStream | null, running: boolean, face: any, hands: any,
  *   samples: Record<string, NoseSample[]>, step: number, stepSince: number,
- *   head: HeadGestures | null, poses: HoldSegmenter, aspect: number}}
+ *   head: HeadGestures | null, poses: HoldSegmenter, aspect: number,
+ *   input: HTMLCanvasElement, preview: boolean}}
  */
 const camera = {
   stream: null, running: false, face: null, hands: null,
   samples: { still: [], nods: [], shakes: [] }, step: 0, stepSince: 0,
   head: null, poses: new HoldSegmenter(), aspect: 1,
+  input: document.createElement("canvas"), preview: false,
 };
+
+/** @typedef {{x: number, y: number}} Point */
+
+/**
+ * Draw the frame the trackers saw and its landmarks (image coordinates in [0, 1]) into
+ * the preview; the number of points drawn goes into the DOM as text, for a reader's check.
+ * @param {Point[][]} groups  one list of landmarks per face or hand
+ */
+function preview(groups) {
+  if (!camera.preview) return;
+  const canvas = /** @type {HTMLCanvasElement} */ (element("camera-preview"));
+  const context = canvas.getContext("2d");
+  if (!context) return;
+  context.drawImage(camera.input, 0, 0, canvas.width, canvas.height);
+  context.fillStyle = "#0f0";
+  let drawn = 0;
+  for (const points of groups) {
+    for (const p of points) {
+      context.fillRect(p.x * canvas.width - 1, p.y * canvas.height - 1, 2, 2);
+      drawn += 1;
+    }
+  }
+  canvas.dataset.points = String(drawn);
+}
+
+function togglePreview() {
+  camera.preview = !camera.preview;
+  const button = element("camera-preview-toggle");
+  button.setAttribute("aria-pressed", String(camera.preview));
+  button.textContent = camera.preview ? "Hide the landmarks" : "Show the landmarks";
+  element("camera-preview").hidden = !camera.preview;
+}
 
 /** @param {string} text */
 function seen(text) {
@@ -76,6 +117,7 @@ async function solution(name, global, options) {
 /** @param {{multiFaceLandmarks?: Array<Array<{x: number, y: number}>>}} results */
 function onFace(results) {
   const face = results.multiFaceLandmarks?.[0];
+  preview(face ? [face] : []);
   const offset = face ? noseOffset(face, camera.aspect) : null;
   if (!offset) return;
   const sample = { t: performance.now() / 1000, ...offset };
@@ -115,6 +157,7 @@ function calibrating(sample) {
 
 /** @param {any} results */
 function onHands(results) {
+  preview(results.multiHandLandmarks ?? []);
   const pose = camera.poses.push(handsFromMediaPipe(results, camera.aspect, false));
   if (!pose) return;
   seen(`Seen: a pose of ${pose.hands.map((h) => `the ${h.side} hand`).join(" and ")}, held still.`);
@@ -124,10 +167,14 @@ function onHands(results) {
 /** Frame by frame: the face while feedback is wanted (or calibrating), hands while guidance is. */
 async function track() {
   const video = /** @type {HTMLVideoElement} */ (element("camera-video"));
+  const input = camera.input;
+  const context = input.getContext("2d");
   while (camera.running) {
     const phase = state.view?.phase;
-    if (!camera.head || phase === "feedback") await camera.face.send({ image: video });
-    else if (phase === "guidance") await camera.hands.send({ image: video });
+    const tracking = !camera.head || phase === "feedback" || phase === "guidance";
+    if (tracking && context) context.drawImage(video, 0, 0, input.width, input.height);
+    if (!camera.head || phase === "feedback") await camera.face.send({ image: input });
+    else if (phase === "guidance") await camera.hands.send({ image: input });
     else camera.poses.push([]);  // no pose is held across a step
     await new Promise((resolve) => setTimeout(resolve, 0));
   }
@@ -143,6 +190,12 @@ async function start() {
     video.srcObject = camera.stream;
     await video.play();
     camera.aspect = video.videoWidth / Math.max(video.videoHeight, 1);
+    camera.input.width = Math.min(INPUT_WIDTH, video.videoWidth);
+    camera.input.height = Math.max(1, Math.round(camera.input.width / camera.aspect));
+    const shown = /** @type {HTMLCanvasElement} */ (element("camera-preview"));
+    shown.width = PREVIEW_WIDTH;
+    shown.height = Math.round(PREVIEW_WIDTH / camera.aspect);
+    element("camera-preview-toggle").hidden = false;
     element("camera-indicator").hidden = false;
     element("camera-stop").hidden = false;
     button.hidden = true;
@@ -170,6 +223,9 @@ function stop() {
   camera.stream = null;
   element("camera-indicator").hidden = true;
   element("camera-stop").hidden = true;
+  element("camera-preview-toggle").hidden = true;
+  element("camera-preview").hidden = true;
+  camera.preview = false;
   const button = /** @type {HTMLButtonElement} */ (element("camera-start"));
   button.hidden = false;
   button.disabled = false;
@@ -190,6 +246,9 @@ export function build(view) {
     <span id="camera-indicator" class="camera-on" role="status" hidden>● Camera on</span>
     <p id="camera-calibration" class="note" aria-live="polite">The camera is off.</p>
     <div id="camera-seen" role="status" aria-live="polite">Nothing seen yet.</div>
+    <button id="camera-preview-toggle" type="button" aria-pressed="false" hidden>Show the landmarks</button>
+    <canvas id="camera-preview" width="${PREVIEW_WIDTH}" height="144" data-points="0" hidden
+      aria-label="What the trackers see: the camera's frame with the landmarks found, drawn in this page only"></canvas>
     <video id="camera-video" muted playsinline hidden></video></div>`);
   setMarkup(element("signal-beliefs"), html`<div id="camera-gestures-panel">
     <h3>The robot's pose gestures</h3>
@@ -197,6 +256,7 @@ export function build(view) {
     <ul id="camera-gestures"></ul></div>`);
   element("camera-start").onclick = () => { start(); };
   element("camera-stop").onclick = stop;
+  element("camera-preview-toggle").onclick = togglePreview;
 }
 
 /** @param {View} view */
