@@ -1,16 +1,21 @@
-"""The engine against a plain one-core C loop over the same tables and runs.
+"""The engine against a plain one-core C loop over the same tables and runs, per core.
 
 For SVFB taught by the paper's perfect teacher on the large condition (default 10,000
-runs x 200 trials) it prints, best of several repeats and compilation excluded, ns per
-agent-step and millions of agent-steps per second of: ``deal_runs`` (the runs' setup,
-which ``simulate`` now does inside each chunk of parallel work); the summary-only path
+runs x 200 trials) it times, compilation excluded, the summary-only path
 (``simulate(record=False)`` and ``summary_metrics``, every per-run metric) and the full
-record (``simulate()``), each on one worker and on every core, with the two-worker
-scaling; ``run_metrics`` on the record; Advise and COACH on the summary path beside
-SVFB's; and the C loop of ``benchmarks/c_loop/svfb_loop.c`` without a record, with an
-in-loop summary and with the full record. Then the ratios of ours to the C loop's
-matching path. It checks first that the C loop's runs are the engine's: the same steps
-to convergence and teaching signals per run, the same record.
+record (``simulate()``), each on one worker and on every core; ``run_metrics`` on the
+record; Advise and COACH on the summary path beside SVFB's; and the C loop of
+``benchmarks/c_loop/svfb_loop.c`` without a record, with an in-loop summary and with the
+full record. It checks first that the C loop's runs are the engine's: the same steps to
+convergence and teaching signals per run, the same record.
+
+It prints the per-core comparison first: one worker against the one-core C loop, the
+same work on one core each. The figures on every core (and the scaling from one worker
+to all) follow; they depend on the machine's other load far more, so the load average
+is printed before and after. Each figure is the median of the repeats (the best beside
+it); the repeats go round every path in turn, so a busy spell falls on all of them.
+The engine's figures include each chunk's setup of its runs (their streams and signal
+meanings); the C loop's leave out ``deal_runs``, which prepares its runs.
 
 The C loop is compiled with the system compiler (``cc -O2``) into a temporary folder;
 without a compiler only our own figures are printed.
@@ -22,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import statistics
 import sys
 import tempfile
 import time
@@ -34,27 +40,28 @@ sys.path.insert(0, str(Path(__file__).parent / "c_loop"))
 
 from c_loop import CLoop, build, compiler
 
-from svfb.engine import Experiment, deal_runs, simulate
+from svfb.engine import Experiment, simulate
 from svfb.learners import make_learner
 from svfb.metrics import run_metrics, summary_metrics
 from svfb.record import STEP_FIELDS
 from svfb.tasks.sorting import make_sorting_task
 
 
-def best_of(repeats: int, actions: dict[str, Callable[[], object]]) -> dict[str, float]:
-    """The best wall time of each action; the repeats go round all of them in turn, so
-    that a busy spell on a shared machine falls on every path rather than on one."""
-    best = dict.fromkeys(actions, float("inf"))
+def timed(repeats: int, actions: dict[str, Callable[[], object]]) -> dict[str, list[float]]:
+    """The wall times of each action; the repeats go round all of them in turn, so that
+    a busy spell on a shared machine falls on every path rather than on one."""
+    times: dict[str, list[float]] = {label: [] for label in actions}
     for _ in range(repeats):
         for label, action in actions.items():
             started = time.perf_counter()
             action()
-            best[label] = min(best[label], time.perf_counter() - started)
-    return best
+            times[label].append(time.perf_counter() - started)
+    return times
 
 
-def row(label: str, seconds: float, steps: int) -> None:
-    print(f"{label:<44}{seconds * 1e9 / steps:>10.1f}{steps / seconds / 1e6:>12.1f}")
+def load() -> str:
+    one, five, fifteen = os.getloadavg()
+    return f"load average {one:.2f}, {five:.2f}, {fifteen:.2f}"
 
 
 def main() -> None:
@@ -63,7 +70,7 @@ def main() -> None:
     )
     parser.add_argument("--runs", type=int, default=10_000, help="runs per measurement")
     parser.add_argument("--trials", type=int, default=200, help="trials per run")
-    parser.add_argument("--repeats", type=int, default=5, help="repeats; the best is kept")
+    parser.add_argument("--repeats", type=int, default=5, help="repeats; the median is kept")
     parser.add_argument("--seed", type=int, default=0, help="seed of the runs")
     args = parser.parse_args()
 
@@ -77,27 +84,27 @@ def main() -> None:
     cores = os.cpu_count() or 1
     print(
         f"SVFB, perfect teacher, {task.name}: {runs:,} runs x {args.trials} trials,"
-        f" {steps:,} agent-steps; best of {repeats}; {cores} cores\n"
+        f" {steps:,} agent-steps; median of {repeats} (best in brackets); {cores} cores"
     )
+    print(f"before: {load()}\n")
     advise = Experiment(task, make_learner("advise"), n_trials=args.trials)
     coach = Experiment(task, make_learner("coach"), n_trials=args.trials)
-    peer_steps = {}
+    steps_of = {}
     for label, peer in (("advise", advise), ("coach", coach)):
-        peer_steps[label] = int(simulate(peer, runs, seed=seed, record=False).steps.sum())
+        steps_of[label] = int(simulate(peer, runs, seed=seed, record=False).steps.sum())
 
     def summary_only(ex: Experiment, workers: int | None = None) -> object:
         return summary_metrics(simulate(ex, runs, seed=seed, workers=workers, record=False))
 
-    all_workers = f"{cores} workers"
+    every = f"{cores} workers"
     ours: dict[str, Callable[[], object]] = {
-        "deal_runs": lambda: deal_runs(task, experiment.teacher, runs, args.trials, seed),
         "summary only, 1 worker": lambda: summary_only(experiment, 1),
-        f"summary only, {all_workers}": lambda: summary_only(experiment),
         "full record, 1 worker": lambda: simulate(experiment, runs, seed=seed, workers=1),
-        f"full record, {all_workers}": lambda: simulate(experiment, runs, seed),
-        "run_metrics on the record (1 core)": lambda: run_metrics(record, task.undesired),
         "advise, summary only, 1 worker": lambda: summary_only(advise, 1),
         "coach, summary only, 1 worker": lambda: summary_only(coach, 1),
+        "run_metrics on the record, 1 core": lambda: run_metrics(record, task.undesired),
+        f"summary only, {every}": lambda: summary_only(experiment),
+        f"full record, {every}": lambda: simulate(experiment, runs, seed),
     }
     c_paths: dict[str, Callable[[], object]] = {}
     folder = tempfile.TemporaryDirectory()
@@ -110,40 +117,66 @@ def main() -> None:
             "C loop, in-loop summary": lambda: loop.summary(prepared),
             "C loop, full record": lambda: loop.record(prepared, steps),
         }
-    measured = best_of(repeats, {**ours, **c_paths})
+    measured = timed(repeats, {**ours, **c_paths})
     folder.cleanup()
-    times = {label: measured[label] for label in ours}
-    print(f"{'':<44}{'ns/step':>10}{'M steps/s':>12}")
-    for label, seconds in times.items():
-        row(label, seconds, peer_steps.get(label.split(",")[0], steps))
-    print()
-    svfb_ns = times["summary only, 1 worker"] / steps
-    for label in ("advise", "coach"):
-        peer_ns = times[f"{label}, summary only, 1 worker"] / peer_steps[label]
-        print(f"{label} / SVFB per step, summary only, 1 worker{peer_ns / svfb_ns:>19.2f}x")
-    for path in ("summary only", "full record"):
-        scaling = times[f"{path}, 1 worker"] / times[f"{path}, {all_workers}"]
-        print(f"{path}: {all_workers} / 1 worker{scaling:>31.2f}x faster")
 
-    if not c_paths:
-        print("\nno C compiler (cc) on this machine: the C loop is skipped")
-        return
-    c_times = {label: measured[label] for label in c_paths}
+    report(measured, steps_of, steps, every, with_c=bool(c_paths))
+
+
+def report(
+    measured: dict[str, list[float]],
+    steps_of: dict[str, int],
+    steps: int,
+    every: str,
+    with_c: bool,
+) -> None:
+    """Print the per-core comparison first, then the figures on every core."""
+
+    def steps_for(label: str) -> int:
+        """The agent-steps a path simulates: the peers' own, SVFB's for every other."""
+        return steps_of.get(label.split(",")[0], steps)
+
+    def ns(label: str) -> float:
+        """Median ns per agent-step of a path."""
+        return statistics.median(measured[label]) * 1e9 / steps_for(label)
+
+    def row(label: str) -> None:
+        best = min(measured[label]) * 1e9 / steps_for(label)
+        print(f"{label:<46}{ns(label):>9.1f} ({best:5.1f}){1e3 / ns(label):>11.1f}")
+
+    print(f"{'per core':<46}{'ns/step':>9} {'(best)':>7}{'M steps/s':>11}")
+    for label in ("summary only, 1 worker", "full record, 1 worker"):
+        row(label)
+    if with_c:
+        for c_path in ("no record", "in-loop summary", "full record"):
+            row(f"C loop, {c_path}")
+    row("run_metrics on the record, 1 core")
+    for label in ("advise", "coach"):
+        row(f"{label}, summary only, 1 worker")
     print()
-    for label, seconds in c_times.items():
-        row(label + " (1 core)", seconds, steps)
-    summary, full = c_times["C loop, in-loop summary"], c_times["C loop, full record"]
-    print("\nours / C loop (above 1: ours is slower; the C loop runs on one core)")
-    ratios = {
-        "summary only, 1 worker / C summary": times["summary only, 1 worker"] / summary,
-        f"summary only, {all_workers} / C summary": times[f"summary only, {all_workers}"] / summary,
-        "full record, 1 worker / C full record": times["full record, 1 worker"] / full,
-        f"full record, {all_workers} / C full record": times[f"full record, {all_workers}"] / full,
-        "run_metrics / C full record": times["run_metrics on the record (1 core)"] / full,
-    }
-    for label, ratio in ratios.items():
-        print(f"{label:<56}{ratio:>8.2f}x")
-    print("(the C loop's times leave out deal_runs, which prepares its runs)")
+    if with_c:
+        print("ours on one worker / the C loop on one core (above 1: ours is slower)")
+        for path, c_path in (("summary only", "in-loop summary"), ("full record", "full record")):
+            ratio = ns(f"{path}, 1 worker") / ns(f"C loop, {c_path}")
+            print(f"  {path + ', 1 worker / C loop, ' + c_path:<62}{ratio:>6.2f}x")
+    else:
+        print("no C compiler (cc) on this machine: the C loop is skipped")
+    for label in ("advise", "coach"):
+        ratio = ns(f"{label}, summary only, 1 worker") / ns("summary only, 1 worker")
+        print(f"  {label + ' / SVFB per step, summary only, 1 worker':<62}{ratio:>6.2f}x")
+
+    print(f"\non every core ({every})")
+    for label in (f"summary only, {every}", f"full record, {every}"):
+        row(label)
+    for path in ("summary only", "full record"):
+        scaling = ns(f"{path}, 1 worker") / ns(f"{path}, {every}")
+        print(f"  {path + ': ' + every + ' / 1 worker':<62}{scaling:>6.2f}x faster")
+    if with_c:
+        for path, c_path in (("summary only", "in-loop summary"), ("full record", "full record")):
+            ratio = ns(f"{path}, {every}") / ns(f"C loop, {c_path}")
+            label = f"{path}, {every} / C loop on 1 core, {c_path}"
+            print(f"  {label:<62}{ratio:>6.2f}x")
+    print(f"\nafter: {load()}")
 
 
 def check_same_runs(loop: CLoop, prepared, record, metrics) -> None:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import os
 import queue
+import threading
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -243,34 +244,94 @@ def simulate(
             bounds, n_workers, lambda lo, hi: job.run(lo, hi, summary.rows(lo, hi)), progress
         )
         return summary
-    # Twice through the runs: first their lengths, then their steps, each run's written
-    # once where it belongs in a record allocated to its exact size. A run is a
-    # function of the seed and its index, so the second pass repeats the first exactly.
-    half = None if progress is None else _halves(progress, first=True)
-    _each_chunk(bounds, n_workers, lambda lo, hi: job.run(lo, hi, summary.rows(lo, hi)), half)
-    offsets = np.zeros(n_runs + 1, np.int64)
-    np.cumsum(summary.steps, out=offsets[1:])
-    columns = new_step_buffers(int(offsets[-1]))
+    # One pass: each worker simulates a chunk into scratch columns of its own, reused
+    # from chunk to chunk, and copies it into the record once the chunks before it
+    # have their lengths (_RecordAssembly). No run is simulated twice.
+    assembly = _RecordAssembly(len(bounds), n_runs)
+    scratch = threading.local()
 
     def record_chunk(lo: int, hi: int) -> None:
-        buffers = StepBuffers(*(column[offsets[lo] : offsets[hi]] for column in columns))
-        job.run(lo, hi, RunSummary.empty(hi - lo, experiment.n_trials).rows(0, hi - lo), buffers)
+        try:
+            steps = job.run_recorded(lo, hi, summary.rows(lo, hi), scratch)
+            assembly.add(lo // chunk_size, hi, steps, scratch.columns)
+        except BaseException:
+            assembly.abandon()
+            raise
 
-    rest = None if progress is None else _halves(progress, first=False)
-    _each_chunk(bounds, n_workers, record_chunk, rest)
+    _each_chunk(bounds, n_workers, record_chunk, progress)
+    offsets = np.zeros(n_runs + 1, np.int64)
+    np.cumsum(summary.steps, out=offsets[1:])
     return StepRecord(
         run_offsets=offsets,
         q_values_learned=summary.values_learned,
         n_trials=experiment.n_trials,
-        **dict(zip(STEP_FIELDS, columns, strict=True)),
+        **dict(zip(STEP_FIELDS, assembly.columns(int(offsets[-1])), strict=True)),
     )
 
 
-def _halves(progress: Callable[[int], None], first: bool) -> Callable[[int], None]:
-    """Half of each chunk's runs to ``progress`` (the first half or the rest): two passes count once."""
-    if first:
-        return lambda n: progress(n // 2)
-    return lambda n: progress(n - n // 2)
+class _RecordAssembly:
+    """The step record put together from chunks of runs as they finish, in run order.
+
+    Chunk ``k`` goes where chunk ``k - 1`` ends, so :meth:`add` waits until every chunk
+    before it has been added; chunks are taken in order, so those are being simulated
+    by other workers already. The columns are allocated for the steps the first chunk
+    predicts and grown if the runs prove longer: pages beyond the steps written are
+    never touched, so what is allocated but unused takes address space, not memory.
+    """
+
+    _MARGIN = 1.1
+    """Room for runs longer than the first chunk's, before the columns must grow."""
+
+    def __init__(self, n_chunks: int, n_runs: int) -> None:
+        self._n_runs = n_runs
+        self._ends = [-1] * n_chunks  # each added chunk's end in the record's steps
+        self._changed = threading.Condition()
+        self._copying = 0  # chunks being copied in now: the columns must not move
+        self._abandoned = False
+        self._columns: tuple = new_step_buffers(0)
+
+    def add(self, chunk: int, runs_done: int, n_steps: int, steps: tuple) -> None:
+        """Copy chunk ``chunk``'s ``n_steps`` steps (its runs end at run ``runs_done``)
+        from the front of the columns ``steps`` into the record."""
+        with self._changed:
+            self._changed.wait_for(lambda: self._abandoned or self._start(chunk) >= 0)
+            if self._abandoned:
+                raise RuntimeError("another chunk of the step record failed")
+            start = self._start(chunk)
+            end = start + n_steps
+            if end > self._columns[0].shape[0]:
+                self._changed.wait_for(lambda: self._copying == 0)
+                self._grow(max(end, int(end / runs_done * self._n_runs * self._MARGIN)), start)
+            self._ends[chunk] = end
+            self._copying += 1
+            columns = self._columns
+            self._changed.notify_all()
+        try:
+            for into, column in zip(columns, steps, strict=True):
+                into[start:end] = column[:n_steps]
+        finally:
+            with self._changed:
+                self._copying -= 1
+                self._changed.notify_all()
+
+    def abandon(self) -> None:
+        """A chunk failed: wake every chunk waiting for it, to fail too."""
+        with self._changed:
+            self._abandoned = True
+            self._changed.notify_all()
+
+    def columns(self, n_steps: int) -> tuple:
+        """The record's columns, once every chunk is in: views of their first ``n_steps``."""
+        return tuple(column[:n_steps] for column in self._columns)
+
+    def _start(self, chunk: int) -> int:
+        return 0 if chunk == 0 else self._ends[chunk - 1]
+
+    def _grow(self, capacity: int, kept: int) -> None:
+        grown = new_step_buffers(capacity)
+        for into, column in zip(grown, self._columns, strict=True):
+            into[:kept] = column[:kept]
+        self._columns = grown
 
 
 def _each_chunk(
@@ -354,8 +415,37 @@ class _Job:
             experiment.teacher.params(learner.uses_feedback, learner.uses_guidance),
         )
 
-    def run(self, first: int, last: int, runs: RunOutputs, out: tuple | None = None) -> None:
-        """Runs ``first..last-1`` into ``runs`` (and their steps into ``out``, if given)."""
+    def run(self, first: int, last: int, runs: RunOutputs) -> None:
+        """Runs ``first..last-1`` into ``runs``, without their steps."""
+        self._kernel(self._plan(first, last), False, _NO_STEPS, runs)
+
+    def run_recorded(
+        self, first: int, last: int, runs: RunOutputs, scratch: threading.local
+    ) -> int:
+        """Runs ``first..last-1`` into ``runs`` and their steps, end to end, into the
+        front of ``scratch.columns`` (made or grown to fit); returns their steps."""
+        plan = self._plan(first, last)
+        n_runs = last - first
+        columns = getattr(scratch, "columns", None)
+        if columns is None:
+            columns = new_step_buffers(n_runs * self.experiment.n_trials * 2)
+        done = 0
+        position = 0
+        while True:
+            rest = StepBuffers(*(column[position:] for column in columns))
+            more = self._kernel(_runs_from(plan, done), True, rest, _rows_from(runs, done))
+            position += int(runs.steps[done : done + more].sum())
+            done += more
+            if done == n_runs:
+                scratch.columns = columns
+                return position
+            # A run did not fit: the runs that did are kept, the rest go on in more room.
+            grown = new_step_buffers(2 * columns[0].shape[0])
+            for into, column in zip(grown, columns, strict=True):
+                into[:position] = column[:position]
+            columns = grown
+
+    def _plan(self, first: int, last: int) -> RunPlan:
         ex = self.experiment
         starts = self.starts
         if starts is not None and starts.ndim == 2:
@@ -369,19 +459,39 @@ class _Job:
             starts,
             self.first_run + first,
         )
-        plan = self.plan._replace(
+        return self.plan._replace(
             streams=dealt.streams,
             start_keys=dealt.start_keys,
             schedule=dealt.schedule,
             signal_tables=dealt.signal_tables,
         )
-        recording = out is not None
-        buffers = out if out is not None else _NO_STEPS
+
+    def _kernel(self, plan: RunPlan, recording: bool, out: tuple, runs: RunOutputs) -> int:
+        """The compiled kernel on ``plan``'s runs: how many it completed (see the kernel)."""
         done = kernel_for(self.learner)(
-            plan, self.tables, self.learner, self.teacher, recording, buffers, runs
+            plan, self.tables, self.learner, self.teacher, recording, out, runs
         )
-        if done != last - first:
-            raise RuntimeError("the step record's room for a chunk did not match its runs")
+        if not recording and done != plan.streams.shape[0]:
+            raise RuntimeError("the compiled engine stopped before the chunk's last run")
+        return int(done)
+
+
+def _runs_from(plan: RunPlan, first: int) -> RunPlan:
+    """``plan`` without its first ``first`` runs."""
+    if first == 0:
+        return plan
+    scheduled = plan.schedule.shape[0] > 0
+    return plan._replace(
+        streams=plan.streams[first:],
+        start_keys=plan.start_keys[first:],
+        schedule=plan.schedule[first:] if scheduled else plan.schedule,
+        signal_tables=plan.signal_tables[first:],
+    )
+
+
+def _rows_from(runs: RunOutputs, first: int) -> RunOutputs:
+    """``runs`` without its first ``first`` rows."""
+    return RunOutputs(*(column[first:] for column in runs))
 
 
 _NO_STEPS = new_step_buffers(0)

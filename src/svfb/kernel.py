@@ -85,10 +85,11 @@ def _simulate_runs(
 ) -> int:
     """Simulate the runs of ``plan`` (row ``i`` of its tables is the chunk's run ``i``).
 
-    With ``recording``, run ``i``'s steps go end to end into the 1-D step buffers ``out``,
-    which must hold exactly the chunk's steps; otherwise ``out`` is not touched. Either
-    way ``runs`` gets each run's steps, values learned and summary (see RunSummary).
-    Returns how many runs were completed (fewer only if ``out`` is too short).
+    With ``recording``, run ``i``'s steps go end to end into the 1-D step buffers ``out``
+    from their start; otherwise ``out`` is not touched. Either way ``runs`` gets each
+    run's steps, values learned and summary (see RunSummary). Returns how many runs were
+    completed: fewer where ``out`` has no room for the next run's steps, whose row of
+    ``runs`` is then left as it was.
     """
     # Arrays come out of their tuples once, not at every step.
     schedule = plan.schedule
