@@ -113,14 +113,18 @@ def test_run_does_not_depend_on_how_many_runs(large_task):
         np.testing.assert_array_equal(few.run(1)[name], many.run(1)[name])
 
 
-def test_record_of_runs_longer_than_the_first_chunks_is_put_together_in_order(large_task):
+@pytest.mark.parametrize("workers", [1, 2])
+def test_record_of_runs_longer_than_the_first_chunks_is_put_together_in_order(
+    large_task, workers
+):
     # World 187 ends a trial within a few steps, world 0 never (every trial is cut at the
     # time limit): the first chunk's runs predict far fewer steps than the others take,
-    # so the record grows while the chunks are copied in, on two workers in turn.
+    # so the record grows while chunks are written in: on one worker each chunk after
+    # the first straight into the record until it is full, then into scratch columns.
     experiment = Experiment(large_task, make_learner("svfb"), n_trials=10)
     starts = np.zeros((12, 10), np.int32)
     starts[:3] = 187
-    record = simulate(experiment, 12, seed=4, starts=starts, workers=2, chunk_size=3)
+    record = simulate(experiment, 12, seed=4, starts=starts, workers=workers, chunk_size=3)
     lengths = np.diff(record.run_offsets)
     assert lengths[:3].max() < 50 and lengths[3:].min() == 10 * large_task.time_limit
     for run in range(12):

@@ -21,7 +21,7 @@ from typing import Literal, NamedTuple, overload
 import numpy as np
 
 from svfb.errors import ConfigError
-from svfb.kernel import RunPlan, kernel_for
+from svfb.kernel import RunPlan, kernel_for, start_guide
 from svfb.learners.base import LearnerConfig, LearnerParams
 from svfb.record import (
     STEP_FIELDS,
@@ -244,16 +244,27 @@ def simulate(
             bounds, n_workers, lambda lo, hi: job.run(lo, hi, summary.rows(lo, hi)), progress
         )
         return summary
-    # One pass: each worker simulates a chunk into scratch columns of its own, reused
-    # from chunk to chunk, and copies it into the record once the chunks before it
-    # have their lengths (_RecordAssembly). No run is simulated twice.
+    # One pass: a chunk whose predecessors are all in when it starts is written straight
+    # into the record; any other is simulated into scratch columns of its worker's own,
+    # reused from chunk to chunk, and copied in once the chunks before it have their
+    # lengths (_RecordAssembly). No run is simulated twice.
     assembly = _RecordAssembly(len(bounds), n_runs)
     scratch = threading.local()
 
     def record_chunk(lo: int, hi: int) -> None:
+        chunk = lo // chunk_size
+        rows = summary.rows(lo, hi)
         try:
-            steps = job.run_recorded(lo, hi, summary.rows(lo, hi), scratch)
-            assembly.add(lo // chunk_size, hi, steps, scratch.columns)
+            plan = job.plan_of(lo, hi)
+            done = placed = 0
+            room = assembly.claim(chunk)
+            if room is not None:
+                try:
+                    done, placed = job.record_into(plan, rows, room, 0, 0)
+                finally:
+                    assembly.release()
+            n_steps = job.record_rest(plan, rows, done, scratch)
+            assembly.add(chunk, hi, placed, n_steps, scratch.columns)
         except BaseException:
             assembly.abandon()
             raise
@@ -290,14 +301,33 @@ class _RecordAssembly:
         self._abandoned = False
         self._columns: tuple = new_step_buffers(0)
 
-    def add(self, chunk: int, runs_done: int, n_steps: int, steps: tuple) -> None:
-        """Copy chunk ``chunk``'s ``n_steps`` steps (its runs end at run ``runs_done``)
-        from the front of the columns ``steps`` into the record."""
+    def claim(self, chunk: int) -> tuple | None:
+        """Views of the record where chunk ``chunk`` begins, to write it straight in, if
+        every chunk before it is in; None otherwise. :meth:`release` them once written."""
+        with self._changed:
+            if self._abandoned:
+                raise RuntimeError("another chunk of the step record failed")
+            start = self._start(chunk)
+            if start < 0 or start >= self._columns[0].shape[0]:
+                return None
+            self._copying += 1
+            return tuple(column[start:] for column in self._columns)
+
+    def release(self) -> None:
+        """The claimed views are written: the columns may move again."""
+        with self._changed:
+            self._copying -= 1
+            self._changed.notify_all()
+
+    def add(self, chunk: int, runs_done: int, placed: int, n_steps: int, steps: tuple) -> None:
+        """Chunk ``chunk`` is done (its runs end at run ``runs_done``): its first
+        ``placed`` steps are in the record already (:meth:`claim`), and the next
+        ``n_steps`` are copied in from the front of the columns ``steps``."""
         with self._changed:
             self._changed.wait_for(lambda: self._abandoned or self._start(chunk) >= 0)
             if self._abandoned:
                 raise RuntimeError("another chunk of the step record failed")
-            start = self._start(chunk)
+            start = self._start(chunk) + placed
             end = start + n_steps
             if end > self._columns[0].shape[0]:
                 self._changed.wait_for(lambda: self._copying == 0)
@@ -383,11 +413,13 @@ class _Job:
     ) -> _Job:
         task = experiment.task
         learner = experiment.learner
+        start_cumulative = np.cumsum(task.start_probability)
         plan = RunPlan(
             streams=np.zeros(0, np.uint64),
             start_keys=np.zeros(0, np.uint64),
             schedule=np.zeros((0, experiment.n_trials), np.int32),
-            start_cumulative=np.cumsum(task.start_probability),
+            start_cumulative=start_cumulative,
+            start_guide=start_guide(start_cumulative),
             last_start=int(np.flatnonzero(task.start_probability > 0)[-1]),
             n_trials=experiment.n_trials,
             signal_tables=np.zeros((0, task.n_actions, 1), np.int32),
@@ -417,35 +449,41 @@ class _Job:
 
     def run(self, first: int, last: int, runs: RunOutputs) -> None:
         """Runs ``first..last-1`` into ``runs``, without their steps."""
-        self._kernel(self._plan(first, last), False, _NO_STEPS, runs)
+        self._kernel(self.plan_of(first, last), False, _NO_STEPS, runs)
 
-    def run_recorded(
-        self, first: int, last: int, runs: RunOutputs, scratch: threading.local
+    def record_into(
+        self, plan: RunPlan, runs: RunOutputs, columns: tuple, done: int, position: int
+    ) -> tuple[int, int]:
+        """``plan``'s runs from its run ``done`` on, as many as fit, into ``runs`` and their
+        steps into ``columns`` from step ``position``: the runs done and the steps then."""
+        rest = StepBuffers(*(column[position:] for column in columns))
+        more = self._kernel(_runs_from(plan, done), True, rest, _rows_from(runs, done))
+        return done + more, position + int(runs.steps[done : done + more].sum())
+
+    def record_rest(
+        self, plan: RunPlan, runs: RunOutputs, done: int, scratch: threading.local
     ) -> int:
-        """Runs ``first..last-1`` into ``runs`` and their steps, end to end, into the
-        front of ``scratch.columns`` (made or grown to fit); returns their steps."""
-        plan = self._plan(first, last)
-        n_runs = last - first
+        """``plan``'s runs from its run ``done`` on into ``runs`` and their steps, end to
+        end, into the front of ``scratch.columns`` (made or grown to fit); returns their
+        steps."""
+        n_runs = plan.streams.shape[0]
         columns = getattr(scratch, "columns", None)
         if columns is None:
-            columns = new_step_buffers(n_runs * self.experiment.n_trials * 2)
-        done = 0
+            columns = new_step_buffers((n_runs - done) * self.experiment.n_trials * 2)
         position = 0
-        while True:
-            rest = StepBuffers(*(column[position:] for column in columns))
-            more = self._kernel(_runs_from(plan, done), True, rest, _rows_from(runs, done))
-            position += int(runs.steps[done : done + more].sum())
-            done += more
-            if done == n_runs:
-                scratch.columns = columns
-                return position
-            # A run did not fit: the runs that did are kept, the rest go on in more room.
-            grown = new_step_buffers(2 * columns[0].shape[0])
-            for into, column in zip(grown, columns, strict=True):
-                into[:position] = column[:position]
-            columns = grown
+        while done < n_runs:
+            done, position = self.record_into(plan, runs, columns, done, position)
+            if done < n_runs:
+                # A run did not fit: the runs that did are kept, the rest go on in more room.
+                grown = new_step_buffers(2 * columns[0].shape[0])
+                for into, column in zip(grown, columns, strict=True):
+                    into[:position] = column[:position]
+                columns = grown
+        scratch.columns = columns
+        return position
 
-    def _plan(self, first: int, last: int) -> RunPlan:
+    def plan_of(self, first: int, last: int) -> RunPlan:
+        """The plan of runs ``first..last-1``, each dealt its setup."""
         ex = self.experiment
         starts = self.starts
         if starts is not None and starts.ndim == 2:

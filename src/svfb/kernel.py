@@ -19,7 +19,12 @@ from svfb.learners import dispatch
 from svfb.learners.base import LearnerParams
 from svfb.run_counter import count_step, no_counts, store_counts
 from svfb.seeding import counter_uniform, uniform
-from svfb.teacher import feedback_signal, guidance_signal, new_teacher_state
+from svfb.teacher import (
+    feedback_signal,
+    guidance_signal,
+    new_teacher_state,
+    restart_teacher_state,
+)
 from svfb.world import world_step
 
 if TYPE_CHECKING:
@@ -35,6 +40,7 @@ class RunPlan(NamedTuple):
     start_keys: np.ndarray  # uint64 [R]: each run's key of its trials' start draws
     schedule: np.ndarray  # int32 [R, T] start states given, or [0, T]: drawn
     start_cumulative: np.ndarray  # float64 [W]: running sums of the start probabilities
+    start_guide: np.ndarray  # int64 [W]: where a start's search begins (start_guide)
     last_start: int  # the last world state a trial can start in
     n_trials: int
     signal_tables: np.ndarray  # int32 [R, A, synonyms]
@@ -49,21 +55,38 @@ class RunPlan(NamedTuple):
 
 
 @step_function
-def _drawn_start(start_cumulative: np.ndarray, last_start: int, key: np.uint64, trial: int) -> int:
+def _drawn_start(
+    start_cumulative: np.ndarray,
+    start_guide: np.ndarray,
+    last_start: int,
+    key: np.uint64,
+    trial: int,
+) -> int:
     """The start world state of ``trial`` drawn from the run's key, as ``deal_runs`` draws it.
 
-    ``task.starts_from_uniforms`` of the draw: ``searchsorted(cumulative, u, "right")``.
+    ``task.starts_from_uniforms`` of the draw: ``searchsorted(cumulative, u, "right")``,
+    the first world state whose running sum exceeds ``u``. The guide table (see
+    :func:`start_guide`) says where to start looking; the two scans make the answer
+    exact whatever the rounding of ``u * len(guide)``.
     """
     u = counter_uniform(key, trial)
-    lo = 0
-    hi = start_cumulative.shape[0]
-    while lo < hi:
-        middle = (lo + hi) // 2
-        if start_cumulative[middle] <= u:
-            lo = middle + 1
-        else:
-            hi = middle
+    n_guides = start_guide.shape[0]
+    lo = start_guide[min(int(u * n_guides), n_guides - 1)]
+    while lo > 0 and start_cumulative[lo - 1] > u:
+        lo -= 1
+    while lo < start_cumulative.shape[0] and start_cumulative[lo] <= u:
+        lo += 1
     return min(lo, last_start)
+
+
+def start_guide(start_cumulative: np.ndarray) -> np.ndarray:
+    """``int64 [W]``: where the search for a uniform in ``[j / W, (j + 1) / W)`` begins.
+
+    Entry ``j`` is ``searchsorted(cumulative, j / W, "right")``, so a draw is found a step
+    or two from its bucket's entry instead of by a binary search at every trial.
+    """
+    n = start_cumulative.shape[0]
+    return np.searchsorted(start_cumulative, np.arange(n) / n, side="right").astype(np.int64)
 
 
 @step_function
@@ -115,20 +138,25 @@ def _simulate_runs(
     met_in_run = np.empty(max(n_states, undesired.shape[0]), np.int64)
     met_in_run[:] = -1
     position = 0
+    if plan.streams.shape[0] == 0:
+        return 0
+    # The kernel's own per-run arrays are made once and restarted for each run (not the
+    # meanings: a learner may keep those).
+    stream = np.empty(1, np.uint64)
+    teacher = new_teacher_state(plan.signal_tables[0], n_states)
+    guided_for = teacher.guided_for
+    punished = teacher.punished
+    pending = teacher.pending
+    clock = teacher.clock
     for run in range(plan.streams.shape[0]):
-        stream = np.empty(1, np.uint64)
         stream[0] = plan.streams[run]
         meanings = np.empty(max(plan.n_signals, 1), np.int32)
         meanings[:] = -1
         if plan.told_meanings:
             _tell_meanings(meanings, plan.signal_tables[run])
         state = dispatch.new_state(learner, n_states, n_actions, plan.n_signals, meanings)
-        teacher = new_teacher_state(plan.signal_tables[run], n_states)
-        signal_of = teacher.signal_of
-        guided_for = teacher.guided_for
-        punished = teacher.punished
-        pending = teacher.pending
-        clock = teacher.clock
+        restart_teacher_state(teacher)
+        signal_of = plan.signal_tables[run]
         counts = no_counts()
         before = counts  # the counts at the end of the last incorrect trial so far
         bad_steps = 0  # steps through the end of the last incorrect trial so far
@@ -141,7 +169,11 @@ def _simulate_runs(
                 w = schedule[run, trial]
             else:
                 w = _drawn_start(
-                    plan.start_cumulative, plan.last_start, plan.start_keys[run], trial
+                    plan.start_cumulative,
+                    plan.start_guide,
+                    plan.last_start,
+                    plan.start_keys[run],
+                    trial,
                 )
             wrong = False
             for step in range(time_limit):

@@ -171,6 +171,20 @@ class TeacherState(NamedTuple):
     clock: np.ndarray  # [1] int64: feedback steps so far, which indexes the queue
 
 
+@step_function
+def restart_teacher_state(teacher: TeacherState) -> None:
+    """Put ``teacher``'s memory back as :func:`new_teacher_state` makes it.
+
+    The engine makes one teacher state per chunk of runs and restarts it for each run,
+    rather than allocating its arrays at every run; ``signal_of`` is the caller's to
+    change.
+    """
+    teacher.guided_for[:] = -1
+    teacher.punished[:] = False
+    teacher.pending[:] = 0.0
+    teacher.clock[:] = 0
+
+
 @njit(cache=True, nogil=True)
 def new_teacher_state(signal_of: np.ndarray, n_states: int) -> TeacherState:
     guided_for = np.empty(n_states, np.int32)  # not np.full: cheaper to compile
@@ -214,11 +228,10 @@ def guidance_signal(
     synonyms = signal_of.shape[1]
     new_to_teacher = guided_for[s] != intended
     guided_for[s] = intended
-    recalled_means_intended = _means(signal_of, recalled, intended)  # False for -1
     if params.guidance == 1:
         due = new_to_teacher
     elif params.guidance == 2:
-        due = recalled < 0 or not recalled_means_intended
+        due = recalled < 0 or not _means(signal_of, recalled, intended)
     else:
         due = False
     if due and params.missing_guidance > 0.0 and uniform(stream) < params.missing_guidance:
@@ -259,25 +272,26 @@ def feedback_signal(
         give_rate *= params.feedback_decay**trial
     if given and give_rate < 1.0 and uniform(stream) >= give_rate:
         given = False
-    first_correct = params.punish_first_correct and action == intended and not punished[s]
-    punished[s] = punished[s] or first_correct
-    if first_correct and given:
-        value = -1.0
+    # Each imperfection's state is touched only when the teacher has it: these run at
+    # every step, and the perfect teacher's feedback is then a comparison.
+    if params.punish_first_correct:
+        first_correct = action == intended and not punished[s]
+        punished[s] = punished[s] or first_correct
+        if first_correct and given:
+            value = -1.0
     if given and params.wrong_feedback > 0.0 and uniform(stream) < params.wrong_feedback:
         value = -value
     if not params.gives_feedback:
         value = 0.0
     delay = params.late_feedback
-    # With no delay the queue is not used: slot 0 is written and never read.
-    slot = clock[0] % delay if delay > 0 else 0
+    if delay == 0:  # the queue is not used
+        return given, value
+    slot = clock[0] % delay
     clock[0] += 1
     landed = pending[slot, 0] > 0.5
     landed_value = pending[slot, 1]
     pending[slot, 0] = 1.0 if given else 0.0
     pending[slot, 1] = value
-    if delay == 0:
-        landed = given
-        landed_value = value
     return landed, landed_value
 
 

@@ -302,12 +302,13 @@ def exploration_rate(epsilon: float) -> np.ndarray:
 
 @step_function
 def count_moved(table: np.ndarray, initial: float) -> int:
-    """How many entries of a 2-D ``table`` differ from ``initial``."""
+    """How many entries of a 2-D, C-contiguous ``table`` differ from ``initial``."""
+    # One loop over the whole table, not one per row: a row holds only a few actions,
+    # too short for the vectorised loop to pay for its setup (every run counts its table).
+    flat = table.reshape(table.size)
     moved = 0
-    for i in range(table.shape[0]):
-        for j in range(table.shape[1]):
-            if table[i, j] != initial:
-                moved += 1
+    for i in range(flat.shape[0]):
+        moved += flat[i] != initial
     return moved
 
 
