@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import os
 import queue
+import threading
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -20,7 +21,7 @@ from typing import Literal, NamedTuple, overload
 import numpy as np
 
 from svfb.errors import ConfigError
-from svfb.kernel import RunPlan, kernel_for
+from svfb.kernel import RunPlan, kernel_for, start_guide
 from svfb.learners.base import LearnerConfig, LearnerParams
 from svfb.record import (
     STEP_FIELDS,
@@ -243,34 +244,124 @@ def simulate(
             bounds, n_workers, lambda lo, hi: job.run(lo, hi, summary.rows(lo, hi)), progress
         )
         return summary
-    # Twice through the runs: first their lengths, then their steps, each run's written
-    # once where it belongs in a record allocated to its exact size. A run is a
-    # function of the seed and its index, so the second pass repeats the first exactly.
-    half = None if progress is None else _halves(progress, first=True)
-    _each_chunk(bounds, n_workers, lambda lo, hi: job.run(lo, hi, summary.rows(lo, hi)), half)
-    offsets = np.zeros(n_runs + 1, np.int64)
-    np.cumsum(summary.steps, out=offsets[1:])
-    columns = new_step_buffers(int(offsets[-1]))
+    # One pass: a chunk whose predecessors are all in when it starts is written straight
+    # into the record; any other is simulated into scratch columns of its worker's own,
+    # reused from chunk to chunk, and copied in once the chunks before it have their
+    # lengths (_RecordAssembly). No run is simulated twice.
+    assembly = _RecordAssembly(len(bounds), n_runs)
+    scratch = threading.local()
 
     def record_chunk(lo: int, hi: int) -> None:
-        buffers = StepBuffers(*(column[offsets[lo] : offsets[hi]] for column in columns))
-        job.run(lo, hi, RunSummary.empty(hi - lo, experiment.n_trials).rows(0, hi - lo), buffers)
+        chunk = lo // chunk_size
+        rows = summary.rows(lo, hi)
+        try:
+            plan = job.plan_of(lo, hi)
+            done = placed = 0
+            room = assembly.claim(chunk)
+            if room is not None:
+                try:
+                    done, placed = job.record_into(plan, rows, room, 0, 0)
+                finally:
+                    assembly.release()
+            n_steps = job.record_rest(plan, rows, done, scratch)
+            assembly.add(chunk, hi, placed, n_steps, scratch.columns)
+        except BaseException:
+            assembly.abandon()
+            raise
 
-    rest = None if progress is None else _halves(progress, first=False)
-    _each_chunk(bounds, n_workers, record_chunk, rest)
+    _each_chunk(bounds, n_workers, record_chunk, progress)
+    offsets = np.zeros(n_runs + 1, np.int64)
+    np.cumsum(summary.steps, out=offsets[1:])
     return StepRecord(
         run_offsets=offsets,
         q_values_learned=summary.values_learned,
         n_trials=experiment.n_trials,
-        **dict(zip(STEP_FIELDS, columns, strict=True)),
+        **dict(zip(STEP_FIELDS, assembly.columns(int(offsets[-1])), strict=True)),
     )
 
 
-def _halves(progress: Callable[[int], None], first: bool) -> Callable[[int], None]:
-    """Half of each chunk's runs to ``progress`` (the first half or the rest): two passes count once."""
-    if first:
-        return lambda n: progress(n // 2)
-    return lambda n: progress(n - n // 2)
+class _RecordAssembly:
+    """The step record put together from chunks of runs as they finish, in run order.
+
+    Chunk ``k`` goes where chunk ``k - 1`` ends, so :meth:`add` waits until every chunk
+    before it has been added; chunks are taken in order, so those are being simulated
+    by other workers already. The columns are allocated for the steps the first chunk
+    predicts and grown if the runs prove longer: pages beyond the steps written are
+    never touched, so what is allocated but unused takes address space, not memory.
+    """
+
+    _MARGIN = 1.1
+    """Room for runs longer than the first chunk's, before the columns must grow."""
+
+    def __init__(self, n_chunks: int, n_runs: int) -> None:
+        self._n_runs = n_runs
+        self._ends = [-1] * n_chunks  # each added chunk's end in the record's steps
+        self._changed = threading.Condition()
+        self._copying = 0  # chunks being copied in now: the columns must not move
+        self._abandoned = False
+        self._columns: tuple = new_step_buffers(0)
+
+    def claim(self, chunk: int) -> tuple | None:
+        """Views of the record where chunk ``chunk`` begins, to write it straight in, if
+        every chunk before it is in; None otherwise. :meth:`release` them once written."""
+        with self._changed:
+            if self._abandoned:
+                raise RuntimeError("another chunk of the step record failed")
+            start = self._start(chunk)
+            if start < 0 or start >= self._columns[0].shape[0]:
+                return None
+            self._copying += 1
+            return tuple(column[start:] for column in self._columns)
+
+    def release(self) -> None:
+        """The claimed views are written: the columns may move again."""
+        with self._changed:
+            self._copying -= 1
+            self._changed.notify_all()
+
+    def add(self, chunk: int, runs_done: int, placed: int, n_steps: int, steps: tuple) -> None:
+        """Chunk ``chunk`` is done (its runs end at run ``runs_done``): its first
+        ``placed`` steps are in the record already (:meth:`claim`), and the next
+        ``n_steps`` are copied in from the front of the columns ``steps``."""
+        with self._changed:
+            self._changed.wait_for(lambda: self._abandoned or self._start(chunk) >= 0)
+            if self._abandoned:
+                raise RuntimeError("another chunk of the step record failed")
+            start = self._start(chunk) + placed
+            end = start + n_steps
+            if end > self._columns[0].shape[0]:
+                self._changed.wait_for(lambda: self._copying == 0)
+                self._grow(max(end, int(end / runs_done * self._n_runs * self._MARGIN)), start)
+            self._ends[chunk] = end
+            self._copying += 1
+            columns = self._columns
+            self._changed.notify_all()
+        try:
+            for into, column in zip(columns, steps, strict=True):
+                into[start:end] = column[:n_steps]
+        finally:
+            with self._changed:
+                self._copying -= 1
+                self._changed.notify_all()
+
+    def abandon(self) -> None:
+        """A chunk failed: wake every chunk waiting for it, to fail too."""
+        with self._changed:
+            self._abandoned = True
+            self._changed.notify_all()
+
+    def columns(self, n_steps: int) -> tuple:
+        """The record's columns, once every chunk is in: views of their first ``n_steps``."""
+        return tuple(column[:n_steps] for column in self._columns)
+
+    def _start(self, chunk: int) -> int:
+        return 0 if chunk == 0 else self._ends[chunk - 1]
+
+    def _grow(self, capacity: int, kept: int) -> None:
+        grown = new_step_buffers(capacity)
+        for into, column in zip(grown, self._columns, strict=True):
+            into[:kept] = column[:kept]
+        self._columns = grown
 
 
 def _each_chunk(
@@ -322,11 +413,13 @@ class _Job:
     ) -> _Job:
         task = experiment.task
         learner = experiment.learner
+        start_cumulative = np.cumsum(task.start_probability)
         plan = RunPlan(
             streams=np.zeros(0, np.uint64),
             start_keys=np.zeros(0, np.uint64),
             schedule=np.zeros((0, experiment.n_trials), np.int32),
-            start_cumulative=np.cumsum(task.start_probability),
+            start_cumulative=start_cumulative,
+            start_guide=start_guide(start_cumulative),
             last_start=int(np.flatnonzero(task.start_probability > 0)[-1]),
             n_trials=experiment.n_trials,
             signal_tables=np.zeros((0, task.n_actions, 1), np.int32),
@@ -354,8 +447,43 @@ class _Job:
             experiment.teacher.params(learner.uses_feedback, learner.uses_guidance),
         )
 
-    def run(self, first: int, last: int, runs: RunOutputs, out: tuple | None = None) -> None:
-        """Runs ``first..last-1`` into ``runs`` (and their steps into ``out``, if given)."""
+    def run(self, first: int, last: int, runs: RunOutputs) -> None:
+        """Runs ``first..last-1`` into ``runs``, without their steps."""
+        self._kernel(self.plan_of(first, last), False, _NO_STEPS, runs)
+
+    def record_into(
+        self, plan: RunPlan, runs: RunOutputs, columns: tuple, done: int, position: int
+    ) -> tuple[int, int]:
+        """``plan``'s runs from its run ``done`` on, as many as fit, into ``runs`` and their
+        steps into ``columns`` from step ``position``: the runs done and the steps then."""
+        rest = StepBuffers(*(column[position:] for column in columns))
+        more = self._kernel(_runs_from(plan, done), True, rest, _rows_from(runs, done))
+        return done + more, position + int(runs.steps[done : done + more].sum())
+
+    def record_rest(
+        self, plan: RunPlan, runs: RunOutputs, done: int, scratch: threading.local
+    ) -> int:
+        """``plan``'s runs from its run ``done`` on into ``runs`` and their steps, end to
+        end, into the front of ``scratch.columns`` (made or grown to fit); returns their
+        steps."""
+        n_runs = plan.streams.shape[0]
+        columns = getattr(scratch, "columns", None)
+        if columns is None:
+            columns = new_step_buffers((n_runs - done) * self.experiment.n_trials * 2)
+        position = 0
+        while done < n_runs:
+            done, position = self.record_into(plan, runs, columns, done, position)
+            if done < n_runs:
+                # A run did not fit: the runs that did are kept, the rest go on in more room.
+                grown = new_step_buffers(2 * columns[0].shape[0])
+                for into, column in zip(grown, columns, strict=True):
+                    into[:position] = column[:position]
+                columns = grown
+        scratch.columns = columns
+        return position
+
+    def plan_of(self, first: int, last: int) -> RunPlan:
+        """The plan of runs ``first..last-1``, each dealt its setup."""
         ex = self.experiment
         starts = self.starts
         if starts is not None and starts.ndim == 2:
@@ -369,19 +497,39 @@ class _Job:
             starts,
             self.first_run + first,
         )
-        plan = self.plan._replace(
+        return self.plan._replace(
             streams=dealt.streams,
             start_keys=dealt.start_keys,
             schedule=dealt.schedule,
             signal_tables=dealt.signal_tables,
         )
-        recording = out is not None
-        buffers = out if out is not None else _NO_STEPS
+
+    def _kernel(self, plan: RunPlan, recording: bool, out: tuple, runs: RunOutputs) -> int:
+        """The compiled kernel on ``plan``'s runs: how many it completed (see the kernel)."""
         done = kernel_for(self.learner)(
-            plan, self.tables, self.learner, self.teacher, recording, buffers, runs
+            plan, self.tables, self.learner, self.teacher, recording, out, runs
         )
-        if done != last - first:
-            raise RuntimeError("the step record's room for a chunk did not match its runs")
+        if not recording and done != plan.streams.shape[0]:
+            raise RuntimeError("the compiled engine stopped before the chunk's last run")
+        return int(done)
+
+
+def _runs_from(plan: RunPlan, first: int) -> RunPlan:
+    """``plan`` without its first ``first`` runs."""
+    if first == 0:
+        return plan
+    scheduled = plan.schedule.shape[0] > 0
+    return plan._replace(
+        streams=plan.streams[first:],
+        start_keys=plan.start_keys[first:],
+        schedule=plan.schedule[first:] if scheduled else plan.schedule,
+        signal_tables=plan.signal_tables[first:],
+    )
+
+
+def _rows_from(runs: RunOutputs, first: int) -> RunOutputs:
+    """``runs`` without its first ``first`` rows."""
+    return RunOutputs(*(column[first:] for column in runs))
 
 
 _NO_STEPS = new_step_buffers(0)
