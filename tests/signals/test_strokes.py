@@ -107,3 +107,80 @@ def test_a_tuple_of_two_points_is_a_stroke_and_timestamps_go_through_parse():
     line = kind.features(((0.0, 0.0), (1.0, 1.0)))
     timed = kind.features(Stroke.parse([(0.0, 0.0), (1.0, 1.0)], [0.0, 0.5]))
     assert np.array_equal(line, timed)
+
+
+def test_smoothing_leaves_a_straight_line_straight_and_in_place():
+    # A straight line's evenly spaced points are linear in their index; the point
+    # reflection past each end continues that line exactly, and a symmetric kernel that
+    # sums to 1 maps a linear sequence to itself. What is left is rounding: each point is
+    # a sum of at most 2 * 96 + 1 products of numbers of size <= 1, about 1e-14 here;
+    # 1e-7 is the floor for results of numpy that are not bit-identical code paths.
+    from svfb.signals.strokes import resample, smooth
+
+    line = np.array([(0.0, 0.0), (1.0, 0.5)])
+    for width in (0.01, 0.04, 0.25):
+        smoothed = smooth(line, width)
+        assert np.max(np.abs(smoothed - resample(line, len(smoothed)))) < 1e-7
+
+
+@pytest.mark.parametrize("shape", ["circle-ccw", "zigzag", "star"])
+def test_smoothing_brings_a_jittered_stroke_nearer_its_shape(shape):
+    # Independent jitter on 60 points along a shape makes its path wiggle: the resampled
+    # points move and the path's length stretches. Averaged along the path it mostly
+    # cancels. Over 200 jittered strokes (seeded) the mean distance to the clean shape
+    # must fall by a third at least (it falls by 45 to 65%).
+    from svfb.signals.strokes import resample
+
+    plain, smoothed = StrokeKind(), StrokeKind(smoothing=0.04)
+    rng = np.random.default_rng(0)
+    clean = resample(SHAPES[shape], 60)
+    gaps: dict[StrokeKind, list[float]] = {plain: [], smoothed: []}
+    for _ in range(200):
+        jittered = clean + rng.normal(0.0, 0.09, clean.shape)
+        for kind, found in gaps.items():
+            found.append(kind.distances(kind.features(jittered), kind.features(clean)[None])[0])
+    assert np.mean(gaps[smoothed]) < (2 / 3) * np.mean(gaps[plain])
+
+
+def test_no_smoothing_is_the_plain_comparison():
+    stroke = SHAPES["zigzag"] * 50.0
+    assert np.array_equal(StrokeKind(smoothing=0.0).features(stroke), StrokeKind().features(stroke))
+
+
+@pytest.mark.parametrize("width", [-0.01, 0.3, float("nan")])
+def test_a_bad_smoothing_is_a_one_line_error(width):
+    with pytest.raises(SignalError, match="smoothing") as caught:
+        StrokeKind(smoothing=width)
+    assert "\n" not in str(caught.value)
+
+
+def test_the_library_stays_distinct_when_strokes_are_denoised():
+    # Smoothing rounds corners a little: the nearest two shapes (check and vee) come to
+    # 0.49 from 0.52; every shape stays well apart from every other.
+    kind = StrokeKind.denoised()
+    features = np.array([kind.features(SHAPES[name]) for name in SHAPE_NAMES])
+    for i, f in enumerate(features):
+        d = kind.distances(f, features)
+        d[i] = np.inf
+        assert d.min() > 0.45, SHAPE_NAMES[i]
+
+
+def test_denoised_strokes_are_told_apart_better_at_the_default_noise():
+    # Leave-one-out 1-NN accuracy given true meanings, 5 strokes per action for 8 actions,
+    # over 10 sessions (400 strokes) at noise 3: about 74% compared plainly, 88% denoised.
+    # The standard error of each is about 2 points, of their paired difference less;
+    # a margin of 6 points is more than three standard errors below what is seen.
+    from svfb.signals import DrawingNoise, DrawingTeacher
+    from svfb.signals.quality import nearest_neighbour_accuracy
+
+    accuracy = {"plain": [], "denoised": []}
+    for session in range(10):
+        teacher = DrawingTeacher(
+            8, np.random.default_rng([5, session]), DrawingNoise().at_level(3.0)
+        )
+        meanings = np.tile(np.arange(8), 5)
+        strokes = [teacher.draw_for(int(a))[0] for a in meanings]
+        for name, kind in (("plain", StrokeKind()), ("denoised", StrokeKind.denoised())):
+            features = np.array([kind.features(s) for s in strokes])
+            accuracy[name].append(nearest_neighbour_accuracy(kind, features, meanings))
+    assert np.mean(accuracy["denoised"]) > np.mean(accuracy["plain"]) + 0.06

@@ -1,7 +1,8 @@
 """Drawn strokes as guidance signals: validation, $1-style normalisation, shape features.
 
 A stroke is a list of ``(x, y)`` points with timestamps. It is resampled to evenly
-spaced points along its path (so point count and drawing speed do not matter), centred,
+spaced points along its path (so point count and drawing speed do not matter), optionally
+smoothed along it (a shaky hand's jitter averages out), centred,
 scaled to unit size, and compared point by point after the best of a few small rotations
 (so a slightly tilted drawing still matches, but a line drawn left still differs from
 one drawn right). A few whole-shape features (closedness, straightness, turning) are
@@ -83,6 +84,31 @@ def resample(points: np.ndarray, n: int) -> np.ndarray:
     )
 
 
+_DENSE = 128
+"""Points a stroke is resampled to before it is smoothed."""
+
+
+def smooth(points: np.ndarray, width: float) -> np.ndarray:
+    """The path of ``points`` smoothed by a Gaussian along it, ``width`` its standard
+    deviation as a share of the path's length, at :data:`_DENSE` evenly spaced points.
+
+    The path is extended past each end by its point reflection there, so a straight end
+    stays straight and in place (padding with the end point would pull the ends inward).
+    """
+    dense = resample(points, _DENSE)
+    sigma = width * (_DENSE - 1)
+    reach = max(1, int(np.ceil(3.0 * sigma)))
+    reach = min(reach, _DENSE - 1)
+    kernel = np.exp(-0.5 * (np.arange(-reach, reach + 1) / sigma) ** 2)
+    kernel /= kernel.sum()
+    head = 2.0 * dense[0] - dense[reach:0:-1]
+    tail = 2.0 * dense[-1] - dense[-2 : -reach - 2 : -1]
+    padded = np.concatenate((head, dense, tail))
+    return np.column_stack(
+        (np.convolve(padded[:, 0], kernel, "valid"), np.convolve(padded[:, 1], kernel, "valid"))
+    )
+
+
 def normalise(points: np.ndarray) -> np.ndarray:
     """Centred on its centroid and scaled to unit root-mean-square radius.
 
@@ -116,6 +142,10 @@ class StrokeKind:
         max_rotation: the largest tilt (degrees) forgiven when two strokes are compared.
         rotation_steps: tilts tried in ``[-max_rotation, max_rotation]`` (odd, includes 0).
         feature_weight: weight of the whole-shape features against the points.
+        smoothing: the standard deviation of a Gaussian smoothing along the path, as a
+            share of its length (0: none). Jitter on every point is independent noise:
+            on a densely drawn stroke it makes the path wiggle, which moves the resampled
+            points and stretches the path's length; smoothing averages it out.
     """
 
     name = "strokes"
@@ -126,22 +156,39 @@ class StrokeKind:
         max_rotation: float = 25.0,
         rotation_steps: int = 7,
         feature_weight: float = 0.5,
+        smoothing: float = 0.0,
     ) -> None:
         if n_points < 8:
             raise SignalError(f"strokes must be resampled to at least 8 points, got {n_points}")
         if rotation_steps < 1 or rotation_steps % 2 == 0:
             raise SignalError(f"rotation_steps must be odd and positive, got {rotation_steps}")
+        if not 0.0 <= smoothing <= 0.25:
+            raise SignalError(
+                f"smoothing must be in [0, 0.25] of a stroke's length, got {smoothing}"
+            )
+        self.smoothing = float(smoothing)
         self.n_points = n_points
         self.feature_weight = feature_weight
         self.feature_size = 2 * n_points + 3
         angles = np.radians(np.linspace(-max_rotation, max_rotation, rotation_steps))
         self._cos, self._sin = np.cos(angles), np.sin(angles)
 
+    @classmethod
+    def denoised(cls) -> StrokeKind:
+        """Strokes compared for a shaky hand: smoothed along 4% of their length (jitter
+        averaged over about a resampled point either side, while a corner that spans a
+        tenth of the stroke survives); tilts forgiven as by default. (Forgiving tilts up to
+        45 degrees as well would bring the heart and the triangle within 0.28 of each other.)"""
+        return cls(smoothing=0.04)
+
     def features(self, raw: Any) -> np.ndarray:
         """Features of a :class:`Stroke` (build one with :meth:`Stroke.parse` to give
         timestamps), or of bare points."""
         stroke = raw if isinstance(raw, Stroke) else Stroke.parse(raw)
-        path = normalise(resample(stroke.points, self.n_points))
+        points = stroke.points
+        if self.smoothing > 0.0:
+            points = smooth(points, self.smoothing)
+        path = normalise(resample(points, self.n_points))
         scaled = path.ravel() / np.sqrt(self.n_points)
         return np.concatenate((scaled, self.feature_weight * shape_features(path)))
 
