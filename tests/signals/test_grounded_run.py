@@ -141,3 +141,27 @@ def test_run_and_report_at_a_tiny_budget(tmp_path):
     )
     path = run_and_report(config, tmp_path / "out", figures=False)
     assert path.name == "report.md" and "## Figures" not in path.read_text()
+
+
+def test_denoised_strokes_make_feedback_grounding_faster_at_the_default_noise():
+    # 20 runs x 200 trials at noise 3, the same runs and strokes for both groundings. Over
+    # 100 runs the medians are 196 [184, 206] steps (plain) and 124 [115, 136] (denoised);
+    # with 20 runs the CIs are about twice as wide, and a ratio of 0.8 leaves a margin of
+    # more than that on either side.
+    config = RawSignalsConfig(
+        runs=20,
+        noise_levels=(3.0,),
+        sloppy_noise=3.0,
+        groundings=("feedback", "feedback-denoised"),
+        quality_sessions=1,
+        quality_many_sessions=1,
+        quality_many_strokes_per_action=4,
+        check_runs=0,
+        workers=1,
+    )
+    result = run_raw_signals(config)
+    plain = result.condition("feedback", 3.0).steps["median"]
+    denoised = result.condition("feedback-denoised", 3.0).steps["median"]
+    assert denoised < 0.8 * plain
+    assert result.condition("feedback-denoised", 3.0).converged_share == 1.0
+    assert "accuracy_denoised" in result.quality[3.0]

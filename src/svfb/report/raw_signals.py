@@ -22,10 +22,17 @@ from svfb.studies.raw_signals import (
     run_with_progress,
 )
 
-_COLOURS = {"clustering": "#ff7f0e", "feedback": "#2ca02c", "symbolic": "#1f77b4", "fb": "#d62728"}
+_COLOURS = {
+    "clustering": "#ff7f0e",
+    "feedback": "#2ca02c",
+    "feedback-denoised": "#9467bd",
+    "symbolic": "#1f77b4",
+    "fb": "#d62728",
+}
 _LABELS = {
     "clustering": "SVFB, online clustering",
     "feedback": "SVFB, feedback-informed grounding",
+    "feedback-denoised": "SVFB, feedback-informed grounding of denoised strokes",
     "symbolic": "symbolic SVFB (upper bound)",
     "fb": "FB (lower bound)",
 }
@@ -216,6 +223,17 @@ def report_text(result: RawSignalsResult) -> str:
         "fewer teaching signals than FB.",
         "",
     ]
+    if "accuracy_many_denoised" in result.quality[config.default_noise]:
+        lines += [
+            "Compared as the denoised grounding compares strokes (smoothed along 4% of their length), "
+            f"the same sessions give {_percent(result, config.default_noise, 'accuracy_many_denoised')}"
+            f" / {_percent(result, config.default_noise, 'accuracy_denoised')} at noise "
+            f"{config.default_noise:g} and "
+            f"{_percent(result, config.sloppy_noise, 'accuracy_many_denoised')} / "
+            f"{_percent(result, config.sloppy_noise, 'accuracy_denoised')} at "
+            f"{config.sloppy_noise:g}: the quality columns use the default comparison.",
+            "",
+        ]
     for name, verdict in result.targets.items():
         steps_ratio = verdict["steps_ratio_to_symbolic"]
         signals_ratio = verdict["signals_ratio_to_fb"]

@@ -41,7 +41,10 @@ from svfb.tasks.finite import FiniteTask
 from svfb.tasks.sorting import make_sorting_task
 from svfb.teacher import TeacherConfig, plan_intended_actions
 
-GROUNDINGS = ("clustering", "feedback")
+GROUNDINGS = ("clustering", "feedback", "feedback-denoised")
+"""The stroke conditions: online clustering and feedback-informed grounding over
+:class:`StrokeKind`'s default comparison, and feedback-informed grounding over
+:meth:`StrokeKind.denoised` (smoothed strokes, wider tilts)."""
 
 
 @dataclass(frozen=True)
@@ -63,7 +66,7 @@ class RawSignalsConfig:
     """A sloppier level (about 75% with 50 strokes per action), where the grounding should
     still need fewer teaching signals than FB."""
     groundings: tuple[str, ...] = GROUNDINGS
-    """Groundings compared: clustering, feedback."""
+    """Groundings compared: clustering, feedback, feedback-denoised."""
     synonyms: int = 1
     """Shapes the teacher uses per action (2: every action has two drawings)."""
     clustering_threshold: float = 0.45
@@ -190,7 +193,7 @@ def _teacher_rng(seed: int, run: int, noise: float) -> np.random.Generator:
 
 
 def _make_grounding(config: RawSignalsConfig, name: str, n_actions: int) -> OnlineClustering:
-    kind = StrokeKind()
+    kind = StrokeKind.denoised() if name == "feedback-denoised" else StrokeKind()
     if name == "clustering":
         return OnlineClustering(kind, config.clustering_threshold, config.max_gestures)
     return FeedbackGrounding(
@@ -276,9 +279,20 @@ def symbolic_runs_match_engine(
 def signal_quality(config: RawSignalsConfig, noise: float, n_actions: int) -> dict:
     """Leave-one-out 1-nearest-neighbour accuracy given true meanings, over simulated
     sessions of strokes: with about a run's strokes per action ("accuracy") and with many
-    ("accuracy_many"), each with a bootstrap 95% CI over sessions."""
+    ("accuracy_many"), each with a bootstrap 95% CI over sessions. The estimator compares
+    strokes with :class:`StrokeKind`'s defaults; where the denoised grounding is studied,
+    the same sessions compared as it compares them are given too (``..._denoised``)."""
+    kinds = [StrokeKind()]
+    if "feedback-denoised" in config.groundings:
+        kinds.append(StrokeKind.denoised())
     few = _nearest_neighbour_quality(
-        config, noise, n_actions, config.quality_sessions, config.quality_strokes_per_action, 0
+        config,
+        noise,
+        n_actions,
+        config.quality_sessions,
+        config.quality_strokes_per_action,
+        0,
+        kinds,
     )
     many = _nearest_neighbour_quality(
         config,
@@ -287,8 +301,22 @@ def signal_quality(config: RawSignalsConfig, noise: float, n_actions: int) -> di
         config.quality_many_sessions,
         config.quality_many_strokes_per_action,
         500_000,
+        kinds,
     )
-    return {"accuracy": few[0], "ci95": few[1], "accuracy_many": many[0], "ci95_many": many[1]}
+    quality = {
+        "accuracy": few[0][0],
+        "ci95": few[0][1],
+        "accuracy_many": many[0][0],
+        "ci95_many": many[0][1],
+    }
+    if len(kinds) > 1:
+        quality |= {
+            "accuracy_denoised": few[1][0],
+            "ci95_denoised": few[1][1],
+            "accuracy_many_denoised": many[1][0],
+            "ci95_many_denoised": many[1][1],
+        }
+    return quality
 
 
 def _nearest_neighbour_quality(
@@ -298,19 +326,25 @@ def _nearest_neighbour_quality(
     sessions: int,
     per_action: int,
     first_session: int,
-) -> tuple[float, list[float]]:
-    kind = StrokeKind()
+    kinds: list[StrokeKind],
+) -> list[tuple[float, list[float]]]:
+    """(mean accuracy, its bootstrap 95% CI) for each kind, over the same sessions."""
     level = DrawingNoise().at_level(noise)
-    accuracies = []
+    accuracies: list[list[float]] = [[] for _ in kinds]
     for session in range(first_session, first_session + sessions):
         rng = np.random.default_rng([config.seed, 1_000_000 + session, round(noise * 1000)])
         teacher = DrawingTeacher(n_actions, rng, level, config.synonyms)
         meanings = np.tile(np.arange(n_actions), per_action)
-        features = np.array([kind.features(teacher.draw_for(int(a))[0]) for a in meanings])
-        accuracies.append(nearest_neighbour_accuracy(kind, features, meanings))
-    values = np.array(accuracies)
-    low, high = bootstrap_ci(values, np.mean, np.random.default_rng(config.seed))
-    return float(values.mean()), [low, high]
+        strokes = [teacher.draw_for(int(a))[0] for a in meanings]
+        for kind, found in zip(kinds, accuracies, strict=True):
+            features = np.array([kind.features(stroke) for stroke in strokes])
+            found.append(nearest_neighbour_accuracy(kind, features, meanings))
+    out = []
+    for found in accuracies:
+        values = np.array(found)
+        low, high = bootstrap_ci(values, np.mean, np.random.default_rng(config.seed))
+        out.append((float(values.mean()), [low, high]))
+    return out
 
 
 def _summaries(metrics: RunMetrics, record: StepRecord, seed: int) -> dict:
