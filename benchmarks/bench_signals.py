@@ -1,4 +1,4 @@
-"""Time reading one stroke with 500 already seen, and ``svfb study raw-signals`` at its defaults.
+"""Time reading one stroke with 500 already seen (each grounding of the raw-signals study), and ``svfb study raw-signals`` at its defaults.
 
 Run: ``.venv/bin/python benchmarks/bench_signals.py [--runs N] [--skip-study]``. Each
 figure is printed beside a baseline measured in the same run: one Python-stepped SVFB
@@ -73,14 +73,18 @@ def main() -> None:
     n_actions = study_task().n_actions
     time_step()  # compile and warm
     step_ms = time_step()
-    for grounding in (
-        OnlineClustering(StrokeKind(), max_gestures=10_000),
-        FeedbackGrounding(StrokeKind(), n_actions, max_gestures=10_000),
+    for label, grounding in (
+        ("clustering", OnlineClustering(StrokeKind(), max_gestures=10_000)),
+        ("feedback", FeedbackGrounding(StrokeKind(), n_actions, max_gestures=10_000)),
+        (
+            "feedback-denoised",
+            FeedbackGrounding(StrokeKind.denoised(), n_actions, max_gestures=10_000),
+        ),
     ):
         teacher = DrawingTeacher(n_actions, np.random.default_rng(0), DrawingNoise())
         ms = time_reads(grounding, teacher, n_actions)
         print(
-            f"read one stroke, {grounding.name} grounding, {SEEN} seen: {ms:.3f} ms "
+            f"read one stroke, {label} grounding, {SEEN} seen: {ms:.3f} ms "
             f"(baseline: one SVFB step {step_ms:.3f} ms); budget 2 ms; "
             f"{'ok' if ms < 2 else 'OVER BUDGET'}"
         )
