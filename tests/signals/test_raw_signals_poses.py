@@ -14,6 +14,7 @@ from svfb.studies.raw_signals import (
     RawSignalsConfig,
     RawSignalsStudy,
     match_pose_levels,
+    pose_groundings,
     run_raw_signals,
     signal_quality,
 )
@@ -58,14 +59,14 @@ def test_pose_runs_stand_beside_the_strokes_and_count_in_the_progress():
     assert totals == [RawSignalsStudy(TINY).total_runs()] == [sum(counted)]
     for noise in TINY.noise_levels:
         match = result.pose_matches[noise]
-        for grounding in TINY.groundings:
+        for grounding in pose_groundings(TINY):
             pose = result.matched(grounding, noise)
             assert pose.condition == POSES + grounding and pose.matched_noise == noise
             assert pose.noise == match["pose_noise"]
             assert pose.quality == match["pose_quality"]
             assert pose.steps["n"] == TINY.runs
             assert result.condition(grounding, noise).matched_noise is None
-    assert {c.condition for c in result.conditions} >= {POSES + g for g in TINY.groundings}
+    assert {c.condition for c in result.conditions} >= {POSES + g for g in pose_groundings(TINY)}
     # Clean poses are as good as exact glyphs, as clean strokes are.
     symbolic = result.condition("symbolic")
     assert result.matched("feedback", 0.0).steps == symbolic.steps
@@ -99,3 +100,10 @@ def test_bad_pose_levels_are_config_errors():
         with pytest.raises(ConfigError, match="pose_levels"):
             replace(TINY, pose_levels=levels).validate()
     replace(TINY, pose_levels=(), hand_poses=False).validate()
+
+
+def test_hand_poses_are_run_with_the_plain_groundings_only():
+    # The denoised comparison smooths a stroke's path; a hand pose has none.
+    config = RawSignalsConfig(groundings=("clustering", "feedback", "feedback-denoised"))
+    assert pose_groundings(config) == ["clustering", "feedback"]
+    assert pose_groundings(RawSignalsConfig(groundings=("feedback-denoised",))) == []

@@ -49,7 +49,13 @@ from svfb.tasks.finite import FiniteTask
 from svfb.tasks.sorting import make_sorting_task
 from svfb.teacher import TeacherConfig, plan_intended_actions
 
-GROUNDINGS = ("clustering", "feedback")
+GROUNDINGS = ("clustering", "feedback", "feedback-denoised")
+"""The stroke conditions: online clustering and feedback-informed grounding over
+:class:`StrokeKind`'s default comparison, and feedback-informed grounding over
+:meth:`StrokeKind.denoised` (smoothed strokes)."""
+POSE_GROUNDINGS = ("clustering", "feedback")
+"""The groundings hand poses are run with: the denoised comparison smooths a stroke's path,
+which a hand pose does not have."""
 POSES = "poses-"
 """The prefix of a hand-pose condition's name: ``poses-feedback``, ``poses-clustering``."""
 POSE_LEVELS = tuple(k / 4 for k in range(33))
@@ -77,7 +83,7 @@ class RawSignalsConfig:
     """A sloppier level (about 75% with 50 strokes per action), where the grounding should
     still need fewer teaching signals than FB."""
     groundings: tuple[str, ...] = GROUNDINGS
-    """Groundings compared: clustering, feedback."""
+    """Groundings compared: clustering, feedback, feedback-denoised."""
     synonyms: int = 1
     """Shapes the teacher uses per action (2: every action has two drawings)."""
     clustering_threshold: float = 0.45
@@ -233,8 +239,15 @@ def _teacher_rng(seed: int, run: int, noise: float, poses: bool = False) -> np.r
     return np.random.default_rng([seed, run, round(noise * 1000)])
 
 
-def _kind(poses: bool) -> SignalKind:
-    return HandPoseKind() if poses else StrokeKind()
+def pose_groundings(config: RawSignalsConfig) -> list[str]:
+    """The study's groundings that hand poses are run with (:data:`POSE_GROUNDINGS`)."""
+    return [g for g in config.groundings if g in POSE_GROUNDINGS]
+
+
+def _kind(poses: bool, name: str = "") -> SignalKind:
+    if poses:
+        return HandPoseKind()
+    return StrokeKind.denoised() if name == "feedback-denoised" else StrokeKind()
 
 
 def _teacher(
@@ -250,7 +263,7 @@ def _make_grounding(
 ) -> OnlineClustering:
     # One threshold for both kinds: strokes and hand poses are both measured in RMS
     # distances of normalised points (the stroke's radius, the palm's).
-    kind = _kind(poses)
+    kind = _kind(poses, name)
     if name == "clustering":
         return OnlineClustering(kind, config.clustering_threshold, config.max_gestures)
     return FeedbackGrounding(
@@ -338,8 +351,13 @@ def signal_quality(
     """Leave-one-out 1-nearest-neighbour accuracy given true meanings, over simulated
     sessions of strokes (or hand poses): with about a run's signals per action
     ("accuracy") and with many ("accuracy_many"), each with a bootstrap 95% CI over
-    sessions."""
-    few = _run_sized_quality(config, noise, n_actions, poses)
+    sessions. The estimator compares strokes with :class:`StrokeKind`'s defaults; where
+    the denoised grounding is studied, the same sessions compared as it compares them are
+    given too (``..._denoised``)."""
+    kinds: list[SignalKind] = [_kind(poses)]
+    if not poses and "feedback-denoised" in config.groundings:
+        kinds.append(StrokeKind.denoised())
+    few = _run_sized_quality(config, noise, n_actions, poses, kinds)
     many = _nearest_neighbour_quality(
         config,
         noise,
@@ -348,13 +366,31 @@ def signal_quality(
         config.quality_many_strokes_per_action,
         500_000,
         poses,
+        kinds,
     )
-    return {"accuracy": few[0], "ci95": few[1], "accuracy_many": many[0], "ci95_many": many[1]}
+    quality = {
+        "accuracy": few[0][0],
+        "ci95": few[0][1],
+        "accuracy_many": many[0][0],
+        "ci95_many": many[0][1],
+    }
+    if len(kinds) > 1:
+        quality |= {
+            "accuracy_denoised": few[1][0],
+            "ci95_denoised": few[1][1],
+            "accuracy_many_denoised": many[1][0],
+            "ci95_many_denoised": many[1][1],
+        }
+    return quality
 
 
 def _run_sized_quality(
-    config: RawSignalsConfig, noise: float, n_actions: int, poses: bool
-) -> tuple[float, list[float]]:
+    config: RawSignalsConfig,
+    noise: float,
+    n_actions: int,
+    poses: bool,
+    kinds: list[SignalKind] | None = None,
+) -> list[tuple[float, list[float]]]:
     return _nearest_neighbour_quality(
         config,
         noise,
@@ -363,6 +399,7 @@ def _run_sized_quality(
         config.quality_strokes_per_action,
         0,
         poses,
+        kinds or [_kind(poses)],
     )
 
 
@@ -378,7 +415,7 @@ def match_pose_levels(
     curve (posing level -> run-sized accuracy).
     """
     curve = {
-        level: _run_sized_quality(config, level, n_actions, True)[0]
+        level: _run_sized_quality(config, level, n_actions, True)[0][0]
         for level in sorted(config.pose_levels)
     }
     matches: dict[float, dict] = {}
@@ -401,20 +438,26 @@ def _nearest_neighbour_quality(
     sessions: int,
     per_action: int,
     first_session: int,
-    poses: bool = False,
-) -> tuple[float, list[float]]:
-    kind = _kind(poses)
-    accuracies = []
+    poses: bool,
+    kinds: list[SignalKind],
+) -> list[tuple[float, list[float]]]:
+    """(mean accuracy, its bootstrap 95% CI) for each kind, over the same sessions."""
+    accuracies: list[list[float]] = [[] for _ in kinds]
     for session in range(first_session, first_session + sessions):
         seed = [config.seed, 1_000_000 + session, round(noise * 1000)]
         rng = np.random.default_rng([*seed, _POSE_STREAM] if poses else seed)
         teacher = _teacher(config, n_actions, rng, noise, poses)
         meanings = np.tile(np.arange(n_actions), per_action)
-        features = np.array([kind.features(teacher.draw_for(int(a))[0]) for a in meanings])
-        accuracies.append(nearest_neighbour_accuracy(kind, features, meanings))
-    values = np.array(accuracies)
-    low, high = bootstrap_ci(values, np.mean, np.random.default_rng(config.seed))
-    return float(values.mean()), [low, high]
+        strokes = [teacher.draw_for(int(a))[0] for a in meanings]
+        for kind, found in zip(kinds, accuracies, strict=True):
+            features = np.array([kind.features(stroke) for stroke in strokes])
+            found.append(nearest_neighbour_accuracy(kind, features, meanings))
+    out = []
+    for found in accuracies:
+        values = np.array(found)
+        low, high = bootstrap_ci(values, np.mean, np.random.default_rng(config.seed))
+        out.append((float(values.mean()), [low, high]))
+    return out
 
 
 def _summaries(metrics: RunMetrics, record: StepRecord, seed: int) -> dict:
@@ -495,7 +538,7 @@ def _verdicts(
     targets: dict[str, dict] = {}
     breakdown = {}
     fb_signals = fb.teaching_signals["median"] or np.inf
-    poses = [POSES + g for g in config.groundings] if config.hand_poses else []
+    poses = [POSES + g for g in pose_groundings(config)] if config.hand_poses else []
     for name in (*config.groundings, *poses):
         at = {_drawing_noise(c): c for c in conditions if c.condition == name}
         mine = [at[level] for level in sorted(at)]
@@ -627,7 +670,7 @@ def run_raw_signals(
     if config.hand_poses:
         pose_quality, pose_matches, pose_curve = match_pose_levels(config, quality, task.n_actions)
     # Each posing level is run once, however many drawing levels it matches.
-    pose_cells = [(name, level) for level in pose_quality for name in config.groundings]
+    pose_cells = [(name, level) for level in pose_quality for name in pose_groundings(config)]
     matched_by = {
         level: sum(m["pose_noise"] == level for m in pose_matches.values())
         for level in pose_quality
@@ -672,7 +715,7 @@ def run_raw_signals(
         )
     for noise, match in pose_matches.items():
         level = match["pose_noise"]
-        for name in config.groundings:
+        for name in pose_groundings(config):
             conditions.append(
                 _grounded_condition(
                     POSES + name,
@@ -702,8 +745,8 @@ def run_raw_signals(
 def _total_runs(config: RawSignalsConfig) -> int:
     """Symbolic SVFB and FB, then every grounding at every noise level (for strokes, and
     for hand poses matched to each)."""
-    cells = len(config.noise_levels) * len(config.groundings)
-    return config.runs * (2 + cells * (2 if config.hand_poses else 1))
+    per_level = len(config.groundings) + (len(pose_groundings(config)) if config.hand_poses else 0)
+    return config.runs * (2 + len(config.noise_levels) * per_level)
 
 
 def run_with_progress(config: RawSignalsConfig = RawSignalsConfig()) -> RawSignalsResult:
