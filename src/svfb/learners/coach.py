@@ -101,14 +101,11 @@ def choose(params: LearnerParams, state: CoachState, s: int, stream: np.ndarray)
     weights = state.weights[s]
     u = uniform(stream) * state.totals[s]
     cumulative = 0.0
-    choice = weights.shape[0] - 1
-    found = False
     for a in range(weights.shape[0] - 1):
         cumulative += weights[a]
-        if not found and u < cumulative:
-            choice = a
-            found = True
-    return choice
+        if u < cumulative:
+            return a
+    return weights.shape[0] - 1
 
 
 @step_function
@@ -128,12 +125,20 @@ def learn(
         row = state.preferences[s]
         weights = state.weights[s]
         total = state.totals[s]
+        step = params.alpha * r
+        top = -math.inf
         for b in range(row.shape[0]):
             # π(b|s) from the preferences before this update: row[b] changes only after.
             probability = weights[b] / total
             indicator = 1.0 if b == a else 0.0
-            row[b] += params.alpha * r * (indicator - probability)
-        state.totals[s] = softmax_terms(row, weights)
+            row[b] += step * (indicator - probability)
+            top = max(top, row[b])
+        # softmax_terms of the new row, its maximum taken on the way (the same maximum).
+        total = 0.0
+        for b in range(row.shape[0]):
+            weights[b] = math.exp(row[b] - top)
+            total += weights[b]
+        state.totals[s] = total
 
 
 @step_function
