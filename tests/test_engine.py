@@ -134,6 +134,18 @@ def test_record_of_runs_longer_than_the_first_chunks_is_put_together_in_order(
         assert record.q_values_learned[run] == alone.q_values_learned[0]
 
 
+def test_record_on_two_workers_of_one_run_chunks_is_the_one_workers(large_task):
+    # Many one-run chunks on two workers: chunks now written straight in, now into a
+    # worker's scratch columns, in every order; a worker whose first chunk was all written
+    # straight in keeps empty scratch columns, which must grow when it next needs them.
+    experiment = Experiment(large_task, make_learner("svfb"), n_trials=20)
+    alone = simulate(experiment, 300, seed=3, workers=1)
+    for _ in range(5):
+        record = simulate(experiment, 300, seed=3, workers=2, chunk_size=1)
+        for name in (*STEP_FIELDS, "run_offsets", "q_values_learned"):
+            np.testing.assert_array_equal(getattr(record, name), getattr(alone, name), name)
+
+
 def test_run_longer_than_first_buffer_is_rerun_identically(large_task):
     # Q-learning runs need thousands of steps: more than the engine's first buffer.
     experiment = Experiment(large_task, make_learner("q-learning"), n_trials=200)

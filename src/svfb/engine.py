@@ -474,8 +474,10 @@ class _Job:
         while done < n_runs:
             done, position = self.record_into(plan, runs, columns, done, position)
             if done < n_runs:
-                # A run did not fit: the runs that did are kept, the rest go on in more room.
-                grown = new_step_buffers(2 * columns[0].shape[0])
+                # A run did not fit: the runs that did are kept, the rest go on in more room
+                # (the columns kept from a chunk that was all written straight in hold none).
+                room = (n_runs - done) * self.experiment.n_trials * 2
+                grown = new_step_buffers(max(2 * columns[0].shape[0], position + room))
                 for into, column in zip(grown, columns, strict=True):
                     into[:position] = column[:position]
                 columns = grown
