@@ -14,11 +14,12 @@ from pathlib import Path
 import pytest
 from test_engine import TEACHERS, compare_with_oracle
 
-from svfb.lab.analysis import analyze, write_analysis
+from svfb.lab.analysis import analyze
 from svfb.lab.database import StudyDatabase
 from svfb.lab.protocol import ProtocolError, lab_learners, parse_protocol
 from svfb.lab.simulated import fill_study
 from svfb.learners import LEARNERS
+from svfb.report.lab_report import write_lab_report
 from svfb.studies import STUDIES, study_json
 
 EXAMPLE = "average-feedback"
@@ -102,7 +103,7 @@ def test_it_is_a_lab_condition_taught_by_simulated_participants(tmp_path, exampl
     try:
         fill_study(database, 2, seed=0)
         analysis = analyze(database)
-        write_analysis(database, tmp_path / "analysis")
+        write_lab_report(database, tmp_path / "analysis")
     finally:
         database.close()
     assert analysis.table["example"]["steps"].n == 2

@@ -114,9 +114,7 @@ def test_run_does_not_depend_on_how_many_runs(large_task):
 
 
 @pytest.mark.parametrize("workers", [1, 2])
-def test_record_of_runs_longer_than_the_first_chunks_is_put_together_in_order(
-    large_task, workers
-):
+def test_record_of_runs_longer_than_the_first_chunks_is_put_together_in_order(large_task, workers):
     # World 187 ends a trial within a few steps, world 0 never (every trial is cut at the
     # time limit): the first chunk's runs predict far fewer steps than the others take,
     # so the record grows while chunks are written in: on one worker each chunk after

@@ -17,7 +17,6 @@ from svfb.lab.analysis import (
     holm,
     independent_comparison,
     matched_pairs_rank_biserial,
-    write_analysis,
 )
 from svfb.lab.database import StudyDatabase
 from svfb.lab.errors import MissingExtraError
@@ -25,6 +24,7 @@ from svfb.lab.export import export_study, minari_episodes, study_tables
 from svfb.lab.outcomes import taught_conditions
 from svfb.lab.protocol import parse_protocol
 from svfb.lab.simulated import fill_study
+from svfb.report.lab_report import write_lab_report
 
 
 def test_tables_have_one_row_per_step_signal_item_and_condition(filled_study):
@@ -120,7 +120,7 @@ def test_analysis_tests_the_participants_values(filled_study):
 
 def test_the_report_and_figures(filled_study, tmp_path):
     database, _ = filled_study
-    written = write_analysis(database, tmp_path / "report")
+    written = write_lab_report(database, tmp_path / "report")
     names = {p.name for p in written}
     assert names == {
         "report.md",

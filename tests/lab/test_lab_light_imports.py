@@ -64,3 +64,31 @@ def test_the_marker_outlet_sends_each_event_as_json(monkeypatch):
     marker = outlet.push("p-1", 4, "feedback", {"value": -1})
     assert pushed == [[marker]]
     assert marker == '{"kind": "feedback", "participant": "p-1", "session": 4, "value": -1}'
+
+
+def test_the_lab_computes_and_the_report_draws():
+    """No module of svfb.lab imports plotting or the report layer, not even inside a function;
+    the analysis loads without matplotlib."""
+    import ast
+    import pathlib
+
+    import svfb.lab
+
+    root = pathlib.Path(svfb.lab.__file__).parent
+    for path in root.rglob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                names = [node.module]
+            elif isinstance(node, ast.Import):
+                names = [alias.name for alias in node.names]
+            else:
+                continue
+            for name in names:
+                assert not name.startswith(("matplotlib", "svfb.report", "svfb.cli")), (
+                    f"{path.name} imports {name}"
+                )
+    code = "import sys, svfb.lab.analysis; print('matplotlib' in sys.modules)"
+    done = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120
+    )
+    assert done.stdout.strip() == "False"

@@ -12,12 +12,12 @@ from pathlib import Path
 
 import pytest
 
-from svfb.lab.analysis import write_analysis
 from svfb.lab.database import StudyDatabase
 from svfb.lab.export import study_tables
 from svfb.lab.outcomes import taught_conditions
 from svfb.lab.protocol import ProtocolError, load_protocol
 from svfb.lab.simulated import fill_study
+from svfb.report.lab_report import write_lab_report
 
 KITCHEN = Path(__file__).resolve().parents[1] / "fixtures" / "kitchen.py"
 CLI = "import sys; from svfb.cli import main; sys.exit(main(sys.argv[1:]))"
@@ -144,7 +144,7 @@ def test_a_filled_kitchen_study_exports_its_task_and_starts_and_reports_no_paper
             assert objects == [shown[s.trial] for s in t.steps]
             first += len(t.steps)
         out = tmp_path / "analysis"
-        write_analysis(database, out, taught)
+        write_lab_report(database, out, taught)
         report = (out / "report.md").read_text()
         assert "The paper's Table I" not in report
     finally:

@@ -8,12 +8,12 @@ import json
 import numpy as np
 from lab_protocols import PEOPLE_STUDY, SMALL_STUDY
 
-from svfb.lab.analysis import write_analysis
 from svfb.lab.database import ConditionSession, Participant, StudyDatabase
 from svfb.lab.export import export_study, spreadsheet_safe
 from svfb.lab.protocol import parse_protocol
 from svfb.lab.quality import session_quality, straight_lined
 from svfb.lab.simulated import fill_study
+from svfb.report.lab_report import write_lab_report
 from svfb.teach.store import Event
 
 
@@ -114,7 +114,7 @@ def test_the_analysis_reports_completions_per_row(tmp_path, small_protocol):
     try:
         fill_study(study, 3, seed=5)
         study.record_consent(study.enroll("no").participant, False)
-        write_analysis(study, tmp_path / "report")
+        write_lab_report(study, tmp_path / "report")
     finally:
         study.close()
     analysis = json.loads((tmp_path / "report" / "analysis.json").read_text())

@@ -414,12 +414,12 @@ def export(argv: list[str]) -> int:
 
 def analyze(argv: list[str]) -> int:
     flags = parse(AnalyzeFlags, argv, prog="svfb lab analyze", description=ACTIONS["analyze"])
-    from svfb.lab.analysis import write_analysis
+    from svfb.report.lab_report import write_lab_report
 
     with _study(flags.db) as database:
         out = require_output_folder(flags.out)
         taught = _replay_with_progress(database)
-        written = write_analysis(database, out, taught)
+        written = write_lab_report(database, out, taught)
         participants = len(database.participants())
     print(
         f"svfb lab analyze: {participants} participants, {len(taught)} condition sessions; "

@@ -259,18 +259,19 @@ def _write_steps(
 def _summary_table(summaries: dict[str, dict[str, Summary]], trials: int) -> Table:
     from rich.table import Table
 
-    from svfb.report.cells import NOT_CONVERGED
+    from svfb.report.cells import NOT_CONVERGED, TERSE_NOT_CONVERGED, convergence_number
 
-    # A terminal is narrow: a value that never converged is "inf", named in the title,
-    # rather than the reports' "not converged" in all eight columns.
+    # A terminal is narrow: a value that never converged is written tersely, named in the
+    # title, rather than the reports' spelled-out one in all eight columns.
     def number(x: float) -> str:
-        return "inf" if not math.isfinite(x) else f"{x:.1f}".removesuffix(".0")
+        return convergence_number(x, 1, terse=True).removesuffix(".0")
 
     def interval(ci: tuple[float, float]) -> str:
         return f"{number(ci[0])} - {number(ci[1])}"
 
     table = Table(
-        title=f"Up to convergence within {trials} trials; 95% bootstrap CIs; inf: {NOT_CONVERGED}",
+        title=f"Up to convergence within {trials} trials; 95% bootstrap CIs; "
+        f"{TERSE_NOT_CONVERGED}: {NOT_CONVERGED}",
         title_justify="left",
     )
     for column in ("learner", "metric", "converged", "median", "CI", "IQM", "CI", "max"):

@@ -9,19 +9,14 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
-import numpy as np
 
 from svfb.metrics import Summary
+from svfb.report.cells import NOT_CONVERGED, median_with_ci, stored_convergence_number
 from svfb.studies.late_feedback import CREDITS, LEARNERS, Delay, LateFeedbackResult
 
 
-def _number(value: float | None) -> str:
-    return "—" if value is None or not np.isfinite(value) else f"{value:.0f}"
-
-
 def _steps(summary: Summary) -> str:
-    low, high = summary.median_ci
-    return f"{_number(summary.median)} [{_number(low)}, {_number(high)}]"
+    return median_with_ci(summary.median, summary.median_ci)
 
 
 def _lands(delay: Delay) -> str:
@@ -64,7 +59,7 @@ def markdown(result: LateFeedbackResult) -> str:
     lines += [
         "",
         "Each cell: the share of runs converged, and the median steps to convergence with its 95% "
-        "bootstrap CI (— where fewer than half converged). Seconds under the time model "
+        f"bootstrap CI ('{NOT_CONVERGED}' where fewer than half converged). Seconds under the time model "
         "become steps at its seconds per step; in the timed pace each nod is followed "
         "event by event, and the simulated teacher has the most common delay, the other nods "
         "missing. 'on time, erring': 10% of feedback has the wrong sign.",
@@ -78,8 +73,8 @@ def markdown(result: LateFeedbackResult) -> str:
         + ("exactly the steps of" if t["on_time_identical_to_none"] else "other steps than")
         + " the paper's rule, run for run.",
         "- On time with 10% wrong feedback: median steps "
-        f"{_number(t['erring_median_steps']['auto'])} (auto) against "
-        f"{_number(t['erring_median_steps']['none'])} (none); their 95% CIs "
+        f"{stored_convergence_number(t['erring_median_steps']['auto'])} (auto) against "
+        f"{stored_convergence_number(t['erring_median_steps']['none'])} (none); their 95% CIs "
         + ("overlap (within noise)." if t["erring_within_noise"] else "do not overlap."),
         "",
     ]

@@ -8,7 +8,7 @@ import numpy as np
 
 from svfb import readings
 from svfb.metrics import summarize
-from svfb.report.cells import NOT_CONVERGED, convergence_number
+from svfb.report.cells import NO_VALUE, NOT_CONVERGED, convergence_number, median_with_ci
 from svfb.studies.paper import (
     CONDITIONS,
     MODELLED_TABLE_ONE_LABELS,
@@ -82,7 +82,7 @@ def simulation_tables(result: SimulationResult) -> list[Table]:
                 model,
                 number(PAPER_MAX_STEPS.get(model)),
                 maximum,
-                f"{number(s.median)} {interval(*s.median_ci)}",
+                median_with_ci(s.median, s.median_ci),
                 f"{number(s.iqm, 1)} {interval(*s.iqm_ci)}",
                 f"{s.n_converged}/{s.n}",
                 _on_policy_cell(outcomes),
@@ -104,7 +104,7 @@ def simulation_tables(result: SimulationResult) -> list[Table]:
                     model,
                     paper,
                     number(t.maximum) + split,
-                    f"{number(t.median)} {interval(*t.median_ci)}",
+                    median_with_ci(t.median, t.median_ci),
                 ]
             )
     return [
@@ -165,7 +165,7 @@ def robot_table(
 def _alternative_cells(result: RobotResult, row: str) -> list[str]:
     """Every reading's mean for one of the rows the paper leaves undefined, per cell."""
     if row not in ("states", "q_values"):
-        return ["—" for _ in CELLS]
+        return [NO_VALUE for _ in CELLS]
     alternatives = result.alternatives()
     cells = []
     for condition, model in CELLS:
@@ -230,7 +230,7 @@ def reductions_table(result: RobotResult) -> Table:
                     )
                     cells.append(f"{number(mine)}%")
                 else:
-                    cells.append("—")
+                    cells.append(NO_VALUE)
                 cells.append(f"{paper[i]}%")
             rows.append(cells)
     return Table(
@@ -250,7 +250,9 @@ def values_per_state_table(result: RobotResult) -> Table:
             for condition, model in CELLS:
                 cell = alternatives.get(condition, {}).get(model)
                 cells.append(
-                    f"{cell['q_values'][q] / max(cell['states'][s], 1e-9):.2f}" if cell else "—"
+                    f"{cell['q_values'][q] / max(cell['states'][s], 1e-9):.2f}"
+                    if cell
+                    else NO_VALUE
                 )
             rows.append(cells)
     paper = [
@@ -275,19 +277,17 @@ def robot_convergence_table(result: RobotResult) -> Table:
         for condition, model in CELLS:
             cell = minutes.get(condition, {}).get(model, {}).get(reading)
             if cell is None:
-                cells.append("—")
+                cells.append(NO_VALUE)
                 continue
             top = cell["max_minutes"]
-            cells.append(
-                f"{number(top, 1) if top is not None else '—'} ({cell['converged_runs']}/{cell['runs']})"
-            )
+            cells.append(f"{number(top, 1)} ({cell['converged_runs']}/{cell['runs']})")
         rows.append(cells)
     outcomes = result.outcome_counts()
     rows.append(
         [
             "runs on the intended greedy policy at the end",
             *[
-                _on_policy_cell(outcomes[c][m]) if m in outcomes.get(c, {}) else "—"
+                _on_policy_cell(outcomes[c][m]) if m in outcomes.get(c, {}) else NO_VALUE
                 for c, m in CELLS
             ],
         ]
@@ -319,7 +319,9 @@ def convergence_readings_table(result: SimulationResult) -> Table:
             if model in PAPER_MAX_STEPS and top > 0:
                 errors.append(abs(np.log(top / PAPER_MAX_STEPS[model])))
         # Only where every model the paper measured has a maximum to compare.
-        cells.append(f"{np.mean(errors):.2f}" if compared and len(errors) == len(compared) else "—")
+        cells.append(
+            f"{np.mean(errors):.2f}" if compared and len(errors) == len(compared) else NO_VALUE
+        )
         rows.append(cells)
     return Table(
         "Maximum steps to convergence under every reading (converged/runs)",

@@ -11,6 +11,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from svfb.report.cells import NO_VALUE, convergence_number, stored_median_with_ci
 from svfb.signals.drawing_teacher import DrawingNoise, DrawingTeacher
 from svfb.signals.shapes import SHAPE_NAMES
 from svfb.studies.base import study_json
@@ -43,12 +44,13 @@ _LABELS = {
 
 
 def _number(value: float | None, digits: int = 0) -> str:
-    return "—" if value is None else f"{value:.{digits}f}"
+    """A ratio or score, not a count to convergence: None is a value that does not exist."""
+    return convergence_number(value, digits)
 
 
 def _median_ci(summary: dict) -> str:
-    low, high = summary["median_ci95"]
-    return f"{_number(summary['median'])} [{_number(low)}, {_number(high)}]"
+    """A stored summary of steps or signals to convergence (None: not converged)."""
+    return stored_median_with_ci(summary)
 
 
 def _share(summary: dict) -> str:
@@ -59,7 +61,7 @@ def _quality(c: ConditionResult) -> str:
     if c.condition == "symbolic":
         return "exact"
     if c.quality is None:
-        return "—"
+        return NO_VALUE
     return f"{100 * c.quality:.1f}% / {100 * (c.quality_many or 0):.1f}%"
 
 
@@ -205,9 +207,11 @@ def report_text(result: RawSignalsResult) -> str:
     for c in result.conditions:
         quality = _quality(c)
         gestures = (
-            "—" if c.gestures_found is None else f"{c.gestures_found:.1f} / {c.gestures_used:.1f}"
+            NO_VALUE
+            if c.gestures_found is None
+            else f"{c.gestures_found:.1f} / {c.gestures_used:.1f}"
         )
-        noise = "—" if c.noise is None else f"{c.noise:g}"
+        noise = NO_VALUE if c.noise is None else f"{c.noise:g}"
         if c.matched_noise is not None:
             noise += f" (matches drawing {c.matched_noise:g})"
         lines.append(

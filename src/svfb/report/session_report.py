@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from svfb.errors import ConfigError, StoreError
+from svfb.report.cells import NO_VALUE, convergence_number
 from svfb.report.output import write_json, write_text
 from svfb.studies.paper import PAPER_TABLE_ONE, TABLE_ONE_LABELS
 from svfb.teach.summary import SessionTable, condition_of
@@ -63,7 +64,7 @@ def session_markdown(session: int, table: SessionTable) -> str:
     condition, learner, row = condition_of(settings), settings.learner, table.row
     # The paper's own numbers as it printed them; a learner or task it did not test has none.
     cell = PAPER_TABLE_ONE.get(condition, {}).get(learner) if condition else None
-    paper: dict[str, object] = dict(cell) if cell else dict.fromkeys(TABLE_ONE_LABELS, "—")
+    paper: dict[str, object] = dict(cell) if cell else dict.fromkeys(TABLE_ONE_LABELS, NO_VALUE)
     lines = [
         f"# Teaching session {session}",
         "",
@@ -78,7 +79,7 @@ def session_markdown(session: int, table: SessionTable) -> str:
         lines += ["| | this session |", "|---|---|"]
     for key in ("training_time_minutes", *table.row_keys):
         digits = 1 if key == "training_time_minutes" else 0
-        value = f"{row[key]:.{digits}f}"
+        value = convergence_number(row[key], digits)
         paper_cell = f" {paper[key]} |" if condition is not None else ""
         lines.append(f"| {TABLE_ONE_LABELS[key]} | {value} |{paper_cell}")
     lines += ["", "## Fig. 6", "", "![cumulative guidance and negative feedback](fig6.png)", ""]

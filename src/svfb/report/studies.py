@@ -20,7 +20,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
 from svfb.metrics import Summary
-from svfb.report import late_feedback, raw_signals
+from svfb.report import cells, late_feedback, raw_signals
 from svfb.report.cells import NOT_CONVERGED, convergence_number
 from svfb.report.paper_report import (
     robot_figure,
@@ -63,8 +63,8 @@ def number(value: float | None, digits: int = 0) -> str:
 
 
 def median_with_ci(summary: Summary) -> str:
-    low, high = summary.median_ci
-    return f"{number(summary.median)} [{number(low)}, {number(high)}]"
+    """The median over runs and its 95% CI (:func:`svfb.report.cells.median_with_ci`)."""
+    return cells.median_with_ci(summary.median, summary.median_ci)
 
 
 def _median(summary: Summary) -> float:
@@ -225,7 +225,8 @@ def relearning_markdown(result: RelearningResult) -> str:
         "",
         f"Large condition without TakePicture, {s.runs} runs × {s.trials} trials; from trial "
         f"{result.switch_trial} Plain objects belong in z3 and Pattern ones in z1. Counts run from the switch "
-        "to reconvergence (medians, 95% bootstrap CI; '—' when half the runs or more did not reconverge).",
+        "to reconvergence (medians, 95% bootstrap CI; "
+        f"'{NOT_CONVERGED}' when half the runs or more did not reconverge).",
         "",
         "| learner | converged before | reconverged | steps | teaching signals | guidance | feedback | states met after | of them changed |",
         "|---|---|---|---|---|---|---|---|---|",
