@@ -60,16 +60,23 @@ RESEARCHER_PARTS = """() => {
                "random-object", "palette-note", "beliefs-note", "stroke-gestures-panel", "learned"];
   const text = document.documentElement.textContent;
   const words = [/\\bS?VFB\\b/i, /\\bFB\\b/, /Teaching Model/i, /Table I\\b/, /\\brandom\\b/i,
-                 /\\blearner\\b/i, /believes/i, /state number/i, /Cumulative/, /\\bpace\\b/i];
+                 /\\blearner\\b/i, /believes/i, /state number/i, /Cumulative/,
+                 /\\bpace\\b(?! of the task)/i];  // NASA-TLX's own item asks of the task's pace
   return [...ids.filter((id) => document.getElementById(id)),
           ...words.filter((w) => w.test(text)).map(String)];
 }"""
 
 
-def no_researcher_panel(page, frame) -> None:
-    """Neither the study page nor its console holds a researcher's panel or word."""
-    for document in (page, frame):
+def no_researcher_panel(page, frame=None) -> None:
+    """Neither the study page nor its console (where one is open) holds a researcher's panel or word."""
+    for document in (page, frame) if frame is not None else (page,):
         assert document.evaluate(RESEARCHER_PARTS) == [], document.url
+
+
+def at_step(page, step: str) -> None:
+    """Wait for the study page's ``step``; then the page holds none of the researcher's panels."""
+    page.wait_for_selector(f"body[data-step={step}]")
+    no_researcher_panel(page)
 
 
 def state_of_world(task, world) -> int:
@@ -249,7 +256,7 @@ def answer_scales(page) -> dict:
 
     First it tries to go on with a slider untouched: the page says so and nothing is sent.
     """
-    page.wait_for_selector("body[data-step=questionnaire]", timeout=TIMEOUT_MS)
+    at_step(page, "questionnaire")
     seen = {
         "part": page.inner_text("#questionnaire-part"),
         "title": page.inner_text("#questionnaire-title"),
@@ -300,21 +307,29 @@ def test_a_participant_through_a_study_with_people_in_a_browser(tmp_path):
             page = browser.new_page(viewport={"width": 1440, "height": 1000})
             page.set_default_timeout(TIMEOUT_MS)
             page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+            # A console error does not name the URL that failed: each answer is kept too.
+            failed: list[str] = []
+            page.on(
+                "response",
+                lambda r: failed.append(f"{r.status} {r.url}") if r.status >= 400 else None,
+            )
+            page.goto(f"{server.url}/favicon.ico")  # what a browser asks for before the page
             page.goto(f"{server.url}/join?PROLIFIC_PID=w-17")
             assert page.query_selector("body[data-step=join]") is not None  # a GET enrols no one
+            no_researcher_panel(page)
             page.click("#join")
-            page.wait_for_selector("body[data-step=consent]")
+            at_step(page, "consent")
             link = page.inner_text("#link")
             assert "/p/" in link and "token=" in link  # the personal link, shown to keep
             page.click("#agree")
 
-            page.wait_for_selector("body[data-step=questionnaire]")
+            at_step(page, "questionnaire")
             assert page.inner_text("#questionnaire-part") == "Before you start"
             page.fill("input[name=age]", "34")
             page.check("input[name=check][value=often]")
             submit(page, {"title": page.inner_text("#questionnaire-title")})
 
-            page.wait_for_selector("body[data-step=start]")
+            at_step(page, "start")
             assert "Teach the robot to sort." in page.inner_text("#instructions-text")
             assert "nothing in it counts" in page.inner_text("#condition-instructions")
             page.click("#begin")
@@ -325,7 +340,7 @@ def test_a_participant_through_a_study_with_people_in_a_browser(tmp_path):
 
             seen = []
             for part in (1, 2):
-                page.wait_for_selector("body[data-step=start]")
+                at_step(page, "start")
                 assert page.inner_text("#instructions-text") == ""  # said once, before practice
                 instruction_text = page.inner_text("#condition-instructions")
                 strokes = 3 if "Draw a stroke" in instruction_text else 0
@@ -335,14 +350,14 @@ def test_a_participant_through_a_study_with_people_in_a_browser(tmp_path):
                 teach_in_the_frame(page, intended, strokes, guide=guides, undo=not strokes)
                 seen.append((instruction_text, answer_scales(page), answer_scales(page)))
             sus = answer_scales(page)
-            page.wait_for_selector("body[data-step=questionnaire]")
+            at_step(page, "questionnaire")
             page.fill("textarea[name=remarks]", '=HYPERLINK("x")')
             submit(page, {"title": page.inner_text("#questionnaire-title")})
-            page.wait_for_selector("body[data-step=done]")
+            at_step(page, "done")
             code = page.inner_text("#code")
             debrief = page.inner_text("#debrief")
             browser.close()
-    assert not [e for e in errors if "favicon" in e]
+    assert failed == [] and not [e for e in errors if "Failed to load" in e]  # no favicon 404
     # Each condition's own instructions as it starts; every questionnaire names its part.
     instruction_texts = sorted(text for text, _, _ in seen)
     assert any("palette" in t for t in instruction_texts)

@@ -135,3 +135,65 @@ def test_uvicorn_refuses_frames_beyond_the_message_limit_unread(tmp_path):
                 for _ in range(10):
                     socket.recv(timeout=10)
         assert closed.value.rcvd is not None and closed.value.rcvd.code == 1009  # too big
+
+
+@pytest.mark.parametrize(
+    "text, words",
+    [
+        ('{"type": "feedback", "value": NaN, "id": 9}', "NaN is not a number"),
+        ('{"type": "feedback", "value": -Infinity, "id": 9}', "-Infinity is not a number"),
+        ('{"type": "feedback", "value": 1e400, "id": 9}', "out of range"),
+        ('{"type": "place", "id": 9, "object": 1' + "0" * 5000 + "}", "5001 digits"),
+    ],
+)
+def test_numbers_json_does_not_allow_are_one_line_on_the_lab_socket(client, study, text, words):
+    pid, token = join(client)
+    state = to_teaching(client, pid, token)
+    before = events_of(study)
+    with client.websocket_connect(f"/ws?participant={pid}&token={token}") as socket:
+        greeted(socket)
+        socket.send_text(text)
+        reply = json.loads(socket.receive_text())
+        assert reply["type"] == "error" and words in reply["message"], reply
+        assert "\n" not in reply["message"]
+        # The socket stays open and the next message is taken.
+        placed = send(socket, {"type": "place", "object": state["schedule"][0], "id": 1})
+        assert placed["type"] == "ack"
+    assert events_of(study) == before + 1
+
+
+def test_after_a_full_disk_is_freed_the_next_lab_signal_is_taken(client, study, monkeypatch):
+    from svfb.errors import StoreError
+    from svfb.teach.store import EventStore
+
+    real = EventStore.append
+    full = {"on": False}
+
+    def append(self, *arguments, **keywords):
+        if full["on"]:
+            raise StoreError(f"could not write to {self.path}: database or disk is full")
+        return real(self, *arguments, **keywords)
+
+    monkeypatch.setattr(EventStore, "append", append)
+    pid, token = join(client)
+    state = to_teaching(client, pid, token)
+    with client.websocket_connect(f"/ws?participant={pid}&token={token}") as socket:
+        greeted(socket)
+        assert send(socket, {"type": "place", "object": state["schedule"][0], "id": 1})["type"] == (
+            "ack"
+        )
+        full["on"] = True
+        refused = send(socket, {"type": "act", "id": 2})
+        assert refused["type"] == "error" and "full" in refused["message"], refused
+        assert "restart" not in refused["message"] and "\n" not in refused["message"]
+        full["on"] = False  # the disk has room again
+        assert send(socket, {"type": "act", "id": 3})["type"] == "ack"
+        assert send(socket, {"type": "feedback", "value": 1, "id": 4})["type"] == "ack"
+
+
+def test_the_lab_serves_the_favicon(client):
+    """Browsers ask for /favicon.ico before reading the page's link: no 404 on any page."""
+    for path in ("/favicon.ico", "/static/favicon.svg"):
+        reply = client.get(path)
+        assert reply.status_code == 200, path
+        assert reply.headers["content-type"].startswith("image/svg+xml")

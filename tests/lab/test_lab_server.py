@@ -230,6 +230,11 @@ def test_a_full_disk_is_one_line_and_nothing_half_written(client, study):
     assert "full" in message and "\n" not in message
     assert study.participant(pid).state == "enrolled"
     assert real.execute("SELECT COUNT(*) FROM lab_consents").fetchone()[0] == 0
+    # The disk has room again: the same request is taken, with no restart.
+    again = client.post(f"/p/{pid}/api/consent", json={"agree": True}, headers=bearer(token))
+    assert again.status_code == 200, again.text
+    assert study.participant(pid).state != "enrolled"
+    assert real.execute("SELECT COUNT(*) FROM lab_consents").fetchone()[0] == 1
 
 
 def test_bad_request_bodies_are_one_line(client):

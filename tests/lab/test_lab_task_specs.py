@@ -5,6 +5,7 @@ from __future__ import annotations
 import re
 import subprocess
 import sys
+from importlib import resources
 
 import pytest
 from lab_protocols import MIXED_TASK_STUDY
@@ -60,3 +61,31 @@ def test_simulate_then_analyze_a_frozen_lake_condition_beside_a_sorting_one(tmp_
     assert "| lake |" in lake
     assert "undesired" not in lake
     assert "undesired" in sorting
+
+
+def test_a_non_sorting_part_names_its_start_not_an_object_on_z2(tmp_path):
+    """The study page's banner and the refusals speak of the task's starts, not of sorting."""
+    from test_lab_server import bearer, greeted, join, make_client, send, to_teaching
+
+    from svfb.lab.database import StudyDatabase
+
+    study = StudyDatabase(tmp_path / "study.db", parse_protocol(MIXED_TASK_STUDY))
+    try:
+        with make_client(study) as client:
+            joined = [join(client) for _ in range(2)]  # the two rows: one starts with the lake
+            pid, token = next(j for j in joined if study.participant(j[0]).conditions[0] == "lake")
+            state = to_teaching(client, pid, token)
+            assert state["start_word"] == "start"
+            assert state["next_label"] == "row 0, column 0, tile S (start)"
+            again = client.get(f"/p/{pid}/api/state", headers=bearer(token)).json()
+            assert again["start_word"] == "start"
+            with client.websocket_connect(f"/ws?participant={pid}&token={token}") as socket:
+                greeted(socket)
+                refused = send(socket, {"type": "end", "id": 1})
+            assert refused["type"] == "error" and "present all 2 starts first" in refused["message"]
+            assert "z2" not in refused["message"] and "object" not in refused["message"]
+    finally:
+        study.close()
+    page = (resources.files("svfb.lab") / "static" / "participant.js").read_text()
+    # The page's banner takes the word from the server: "put ... on the table" for objects only.
+    assert 'state.start_word === "object"' in page and "Next: start from" in page

@@ -669,6 +669,10 @@ def _join_routes(app: FastAPI, server: StudyServer) -> None:
         query = urlencode(dict(request.query_params))
         return RedirectResponse("/join" + (f"?{query}" if query else ""), status_code=303)
 
+    @app.get("/favicon.ico")
+    async def favicon() -> FileResponse:  # for browsers that ask before reading the page's link
+        return FileResponse(str(_CONSOLE_STATIC / "favicon.svg"), media_type="image/svg+xml")
+
     @app.get("/join")
     def join_page(request: Request) -> Response:
         """The study link: a page with a join button. A GET changes nothing (an image tag
