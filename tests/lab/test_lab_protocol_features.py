@@ -94,11 +94,15 @@ def test_form_items_are_checked(item, words):
     assert words in str(error.value)
 
 
-def test_svfb_lab_check_refuses_too_few_gestures_in_one_line(tmp_path):
+@pytest.mark.parametrize("command", [["check"], ["simulate", "--participants", "1"]])
+def test_svfb_lab_check_refuses_too_few_gestures_in_one_line(tmp_path, command):
+    """``check`` says so; ``simulate`` (which once died with an IndexError) too, before it starts."""
     path = tmp_path / "few.toml"
     path.write_text(SMALL_STUDY.replace("gestures = 10", "gestures = 6"))
+    db = tmp_path / "study.db"
+    extra = ["--db", str(db)] if command[0] == "simulate" else []
     done = subprocess.run(
-        [sys.executable, "-m", "svfb.cli", "lab", "check", str(path)],
+        [sys.executable, "-m", "svfb.cli", "lab", command[0], str(path), *command[1:], *extra],
         capture_output=True,
         text=True,
         timeout=120,
@@ -106,6 +110,7 @@ def test_svfb_lab_check_refuses_too_few_gestures_in_one_line(tmp_path):
     assert done.returncode == 2
     (line,) = done.stderr.strip().splitlines()
     assert "6 gestures cannot guide the 9 actions of condition 'svfb'" in line
+    assert not db.exists()
 
 
 TIMED = SMALL_STUDY.replace(
