@@ -205,19 +205,16 @@ def compile_ahead(experiments: Iterable[Experiment], replay: bool = False) -> No
         )
         for experiment, _ in todo.values()
     )
-    # With a core for each learner, each compiles in its own child, all at once, and
-    # every child compiles the functions the learners share (the world, the teacher, the
-    # counts, the random streams). With fewer cores, compiling those more than once would
-    # cost more than it overlaps: the first learner is compiled here, and with it the
-    # shared functions, which the children forked after it have compiled already.
+    # Each child compiles its learners and, once, the functions they share (the world,
+    # the teacher, the counts, the random streams). With fewer cores than learners a child
+    # takes several in turn; the shared functions are then compiled once per core, which
+    # costs CPU time but leaves no core waiting, as compiling the first learner here alone
+    # first did (a cold reproduce on two cores took longer that way).
     cores = os.cpu_count() or 1
-    first = 0 if cores >= len(todo) else 1
     context = multiprocessing.get_context("fork")
     try:
-        if first:
-            _compile_one(0)
-        with context.Pool(min(len(todo) - first, cores)) as pool:
-            pool.map(_compile_one, range(first, len(_AHEAD)))
+        with context.Pool(min(len(todo), cores)) as pool:
+            pool.map(_compile_one, range(len(_AHEAD)))
     finally:
         _AHEAD.clear()
     for _, markers in todo.values():
