@@ -164,19 +164,80 @@ function onHands(results) {
   send({ type: "pose", hands: pose.hands });
 }
 
+/** Longest wait (ms) for the camera's next frame before the loop looks again: a camera
+ * that stalls, or a browser without frame callbacks, never stops the loop for long. */
+const FRAME_WAIT_MS = 250;
+
+/**
+ * The camera's frames as they come (requestVideoFrameCallback): how many have come, how
+ * many the loop has taken, and the loop's wake-up while it waits for one.
+ * @type {{came: number, taken: number, wake: (() => void) | null, handle: number | null}}
+ */
+const frames = { came: 0, taken: 0, wake: null, handle: null };
+
+/** @param {HTMLVideoElement} video */
+function watchFrames(video) {
+  if (!("requestVideoFrameCallback" in video)) return;
+  if (frames.handle !== null) video.cancelVideoFrameCallback(frames.handle);
+  const came = () => {
+    frames.came += 1;
+    frames.wake?.();
+    frames.handle = camera.running ? video.requestVideoFrameCallback(came) : null;
+  };
+  frames.handle = video.requestVideoFrameCallback(came);
+}
+
+/**
+ * Resolves once a frame has come that the loop has not taken (at once if one came while
+ * a tracker ran), so each frame is given to a tracker once: looking again before a new
+ * frame would run the model on the same picture, taking a core from the rest of the page.
+ * @returns {Promise<void>}
+ */
+function nextFrame() {
+  return new Promise((resolve) => {
+    const take = () => {
+      clearTimeout(timer);
+      frames.wake = null;
+      frames.taken = frames.came;
+      resolve();
+    };
+    const timer = setTimeout(take, FRAME_WAIT_MS);
+    if (frames.came > frames.taken) take();
+    else frames.wake = take;
+  });
+}
+
+/** Frames given to the face tracker, counted to show its rate. */
+const rate = { since: 0, frames: 0 };
+
+/** Count a frame given to the face tracker, and each second show the rate as text. */
+function countFaceFrame() {
+  const now = performance.now();
+  if (rate.frames === 0) rate.since = now;
+  rate.frames += 1;
+  if (now - rate.since < 1000) return;
+  const fps = ((rate.frames - 1) * 1000) / (now - rate.since);
+  element("camera-rate").textContent = `Face tracked at ${fps.toFixed(1)} frames a second.`;
+  rate.frames = 0;
+}
+
 /** Frame by frame: the face while feedback is wanted (or calibrating), hands while guidance is. */
 async function track() {
   const video = /** @type {HTMLVideoElement} */ (element("camera-video"));
   const input = camera.input;
   const context = input.getContext("2d");
+  watchFrames(video);
   while (camera.running) {
+    await nextFrame();
+    if (!camera.running) break;
     const phase = state.view?.phase;
     const tracking = !camera.head || phase === "feedback" || phase === "guidance";
     if (tracking && context) context.drawImage(video, 0, 0, input.width, input.height);
-    if (!camera.head || phase === "feedback") await camera.face.send({ image: input });
-    else if (phase === "guidance") await camera.hands.send({ image: input });
+    if (!camera.head || phase === "feedback") {
+      countFaceFrame();
+      await camera.face.send({ image: input });
+    } else if (phase === "guidance") await camera.hands.send({ image: input });
     else camera.poses.push([]);  // no pose is held across a step
-    await new Promise((resolve) => setTimeout(resolve, 0));
   }
 }
 
@@ -208,6 +269,7 @@ async function start() {
     camera.step = 0;
     camera.stepSince = performance.now() / 1000;
     camera.head = null;
+    rate.frames = 0;
     element("camera-calibration").textContent = STEPS[0][2];
     camera.running = true;
     await track();
@@ -226,6 +288,7 @@ function stop() {
   element("camera-preview-toggle").hidden = true;
   element("camera-preview").hidden = true;
   camera.preview = false;
+  element("camera-rate").textContent = "";
   const button = /** @type {HTMLButtonElement} */ (element("camera-start"));
   button.hidden = false;
   button.disabled = false;
@@ -246,6 +309,7 @@ export function build(view) {
     <span id="camera-indicator" class="camera-on" role="status" hidden>● Camera on</span>
     <p id="camera-calibration" class="note" aria-live="polite">The camera is off.</p>
     <div id="camera-seen" role="status" aria-live="polite">Nothing seen yet.</div>
+    <p id="camera-rate" class="note"></p>
     <button id="camera-preview-toggle" type="button" aria-pressed="false" hidden>Show the landmarks</button>
     <canvas id="camera-preview" width="${PREVIEW_WIDTH}" height="144" data-points="0" hidden
       aria-label="What the trackers see: the camera's frame with the landmarks found, drawn in this page only"></canvas>
