@@ -18,8 +18,16 @@ page's frame loop without the model: the frames the camera delivers to the page)
   latency from each gesture's first frame to its recognition.
 
 The variants try what should raise the rate: a smaller input image (the model's own
-inputs are 192 px, the detector's 128 px), and ``refineLandmarks`` off (its iris model)
-against on. The machine's load is printed before and after: other work shares its cores.
+inputs are 192 px, the detector's 128 px), ``refineLandmarks`` off (its iris model)
+against on; what the page does per frame besides the model (a copy of the whole frame for
+the barcode against its band alone, polling for a new frame every 5 ms against waiting for
+it with ``requestVideoFrameCallback``); FaceMesh on every other frame; ``selfieMode``;
+the tracker's confidence threshold (below it the face detector runs again). "band +
+rvfc" is what the console's page does: the video scaled straight into the model's input,
+each new frame awaited. ``--only`` picks variants by a part of their name. The machine's
+load is printed before and after and beside each row: other work shares its cores. A
+camera plays ``--fps`` frames a second at most, so at 15 every variant that keeps up
+reads about 15; ``--fps 30`` shows which can go further.
 """
 
 from __future__ import annotations
@@ -48,15 +56,38 @@ class Variant:
     model: str  # "face", or "none": the frame loop alone
     width: int  # the model's input width (0: the camera's frame as it is)
     refine: bool = False
+    # The check page's other knobs (camera_check/check.js): read, wait, every, selfie,
+    # detection, tracking. Left out: a full-frame copy for the barcode, polled every 5 ms.
+    page: tuple[tuple[str, str], ...] = ()
 
+
+# What the console's page does per frame: the video scaled straight into the model's
+# input, the next frame awaited (the check page reads only the barcode's band besides).
+LEAN = (("read", "band"), ("wait", "rvfc"))
 
 VARIANTS = (
     Variant("frame loop, no model (baseline)", "none", 0),
+    Variant("frame loop, no model, band + rvfc", "none", 0, page=LEAN),
     Variant("FaceMesh, camera frame as is", "face", 0),
     Variant("FaceMesh, input 320 px wide", "face", 320),
-    Variant("FaceMesh, input 256 px wide (the console's)", "face", 256),
+    Variant("FaceMesh, input 256 px wide", "face", 256),
     Variant("FaceMesh, input 192 px wide", "face", 192),
     Variant("FaceMesh, input 320 px, refineLandmarks on", "face", 320, True),
+    Variant("FaceMesh 256 px, barcode band only", "face", 256, page=(("read", "band"),)),
+    Variant("FaceMesh 256 px, rvfc", "face", 256, page=(("wait", "rvfc"),)),
+    Variant("FaceMesh 256 px, band + rvfc (the console's)", "face", 256, page=LEAN),
+    Variant("FaceMesh 192 px, band + rvfc", "face", 192, page=LEAN),
+    Variant("FaceMesh video as is, band + rvfc", "face", 0, page=LEAN),
+    Variant(
+        "FaceMesh 256 px, band + rvfc, every 2nd frame", "face", 256, page=(*LEAN, ("every", "2"))
+    ),
+    Variant("FaceMesh 256 px, band + rvfc, selfieMode", "face", 256, page=(*LEAN, ("selfie", "1"))),
+    Variant(
+        "FaceMesh 256 px, band + rvfc, tracking 0.3", "face", 256, page=(*LEAN, ("tracking", "0.3"))
+    ),
+    Variant(
+        "FaceMesh 256 px, band + rvfc, tracking 0.8", "face", 256, page=(*LEAN, ("tracking", "0.8"))
+    ),
 )
 
 
@@ -80,6 +111,7 @@ def measure(clip, variant: Variant) -> dict:
             "model": variant.model,
             "width": variant.width,
             "refine": int(variant.refine),
+            **dict(variant.page),
         }
     )
     off_origin: list[str] = []
@@ -116,9 +148,9 @@ def measure(clip, variant: Variant) -> dict:
 
 def row(variant: Variant, r: dict) -> str:
     if "error" in r:
-        return f"{variant.name:<44} failed: {r['error'].splitlines()[0][:80]}"
+        return f"{variant.name:<50} failed: {r['error'].splitlines()[0][:80]}"
     text = (
-        f"{variant.name:<44} {r['fps']:5.1f} fps  {r['ms']:6.1f} ms/frame  "
+        f"{variant.name:<50} {r['fps']:5.1f} fps  {r['ms']:6.1f} ms/frame  "
         f"input {r['input'][0]}x{r['input'][1]}"
     )
     if "latencies" in r:
@@ -141,6 +173,9 @@ def main() -> int:
     )
     parser.add_argument("--size", default="640x480", help="the camera's frame size, WIDTHxHEIGHT")
     parser.add_argument("--repeat", type=int, default=1, help="times to measure each variant")
+    parser.add_argument(
+        "--only", action="append", default=[], help="measure only variants whose name has this"
+    )
     args = parser.parse_args()
     if not CHROMIUM.exists():
         print(f"{CHROMIUM} is not installed: nothing measured")
@@ -156,8 +191,10 @@ def main() -> int:
         )
         for _ in range(args.repeat):
             for variant in VARIANTS:
+                if args.only and not any(o in variant.name for o in args.only):
+                    continue
                 r = measure(clip, variant)
-                print(row(variant, r), flush=True)
+                print(f"{row(variant, r)}  ({load()})", flush=True)
                 if r.get("off_origin"):
                     print(f"  requests off the page's origin: {r['off_origin']}")
     print(f"after: {load()}")

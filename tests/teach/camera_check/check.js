@@ -14,6 +14,20 @@ const lead = Number(params.get("lead")); // a start this early in the clip needs
 const model = params.get("model") || "face";
 const inputWidth = Number(params.get("width") || 0);
 const refine = params.get("refine") === "1";
+// What the page does per frame besides the model, for the benchmark to compare:
+// `read` "full" copies the whole frame into a readable canvas for the barcode and the
+// model's input is scaled from that copy; "band" copies only the barcode's band into a
+// small canvas and scales the model's input straight from the video, as the console
+// does. `wait` "poll" looks for a new frame every 5 ms (a copy and a barcode read each
+// time); "rvfc" waits for the video's next frame (requestVideoFrameCallback). `every`
+// gives the model one new frame in that many; `selfie`, `detection` and `tracking` are
+// FaceMesh's options of those names.
+const read = params.get("read") || "full";
+const wait = params.get("wait") || "poll";
+const every = Number(params.get("every") || 1);
+const selfie = params.get("selfie") === "1";
+const detection = Number(params.get("detection") || 0.5);
+const tracking = Number(params.get("tracking") || 0.5);
 
 const state = {
   phase: "starting",
@@ -36,8 +50,26 @@ const context = canvas.getContext("2d", { willReadFrequently: true });
 const input = document.createElement("canvas");
 const inputContext = input.getContext("2d");
 
+// The barcode's band alone, `BAND` pixels a block across and one row high: a block's
+// centre pixel lies a full half block from its edges, so no blend of two blocks reaches it.
+const BAND = 8;
+const band = document.createElement("canvas");
+const bandContext = band.getContext("2d", { willReadFrequently: true });
+
 function readBarcode() {
   // The bottom band: `bits` blocks across, white for 1, most significant first.
+  if (read === "band") {
+    const y = Math.round(video.videoHeight - video.videoHeight / 45);
+    bandContext.drawImage(video, 0, y, video.videoWidth, 1, 0, 0, band.width, 1);
+    const data = bandContext.getImageData(0, 0, band.width, 1).data;
+    let value = 0;
+    for (let b = 0; b < bits; b++) {
+      const i = 4 * (b * BAND + BAND / 2);
+      value = value * 2 + (data[i] + data[i + 1] + data[i + 2] > 3 * 128 ? 1 : 0);
+    }
+    return value;
+  }
+  context.drawImage(video, 0, 0, canvas.width, canvas.height);
   const w = canvas.width;
   const h = canvas.height;
   const y = Math.round(h - h / 45);
@@ -48,6 +80,12 @@ function readBarcode() {
     value = value * 2 + (r + g + bl > 3 * 128 ? 1 : 0);
   }
   return value;
+}
+
+/** The video's next frame (`rvfc`), or a short pause (`poll`). */
+function nextFrame() {
+  if (wait === "rvfc") return new Promise((r) => video.requestVideoFrameCallback(() => r()));
+  return new Promise((r) => setTimeout(r, 5));
 }
 
 function within(frame, [a, b]) {
@@ -84,10 +122,10 @@ async function main() {
   faceMesh.setOptions({
     maxNumFaces: 1,
     refineLandmarks: refine,
-    selfieMode: false,
+    selfieMode: selfie,
     useCpuInference: true,
-    minDetectionConfidence: 0.5,
-    minTrackingConfidence: 0.5,
+    minDetectionConfidence: detection,
+    minTrackingConfidence: tracking,
   });
   faceMesh.onResults((results) => {
     const face = results.multiFaceLandmarks && results.multiFaceLandmarks[0];
@@ -101,17 +139,19 @@ async function main() {
   await video.play();
   canvas.width = video.videoWidth;
   canvas.height = video.videoHeight;
+  band.width = bits * BAND;
+  band.height = 1;
   input.width = inputWidth || canvas.width;
   input.height = Math.round((input.width * canvas.height) / canvas.width);
   state.inputSize = [input.width, input.height];
   state.phase = "waiting";
   let previous = -1;
   let recordingSince = 0;
+  let fresh = 0; // new frames seen while recording, for `every`
   while (!state.done) {
-    context.drawImage(video, 0, 0, canvas.width, canvas.height);
     const frame = readBarcode();
     if (frame === previous) {
-      await new Promise((r) => setTimeout(r, 5));
+      await nextFrame();
       continue;
     }
     const wrapped = frame < previous;
@@ -124,13 +164,16 @@ async function main() {
       state.done = true;
       break;
     }
+    fresh += 1;
+    if ((fresh - 1) % every !== 0) continue;
     current = frame;
     lastResult = null;
     const sending = performance.now();
     if (model !== "none") {
-      let image = canvas;
+      const source = read === "band" ? video : canvas;
+      let image = source;
       if (inputWidth) {
-        inputContext.drawImage(canvas, 0, 0, input.width, input.height);
+        inputContext.drawImage(source, 0, 0, input.width, input.height);
         image = input;
       }
       await faceMesh.send({ image });
