@@ -17,6 +17,7 @@ import http.server
 import threading
 import time
 import urllib.parse
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import ClassVar
@@ -58,12 +59,13 @@ class Clip:
     events: list[tuple[int, int, int]]
     fps: int  # frames per second of head motion: the truth is in frames at this rate
     playback_fps: int  # the rate the fake camera plays it at
+    script: tuple[tuple[str, float], ...] = tuple(SCRIPT)
 
     def calibration(self) -> dict[str, list[int]]:
         """The frame windows of the calibration: still, then two nods, then two shakes."""
         events = self.events
         return {
-            "still": [0, int(SCRIPT[0][1] * self.fps) - 1],
+            "still": [0, int(self.script[0][1] * self.fps) - 1],
             "nods": [events[0][1] - 3, events[1][2] + 3],
             "shakes": [events[2][1] - 3, events[3][2] + 3],
         }
@@ -73,11 +75,13 @@ class Clip:
         return self.events[3][2] + 8
 
 
-def timeline(fps: int) -> tuple[np.ndarray, np.ndarray, list[tuple[int, int, int]]]:
+def timeline(
+    fps: int, script: Sequence[tuple[str, float]] = SCRIPT
+) -> tuple[np.ndarray, np.ndarray, list[tuple[int, int, int]]]:
     """Yaw and pitch (radians) per frame, and each gesture's (value, first, last frame)."""
     frames: list[tuple[float, float]] = []
     events = []
-    for kind, seconds in SCRIPT:
+    for kind, seconds in script:
         if kind != "still":
             first = len(frames)
             for k in range(fps):
@@ -149,9 +153,16 @@ def write_y4m(path: Path, frames: list[np.ndarray], playback_fps: int) -> None:
                 out.write(np.clip(np.rint(plane), 0, 255).astype(np.uint8).tobytes())
 
 
-def make_clip(path: Path, fps: int, playback_fps: int, size: tuple[int, int] | None = None) -> Clip:
-    """The clip of :data:`SCRIPT` at ``fps`` frames a second of motion, played at
-    ``playback_fps`` (below ``fps``: slow motion), ``size`` (width, height) or the crop's."""
+def make_clip(
+    path: Path,
+    fps: int,
+    playback_fps: int,
+    size: tuple[int, int] | None = None,
+    script: Sequence[tuple[str, float]] = SCRIPT,
+) -> Clip:
+    """The clip of ``script`` (:data:`SCRIPT` unless given) at ``fps`` frames a second of
+    motion, played at ``playback_fps`` (below ``fps``: slow motion), ``size`` (width,
+    height) or the crop's."""
     import matplotlib.cbook
     import matplotlib.image
 
@@ -160,7 +171,7 @@ def make_clip(path: Path, fps: int, playback_fps: int, size: tuple[int, int] | N
     )
     x0, y0, w, h = CROP
     face = photo[y0 : y0 + h, x0 : x0 + w].astype(np.float64)
-    yaw, pitch, events = timeline(fps)
+    yaw, pitch, events = timeline(fps, script)
     frames = []
     for i, (a, b) in enumerate(zip(yaw, pitch, strict=True)):
         frame = turned(face, a, b) if (a or b) else face.copy()
@@ -169,7 +180,7 @@ def make_clip(path: Path, fps: int, playback_fps: int, size: tuple[int, int] | N
         burn_barcode(frame, i)
         frames.append(frame)
     write_y4m(path, frames, playback_fps)
-    return Clip(path, len(frames), events, fps, playback_fps)
+    return Clip(path, len(frames), events, fps, playback_fps, tuple(script))
 
 
 class _Handler(http.server.SimpleHTTPRequestHandler):

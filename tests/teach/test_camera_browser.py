@@ -16,6 +16,9 @@ import pytest
 from camera_clip import BITS, StaticServer, launch, make_clip, match_events, wait_for
 from conftest import CHROMIUM, Server, have_chromium
 
+from svfb.teach.modes.camera import HEAD
+from svfb.teach.store import FEEDBACK, EventStore
+
 FPS = 15
 """The clip's frames per second of head motion: its truth is in frames at this rate."""
 PLAYBACK_FPS = 5
@@ -213,3 +216,157 @@ def test_the_landmark_preview_draws_what_facemesh_found_and_nothing_leaves_the_p
     assert all(len(text) < 2000 and isinstance(json.loads(text), dict) for text in sent), [
         text[:80] for text in sent
     ]
+
+
+CONSOLE_FPS = 15
+"""The console's clip plays in real time: the page times its calibration's steps and the
+recogniser's legs on its own clock, so slow motion would make every swing too slow."""
+CONSOLE_SCRIPT = (
+    # The page's calibration, from the clip's first frame: still for 2 s, nods for 4 s,
+    # shakes for 4 s. Each of its windows holds its own gestures whenever it begins in the
+    # clip's first 1.5 s, so a camera slow to start does not spoil it.
+    ("still", 3.5),
+    ("nod", 0.4),
+    ("nod", 1.6),
+    ("shake", 0.4),
+    ("shake", 2.6),
+    # Then the session's feedback, nod and shake 5 s apart: time for the test to place an
+    # object and let the robot act between them.
+    ("nod", 5.0),
+    ("shake", 5.0),
+)
+READ_BARCODE = """(bits) => {
+  // The frame index burned into the clip, read from the console's own video element.
+  const video = document.getElementById('camera-video');
+  if (!video.videoWidth) return -1;
+  const canvas = document.createElement('canvas');
+  canvas.width = video.videoWidth;
+  canvas.height = video.videoHeight;
+  const context = canvas.getContext('2d', { willReadFrequently: true });
+  context.drawImage(video, 0, 0);
+  const y = Math.round(canvas.height - canvas.height / 45);
+  let value = 0;
+  for (let b = 0; b < bits; b++) {
+    const x = Math.round(((b + 0.5) * canvas.width) / bits);
+    const [r, g, bl] = context.getImageData(x, y, 1, 1).data;
+    value = value * 2 + (r + g + bl > 3 * 128 ? 1 : 0);
+  }
+  return value;
+}"""
+WATCH_CALIBRATION = """() => {
+  // Every text the calibration shows, for the test to see it was never asked again.
+  const shown = document.getElementById('camera-calibration');
+  window.calibrationTexts = [shown.textContent];
+  new MutationObserver(() => window.calibrationTexts.push(shown.textContent))
+    .observe(shown, { childList: true, characterData: true, subtree: true });
+}"""
+
+
+def test_a_session_is_calibrated_and_given_feedback_by_nods_and_shakes_on_the_console(tmp_path):
+    """The console of ``svfb teach --signals camera`` on the fake camera: the camera starts
+    on a click, calibrates on the clip's nods and shakes, and then a nod and a shake the
+    page recognised arrive at the server as the steps' feedback, +1 and -1, each stored as
+    a ``head`` event right before its ``feedback``; nothing is requested off the origin."""
+    from playwright.sync_api import sync_playwright
+
+    clip = make_clip(tmp_path / "clip.y4m", CONSOLE_FPS, CONSOLE_FPS, script=CONSOLE_SCRIPT)
+    db = tmp_path / "t.db"
+    flags = ("--db", str(db), "--signals", "camera", "--pace", "teacher")
+    server = Server(*flags, "--condition", "small", "--resume", "no", "--seed", "2")
+    problems: list[str] = []
+    loaded: list[str] = []
+    wait_ms = TIMEOUT_S * 1000
+
+    def text(selector: str) -> str:
+        return page.text_content(selector) or ""
+
+    def act_unguided() -> None:
+        page.keyboard.press(" ")
+        page.wait_for_function(
+            "document.getElementById('phase').dataset.phase === 'feedback'", timeout=wait_ms
+        )
+
+    try:
+        with sync_playwright() as playwright:
+            browser = launch(playwright, f"--use-file-for-fake-video-capture={clip.path}")
+            page = browser.new_page()
+            page.on("pageerror", lambda error: problems.append(f"page error: {error}"))
+            page.on(
+                "console",
+                lambda m: (
+                    problems.append(f"console error: {m.text}") if m.type == "error" else None
+                ),
+            )
+            page.on("requestfailed", lambda r: problems.append(f"failed: {r.url}"))
+            page.on("request", lambda r: loaded.append(r.url))
+            page.goto(f"http://127.0.0.1:{server.port}/")
+            page.wait_for_selector("body[data-busy=false]", timeout=wait_ms)
+            page.keyboard.press("Escape")  # the first-run guide
+            # The robot acts first, so that the nod after the calibration is its feedback.
+            page.click("#objects button[data-object='0']")
+            page.wait_for_selector("body[data-busy=false]", timeout=wait_ms)
+            act_unguided()
+            # The first start loads the trackers. Chromium's fake camera plays its file
+            # from the first frame each time it is opened, so a second start, with the
+            # trackers loaded, begins the calibration with the clip.
+            page.click("#camera-start")
+            page.wait_for_function(
+                "document.getElementById('camera-calibration').textContent.includes('still')",
+                timeout=wait_ms,
+            )
+            page.click("#camera-stop")
+            page.evaluate(WATCH_CALIBRATION)
+            page.click("#camera-start")
+            page.wait_for_function(
+                "document.getElementById('camera-calibration').textContent.includes('still')",
+                timeout=wait_ms,
+            )
+            began_at = page.evaluate(READ_BARCODE, BITS)
+            page.wait_for_function(
+                "document.getElementById('camera-calibration').textContent.startsWith('Calibrated')"
+                " || document.getElementById('camera-calibration').textContent.startsWith('Again')",
+                timeout=wait_ms,
+            )
+            calibration = page.evaluate("window.calibrationTexts")
+            assert not any(t.startswith("Again") for t in calibration), (began_at, calibration)
+            page.wait_for_function(
+                "document.getElementById('c-steps').textContent === '1'", timeout=wait_ms
+            )
+            nod_seen, nod_at = text("#camera-seen"), page.evaluate(READ_BARCODE, BITS)
+            act_unguided()  # the robot acts again: the clip's shake is its feedback
+            page.wait_for_function(
+                "document.getElementById('c-steps').textContent === '2'", timeout=wait_ms
+            )
+            shake_seen, shake_at = text("#camera-seen"), page.evaluate(READ_BARCODE, BITS)
+            rate = text("#camera-rate")
+            page.click("#camera-stop")
+            browser.close()
+    finally:
+        server.stop()
+
+    print(
+        f"console camera: calibration began at clip frame {began_at}; the nod was seen by "
+        f"frame {nod_at}, the shake by frame {shake_at} (truth {clip.events[4:]}); {rate}"
+    )
+    assert "nod" in nod_seen and "shake" in shake_seen, (nod_seen, shake_seen)
+    store = EventStore(db)
+    try:
+        session = store.latest_session()
+        assert session is not None
+        events = store.events(session)
+    finally:
+        store.close()
+    heads = [i for i, e in enumerate(events) if e.kind == HEAD]
+    assert [events[i].payload["value"] for i in heads] == [1, -1]
+    for i in heads:  # each recognised gesture stored, then given as that step's feedback
+        head, feedback = events[i], events[i + 1]
+        assert feedback.kind == FEEDBACK and feedback.payload["value"] == head.payload["value"]
+        assert head.payload["start"] <= head.payload["time"]
+        print(
+            f"{head.payload['gesture']}: recognised {head.payload['time'] - head.payload['start']:.2f} s "
+            "after the start the recogniser found"
+        )
+    assert [e.payload["value"] for e in events if e.kind == FEEDBACK] == [1, -1]
+    assert problems == []
+    origin = f"http://127.0.0.1:{server.port}/"
+    assert [u for u in loaded if not u.startswith(origin)] == []
