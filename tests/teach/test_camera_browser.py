@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import urllib.parse
 
+import numpy as np
 import pytest
 from camera_clip import BITS, StaticServer, launch, make_clip, match_events, wait_for
 from conftest import CHROMIUM, Server, have_chromium
@@ -370,3 +371,48 @@ def test_a_session_is_calibrated_and_given_feedback_by_nods_and_shakes_on_the_co
     assert problems == []
     origin = f"http://127.0.0.1:{server.port}/"
     assert [u for u in loaded if not u.startswith(origin)] == []
+
+
+def test_the_console_draws_the_pose_it_read_and_the_robots_pose_gestures(tmp_path):
+    """A held pose sent on the page's own connection (as the camera's hand tracker sends
+    it): the page draws the pose as the robot read it, says which gesture it was read as,
+    and lists the gesture with a picture of its latest pose."""
+    from playwright.sync_api import sync_playwright
+
+    from svfb.signals.posing_teacher import PosingTeacher
+
+    pose, _ = PosingTeacher(4, np.random.default_rng(0)).draw_for(1)
+    flags = ("--db", str(tmp_path / "t.db"), "--signals", "camera", "--pace", "teacher")
+    server = Server(*flags, "--condition", "small", "--resume", "no", "--seed", "2")
+    problems: list[str] = []
+    wait_ms = TIMEOUT_S * 1000
+    try:
+        with sync_playwright() as playwright:
+            browser = launch(playwright)
+            page = browser.new_page()
+            page.on("pageerror", lambda error: problems.append(f"page error: {error}"))
+            page.goto(f"http://127.0.0.1:{server.port}/")
+            page.wait_for_selector("body[data-busy=false]", timeout=wait_ms)
+            page.keyboard.press("Escape")  # the first-run guide
+            assert page.text_content("#camera-reading") == "No pose read yet."
+            page.click("#objects button[data-object='0']")
+            page.wait_for_function(
+                "document.getElementById('phase').dataset.phase === 'guidance'", timeout=wait_ms
+            )
+            page.evaluate(
+                "(hands) => import('/static/connection.js')"
+                ".then((c) => c.send({ type: 'pose', hands }))",
+                pose.to_json()["hands"],
+            )
+            page.wait_for_selector("#camera-reading[data-gesture='0']", timeout=wait_ms)
+            reading = page.text_content("#camera-reading") or ""
+            # Each hand: its five fingers from the wrist and its knuckles, six lines.
+            drawn = page.locator("#camera-reading svg polyline").count()
+            listed = page.locator("#camera-gestures li[data-gesture='0'] svg polyline").count()
+            label = page.get_attribute("#camera-reading svg", "aria-label")
+            browser.close()
+    finally:
+        server.stop()
+    assert "Read as a new gesture (pose gesture 1)" in reading, reading
+    assert drawn == listed == 6 * len(pose.hands) and label == "the pose last read"
+    assert problems == []

@@ -28,7 +28,7 @@ import numpy as np
 
 from svfb.errors import SignalError
 from svfb.session import Phase
-from svfb.signals.hand_poses import HandPose, HandPoseKind
+from svfb.signals.hand_poses import HAND_FEATURES, N_LANDMARKS, HandPose, HandPoseKind
 from svfb.teach.live import CommandError, LiveSession
 from svfb.teach.modes.grounded import SignalGrounder, check_can_guide, grounding_digest
 from svfb.teach.modes.mode import SignalMode
@@ -148,17 +148,33 @@ class CameraSession(LiveSession):
     def digest(self) -> str:
         return f"{super().digest()}-{grounding_digest(self.grounder.grounding)}"
 
+    def _picture(self, signal_index: int) -> list[list[list[float]]]:
+        """A pose as the grounding compares it, for the page to draw: each hand's landmarks
+        (x, y) from its palm's centre in palm radii, as a right hand (the features' own)."""
+        features = self.grounder.grounding.features[signal_index]
+        n_hands = int(features[0])
+        hands = features[1 : 1 + n_hands * HAND_FEATURES].reshape(n_hands, N_LANDMARKS, 3)
+        return np.round(hands[:, :, :2], 3).tolist()
+
     def view(self) -> dict[str, Any]:
         view = super().view()
         grounding = self.grounder.grounding
         made = grounding.n_gestures_made
         meanings = view["teaching"]["meanings"][:made]
         labels = grounding.labels
-        gestures = [
-            {"gesture": g, "poses": int(np.count_nonzero(labels == g)), "meaning": meanings[g]}
-            for g in range(made)
-            if np.any(labels == g)
-        ]
+        gestures = []
+        for g in range(made):
+            members = np.flatnonzero(labels == g)
+            if members.size == 0:
+                continue  # merged into another, or all its poses moved out
+            gestures.append(
+                {
+                    "gesture": g,
+                    "poses": int(members.size),
+                    "meaning": meanings[g],
+                    "picture": self._picture(int(members[-1])),
+                }
+            )
         reading = None
         if self.grounder.readings:
             seq, r = self.grounder.readings[-1]
@@ -167,6 +183,7 @@ class CameraSession(LiveSession):
                 "gesture": r.gesture,
                 "now": grounding.gesture_of(r.signal_index),
                 "new": r.new_gesture,
+                "picture": self._picture(r.signal_index),
             }
         view["gestures"] = 0  # no palette: the gesture keys stay off
         view["teaching"] = {

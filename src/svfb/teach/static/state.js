@@ -85,15 +85,19 @@
  * @property {Array<{index: number, name: string, points: Array<[number, number]>}>} stamps
  * @property {number} strokes_read
  *
+ * @typedef {Array<Array<[number, number]>>} PosePicture  Each hand's 21 landmarks (x, y),
+ *   from its palm's centre in palm radii, as a right hand: the pose as the grounding holds it.
+ *
  * @typedef {object} CameraGesture  A group of hand poses the grounding has found.
  * @property {number} gesture
  * @property {number} poses
  * @property {number} meaning
+ * @property {PosePicture} picture  its latest pose
  *
  * @typedef {object} Camera  The camera mode's part of the view.
  * @property {string} grounding
  * @property {CameraGesture[]} gestures
- * @property {{seq: number, gesture: number, now: number, new: boolean} | null} last_reading
+ * @property {{seq: number, gesture: number, now: number, new: boolean, picture: PosePicture} | null} last_reading
  * @property {{seq: number, value: number, gesture: string, start: number, time: number} | null} last_head
  * @property {number} poses_read
  *

@@ -14,6 +14,7 @@ import { HeadGestures, calibrate, noseOffset } from "./head_gestures.js";
 import { HoldSegmenter, handsFromMediaPipe } from "./hand_poses.js";
 
 /** @typedef {import("../state.js").View} View */
+/** @typedef {import("../state.js").PosePicture} PosePicture */
 /** @typedef {import("./head_gestures.js").NoseSample} NoseSample */
 
 const VENDOR = "/static/vendor/mediapipe";
@@ -295,6 +296,41 @@ function stop() {
   element("camera-calibration").textContent = "The camera is off.";
 }
 
+/** MediaPipe's hand landmarks joined as the hand's bones: the fingers from the wrist, the palm. */
+const BONES = [[0, 1, 2, 3, 4], [0, 5, 6, 7, 8], [9, 10, 11, 12], [13, 14, 15, 16],
+  [0, 17, 18, 19, 20], [5, 9, 13, 17]];
+
+/**
+ * A picture of a pose (its hands side by side, y down as seen), fitted into a box
+ * `size` high; each hand's bones are one polyline, for a reader's check as well.
+ * @param {PosePicture} hands
+ * @param {number} size
+ * @param {string} label  its accessible name
+ */
+function posePicture(hands, size, label) {
+  // Each hand moved right of the one before, half a palm radius apart.
+  /** @type {Array<Array<[number, number]>>} */
+  const placed = [];
+  let right = -Infinity;
+  for (const hand of hands) {
+    const xs = hand.map((p) => p[0]);
+    const shift = right === -Infinity ? 0 : right + 0.5 - Math.min(...xs);
+    placed.push(hand.map(([x, y]) => [x + shift, y]));
+    right = Math.max(...xs) + shift;
+  }
+  const points = placed.flat();
+  const xs = points.map((p) => p[0]), ys = points.map((p) => p[1]);
+  const minX = Math.min(...xs), minY = Math.min(...ys);
+  const span = Math.max(Math.max(...ys) - minY, 1e-9);
+  const margin = size * 0.1, scale = (size - 2 * margin) / span;
+  const width = Math.ceil((Math.max(...xs) - minX) * scale + 2 * margin);
+  const lines = placed.flatMap((hand) => BONES.map((bone) => bone.map((i) =>
+    `${(margin + (hand[i][0] - minX) * scale).toFixed(1)},${(margin + (hand[i][1] - minY) * scale).toFixed(1)}`,
+  ).join(" ")));
+  return html`<svg class="pose-picture" viewBox="0 0 ${width} ${size}" width="${width}" height="${size}" role="img" aria-label="${label}" fill="none" stroke="currentColor" stroke-width="1.5">${
+    lines.map((points) => html`<polyline points="${points}"></polyline>`)}</svg>`;
+}
+
 /**
  * The camera's controls, what it saw, and the robot's pose gestures.
  * @param {View} view
@@ -309,6 +345,7 @@ export function build(view) {
     <span id="camera-indicator" class="camera-on" role="status" hidden>● Camera on</span>
     <p id="camera-calibration" class="note" aria-live="polite">The camera is off.</p>
     <div id="camera-seen" role="status" aria-live="polite">Nothing seen yet.</div>
+    <div id="camera-reading" role="status" aria-live="polite" data-seq="-1" data-gesture="-1" data-new="">No pose read yet.</div>
     <p id="camera-rate" class="note"></p>
     <button id="camera-preview-toggle" type="button" aria-pressed="false" hidden>Show the landmarks</button>
     <canvas id="camera-preview" width="${PREVIEW_WIDTH}" height="144" data-points="0" hidden
@@ -332,12 +369,22 @@ export function draw(view) {
   list.replaceChildren(...part.gestures.map((g) => {
     const item = document.createElement("li");
     item.dataset.gesture = String(g.gesture);
-    item.textContent = `pose gesture ${g.gesture + 1}: ${g.poses} pose(s), means ${names[g.meaning] ?? "nothing yet"}`;
+    setMarkup(item, html`${posePicture(g.picture, 40, `pose gesture ${g.gesture + 1}, its latest pose`)} <span>${
+      `pose gesture ${g.gesture + 1}: ${g.poses} pose(s), means ${names[g.meaning] ?? "nothing yet"}`}</span>`);
     return item;
   }));
   const reading = part.last_reading;
-  element("camera-seen").dataset.gesture = reading ? String(reading.gesture) : "-1";
-  if (reading && !camera.running) {
-    seen(`The latest pose was read as pose gesture ${reading.gesture + 1}${reading.new ? " (new)" : ""}.`);
+  const box = element("camera-reading");
+  if (!reading) {
+    box.dataset.seq = "-1";
+    box.dataset.gesture = "-1";
+    box.textContent = "No pose read yet.";
+    return;
   }
+  if (box.dataset.seq === String(reading.seq)) return;
+  box.dataset.seq = String(reading.seq);
+  box.dataset.gesture = String(reading.gesture);
+  box.dataset.new = String(reading.new);
+  setMarkup(box, html`${posePicture(reading.picture, 48, "the pose last read")} <span>Read as ${
+    reading.new ? `a new gesture (pose gesture ${reading.gesture + 1})` : `pose gesture ${reading.gesture + 1}`}.</span>`);
 }
