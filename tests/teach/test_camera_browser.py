@@ -345,9 +345,13 @@ def test_a_session_is_calibrated_and_given_feedback_by_nods_and_shakes_on_the_co
     finally:
         server.stop()
 
+    # The frames were read once the step count had changed: each bounds its gesture's
+    # recognition from above, the server's round trip included.
+    (_, nod_first, _), (_, shake_first, _) = clip.events[4:]
     print(
-        f"console camera: calibration began at clip frame {began_at}; the nod was seen by "
-        f"frame {nod_at}, the shake by frame {shake_at} (truth {clip.events[4:]}); {rate}"
+        f"console camera: calibration began at clip frame {began_at}; the nod was recognised "
+        f"by {(nod_at - nod_first) / CONSOLE_FPS:.2f} s after it began, the shake by "
+        f"{(shake_at - shake_first) / CONSOLE_FPS:.2f} s; {rate}"
     )
     assert "nod" in nod_seen and "shake" in shake_seen, (nod_seen, shake_seen)
     store = EventStore(db)
