@@ -218,7 +218,9 @@ function countFaceFrame() {
   rate.frames += 1;
   if (now - rate.since < 1000) return;
   const fps = ((rate.frames - 1) * 1000) / (now - rate.since);
-  element("camera-rate").textContent = `Face tracked at ${fps.toFixed(1)} frames a second.`;
+  const shown = element("camera-rate");
+  shown.textContent = `Face tracked at ${fps.toFixed(1)} frames a second.`;
+  shown.hidden = false;
   rate.frames = 0;
 }
 
@@ -290,6 +292,7 @@ function stop() {
   element("camera-preview").hidden = true;
   camera.preview = false;
   element("camera-rate").textContent = "";
+  element("camera-rate").hidden = true;
   const button = /** @type {HTMLButtonElement} */ (element("camera-start"));
   button.hidden = false;
   button.disabled = false;
@@ -346,7 +349,7 @@ export function build(view) {
     <p id="camera-calibration" class="note" aria-live="polite">The camera is off.</p>
     <div id="camera-seen" role="status" aria-live="polite">Nothing seen yet.</div>
     <div id="camera-reading" role="status" aria-live="polite" data-seq="-1" data-gesture="-1" data-new="">No pose read yet.</div>
-    <p id="camera-rate" class="note"></p>
+    <p id="camera-rate" class="note" hidden></p>
     <button id="camera-preview-toggle" type="button" aria-pressed="false" hidden>Show the landmarks</button>
     <canvas id="camera-preview" width="${PREVIEW_WIDTH}" height="144" data-points="0" hidden
       aria-label="What the trackers see: the camera's frame with the landmarks found, drawn in this page only"></canvas>
