@@ -111,6 +111,16 @@ def _line(text: str, needle: str, occurrence: int = 1) -> int:
         ),
         ("points = 5", "points = 1", "likert[0].points", "points = 1", 1),
         ('text = "You agree to take part."', 'text = "  "', "consent.text", 'text = "  "', 1),
+        # A blank anchor or title would leave part of the participant's page unlabelled.
+        (
+            "points = 5",
+            'points = 5\nanchors = ["Never", " "]',
+            "likert[0].anchors",
+            "anchors =",
+            1,
+        ),
+        ('id = "ease"', 'id = "ease"\ntitle = ""', "likert[0].title", 'title = ""', 1),
+        ('name = "small-study"', 'name = "small-study"\ntitle = " "', "study.title", "title =", 1),
         (
             'state_space = "small"\n\n[[conditions]]\nid = "fb"',
             'task = "gymnasium:Taxi-v3"\n\n[[conditions]]\nid = "fb"',

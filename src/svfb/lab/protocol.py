@@ -395,7 +395,7 @@ class _Reader:
         at_end = tuple(q for q in asked_end if q in questionnaires)
         return Protocol(
             name=name,
-            title=self.get(study, ("study",), "title", str, name),
+            title=self.title(study, ("study",), name),
             seed=seed,
             gestures=gestures,
             design=design,
@@ -641,6 +641,13 @@ class _Reader:
             raise self.fail((name, "text"), "must not be empty")
         return text.strip()
 
+    def title(self, entry: dict, path: tuple[str | int, ...], default: str) -> str:
+        """A study's or questionnaire's title: a heading of the participant's page, never blank."""
+        title = self.get(entry, path, "title", str, default)
+        if not title.strip():
+            raise self.fail((*path, "title"), f"must not be empty (left out, it is {default!r})")
+        return title.strip()
+
     def likert(self, root: dict) -> dict[str, Questionnaire]:
         scales: dict[str, Questionnaire] = {}
         for i, entry in enumerate(self.get(root, (), "likert", list, [])):
@@ -657,8 +664,11 @@ class _Reader:
             anchors = self.get(
                 entry, path, "anchors", list, ["Strongly disagree", "Strongly agree"]
             )
-            if len(anchors) != 2 or not all(isinstance(a, str) for a in anchors):
-                raise self.fail((*path, "anchors"), "must be two strings: the lowest and highest")
+            # A blank anchor leaves one end of the scale unnamed on the participant's page.
+            if len(anchors) != 2 or not all(isinstance(a, str) and a.strip() for a in anchors):
+                raise self.fail(
+                    (*path, "anchors"), "must be two non-empty strings: the lowest and highest"
+                )
             items: list[LikertItem] = []
             raw_items = self.get(entry, path, "items", list)
             if not raw_items:
@@ -683,7 +693,7 @@ class _Reader:
                 items.append(LikertItem(item_id, item_text.strip(), reverse))
             scales[scale_id] = LikertScale(
                 id=scale_id,
-                title=self.get(entry, path, "title", str, scale_id),
+                title=self.title(entry, path, scale_id),
                 items=tuple(items),
                 low=1,
                 high=points,
@@ -712,8 +722,7 @@ class _Reader:
                 if any(other.id == item.id for other in items):
                     raise self.fail((*path, "items"), f"item id {item.id!r} is used twice")
                 items.append(item)
-            title = self.get(entry, path, "title", str, form_id)
-            forms[form_id] = Form(form_id, title, tuple(items))
+            forms[form_id] = Form(form_id, self.title(entry, path, form_id), tuple(items))
         return forms
 
     def form_item(self, path: tuple[str | int, ...], j: int, raw: Any) -> FormItem:
