@@ -137,9 +137,15 @@ def test_the_admin_page_needs_its_own_token(client, study):
 
 
 def test_host_and_origin_are_checked(client):
-    assert client.get("/join", headers={"Host": "evil.example"}).status_code == 403
+    wrong_host = client.get("/join", headers={"Host": "evil.example"})
+    assert wrong_host.status_code == 403
     refused = client.post("/api/join", headers={"Origin": "http://evil.example"})
     assert refused.status_code == 403
+    # Each refusal is one line naming the lab's own command and pages, not the console's.
+    for response in (wrong_host, refused):
+        assert "\n" not in response.text.strip()
+        assert "svfb teach" not in response.text and "console" not in response.text
+    assert "svfb lab serve" in wrong_host.text and "the study" in refused.text
 
 
 def test_joining_beyond_loopback_needs_the_study_link(study):

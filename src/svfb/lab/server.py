@@ -24,7 +24,7 @@ import re
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from http.cookies import SimpleCookie
 from importlib import resources
 from typing import Annotated, Any, cast
@@ -625,6 +625,8 @@ Body = Annotated[dict[str, Any], Depends(json_body)]
 def create_lab_app(server: StudyServer, policy: AccessPolicy) -> FastAPI:
     """The study's web app; ``policy`` is the Host and Origin check of its binding."""
     app = FastAPI(title="svfb lab", docs_url=None, redoc_url=None, openapi_url=None)
+    # Its refusals name this server's command and pages, whoever made the policy.
+    policy = replace(policy, command="svfb lab serve", pages="the study")
     app.add_middleware(GuardedApp, policy=policy)
     app.state.study = server
 

@@ -46,10 +46,14 @@ class AccessPolicy:
             any name, which only a token-protected wildcard binding uses.
         token: when set, every request and WebSocket must carry it (query ``token``,
             the cookie the page gets, or ``Authorization: Bearer``), whoever sends it.
+        command, pages: the command that printed the address and what it serves, as a
+            refusal names them (another server of svfb pages names its own).
     """
 
     hosts: frozenset[str] = field(default_factory=lambda: LOOPBACK_NAMES)
     token: str | None = None
+    command: str = "svfb teach"
+    pages: str = "the console"
 
     @classmethod
     def for_binding(cls, host: str, token: str | None) -> AccessPolicy:
@@ -66,16 +70,19 @@ class AccessPolicy:
         headers = {k.decode("latin-1").lower(): v.decode("latin-1") for k, v in scope["headers"]}
         host = headers.get("host", "")
         if self.hosts and _host_name(host) not in self.hosts:
-            return 403, f"unknown Host {host!r}: open the console by the address svfb teach printed"
+            return (
+                403,
+                f"unknown Host {host!r}: open {self.pages} by the address {self.command} printed",
+            )
         origin = headers.get("origin")
         # Browsers send Origin with every WebSocket and every cross-site request; it must
         # be the console's own page. Scripts that send none are not a browser's victims.
         if origin is not None and origin not in (f"http://{host}", f"https://{host}"):
-            return 403, f"requests from {origin!r} are not allowed: only the console's own page"
+            return 403, f"requests from {origin!r} are not allowed: only {self.pages}'s own pages"
         if self.token is not None and not secrets.compare_digest(
             _presented_token(scope, headers).encode(), self.token.encode()
         ):
-            return 401, "this console needs its access token: open the link svfb teach printed"
+            return 401, f"{self.pages} needs its access token: open the link {self.command} printed"
         return None
 
 
