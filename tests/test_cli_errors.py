@@ -211,3 +211,16 @@ def test_lab_simulate_refuses_delays_that_are_not_seconds(capsys, tmp_path, flag
     error = one_line_error(capsys, argv, "lab")
     assert f"{flag} must be a number of seconds" in error
     assert not db.exists()
+
+
+@pytest.mark.parametrize("flag", ["--wrong-feedback", "--missing-guidance", "--wrong-guidance"])
+@pytest.mark.parametrize("value", ["nan", "2", "-0.1"])
+def test_lab_simulate_names_the_flag_of_a_slip_that_is_not_a_probability(
+    capsys, tmp_path, flag, value
+):
+    protocol = Path(__file__).parents[1] / "examples" / "paper-study.toml"
+    db = tmp_path / "study.db"
+    argv = ["lab", "simulate", str(protocol), "--db", str(db), flag, value]
+    error = one_line_error(capsys, argv, "lab")
+    assert f"{flag} must be a probability from 0 to 1" in error
+    assert not db.exists()

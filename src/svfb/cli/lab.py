@@ -303,13 +303,14 @@ def simulate(argv: list[str]) -> int:
         if not (math.isfinite(value) and value >= 0):
             raise CommandError(f"--{name.replace('_', '-')} must be a number of seconds, 0 or more")
     delays = HumanDelays(flags.signal_delay, flags.questionnaire_delay, flags.reading_delay)
+    # Checked here, not by SimulatedParticipant.validate, so that the error names the flag.
+    for name in ("wrong_feedback", "missing_guidance", "wrong_guidance"):
+        value = getattr(flags, name)
+        if not 0.0 <= value <= 1.0:
+            raise CommandError(f"--{name.replace('_', '-')} must be a probability from 0 to 1")
     behaviour = SimulatedParticipant(
         flags.wrong_feedback, flags.missing_guidance, flags.wrong_guidance
     )
-    try:
-        behaviour.validate()
-    except ValueError as error:
-        raise CommandError(str(error)) from None
     server = None
     url = flags.url
     if url is None:
