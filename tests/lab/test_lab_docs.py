@@ -20,3 +20,16 @@ def test_docs_lab_shows_the_participants_page():
     assert 'f"lab-participant-{name}.png"' in script
     assert "images/lab-participant-teaching.png" in made
     assert made <= set(shown), made - set(shown)
+
+
+def test_docs_lab_shows_what_svfb_lab_check_prints_for_the_examples(capsys, monkeypatch):
+    """Each `$ svfb lab check examples/...` in docs/lab.md is followed by the line it prints."""
+    from svfb.cli import main
+
+    text = (DOCS / "lab.md").read_text()
+    shown = re.findall(r"^\$ svfb lab check (examples/\S+)\n(.*)$", text, flags=re.MULTILINE)
+    assert len(shown) == 2, shown
+    monkeypatch.chdir(DOCS.parent)  # the doc's paths are the repository's
+    for protocol, printed in shown:
+        assert main(["lab", "check", protocol]) == 0
+        assert capsys.readouterr().out.strip() == printed

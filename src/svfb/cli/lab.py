@@ -12,7 +12,7 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Annotated
 
 import tyro
 
@@ -93,8 +93,8 @@ class SimulateFlags:
 class WithdrawFlags:
     """Flags of ``svfb lab withdraw``."""
 
-    participant: tyro.conf.Positional[str]
-    """The participant's pseudonymous id."""
+    participant: tyro.conf.Positional[Annotated[str, tyro.conf.arg(metavar="ID")]]
+    """The participant's id (p-..., as the admin page and the export give it) or platform id."""
     db: Path = Path("study.db")
     """The study database (SQLite)."""
 
