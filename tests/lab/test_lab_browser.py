@@ -319,6 +319,7 @@ def test_a_participant_through_a_study_with_people_in_a_browser(tmp_path):
             no_researcher_panel(page)
             page.click("#join")
             at_step(page, "consent")
+            assert page.inner_text("#where") == ""  # no part has begun
             link = page.inner_text("#link")
             assert "/p/" in link and "token=" in link  # the personal link, shown to keep
             page.click("#agree")
@@ -335,6 +336,7 @@ def test_a_participant_through_a_study_with_people_in_a_browser(tmp_path):
             page.click("#begin")
             page.wait_for_selector("body[data-step=teaching]")
             assert "Practice round" in page.inner_text("#teaching-title")
+            assert page.inner_text("#where") == "practice round"  # not "part 1 of 2"
             guides: list = []
             teach_in_the_frame(page, intended, guide=guides)
 
@@ -347,6 +349,7 @@ def test_a_participant_through_a_study_with_people_in_a_browser(tmp_path):
                 page.click("#begin")
                 page.wait_for_selector("body[data-step=teaching]")
                 assert page.inner_text("#teaching-title") == f"Part {part} of 2"
+                assert page.inner_text("#where") == f"part {part} of 2"
                 teach_in_the_frame(page, intended, strokes, guide=guides, undo=not strokes)
                 seen.append((instruction_text, answer_scales(page), answer_scales(page)))
             sus = answer_scales(page)

@@ -127,8 +127,11 @@ function show(state) {
   $("title").textContent = state.title;
   for (const step of STEPS) $(step).hidden = step !== state.step;
   const n = state.conditions;
-  // The questionnaires name their own part; elsewhere the header says where the participant is.
-  $("where").textContent = ["done", "declined", "timeout", "questionnaire"].includes(state.step) ? "" : `part ${Math.min(state.position + 1, n)} of ${n}`;
+  // Only a part's start and its teaching say which part it is: before the first part (the
+  // consent, a form) no part has begun, the practice round is none of the counted parts,
+  // and the questionnaires name their own part.
+  const inPart = state.step === "start" || state.step === "teaching";
+  $("where").textContent = !inPart ? "" : state.practice ? "practice round" : `part ${Math.min(state.position + 1, n)} of ${n}`;
   if (state.step === "consent") $("consent-text").textContent = state.text ?? "";
   if (state.step === "start") showStart(state);
   if (state.step === "teaching") showTeaching(state);
