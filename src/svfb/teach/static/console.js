@@ -6,7 +6,7 @@
 // view names (svfb.teach.modes), is loaded once the first view says which it is.
 import { connect, say, send } from "./connection.js";
 import { all, element, elementOf, html, setMarkup, setTextFrame } from "./dom.js";
-import { shortLabels } from "./labels.js";
+import { labelCentre, shortLabels } from "./labels.js";
 import { GESTURE_KEYS, guide } from "./palette.js";
 import { state } from "./state.js";
 
@@ -17,6 +17,7 @@ import { state } from "./state.js";
 
 const COLOURS = /** @type {Record<string, string>} */ ({ Red: "#d33", Green: "#2a2", Blue: "#36d" });
 const ZONE_X = /** @type {Record<string, number>} */ ({ z3: 100, z2: 300, z1: 500 });  // robot's left to right
+const TABLE_WIDTH = 600;  // the table's viewBox width (participant.html, index.html)
 const GUIDE_SEEN = "svfb-console-guide-seen";
 /**
  * A study participant's page (participant.html): none of the researcher's panels is in it,
@@ -572,9 +573,12 @@ function drawTable(view) {
   }
   group.style.transform = `translate(${x}px, ${y}px)`;
   const held = w.location === "lh" || w.location === "rh";
-  element("object-label-group").style.transform = `translate(${x}px, ${y + (held ? 48 : -38)}px)`;
   const kind = o.type === "Plain" ? "Plain (unicolour)" : "Pattern (striped)";
-  element("object-label").textContent = `${o.size} ${o.colour} ${kind}${w.photographed ? "" : " · not yet photographed"}`;
+  const label = elementOf("object-label", SVGTextElement);
+  label.textContent = `${o.size} ${o.colour} ${kind}${w.photographed ? "" : " · not yet photographed"}`;
+  // Centred on an object over z3 or z1 the label would run past the table's edge.
+  const labelX = labelCentre(x, label.getComputedTextLength(), TABLE_WIDTH);
+  element("object-label-group").style.transform = `translate(${labelX}px, ${y + (held ? 48 : -38)}px)`;
   const where = { lh: "in the left hand", rh: "in the right hand", unknown: "on z2" }[w.location] || `on ${w.location}`;
   element("table-text").textContent = `The ${o.size} ${o.colour} ${kind} object is ${where}` +
     `${w.photographed ? "" : " (not yet photographed)"}; the left hand is over ${w.left_hand}, the right hand over ${w.right_hand}.`;

@@ -40,3 +40,19 @@ export function shortLabels(names, max = 11) {
   const labels = names.map((n) => shortLabel(n, max));
   return new Set(labels).size === labels.length ? labels : names.slice();
 }
+
+/**
+ * Where to centre a label of `length` units that belongs at `x`, so that it stays within
+ * 0..`width` with `margin` to spare: a label centred on an object over an outer zone would
+ * otherwise run past the table's edge and be clipped. A label wider than the room is centred.
+ * @param {number} x
+ * @param {number} length
+ * @param {number} width
+ * @param {number} margin
+ * @returns {number}
+ */
+export function labelCentre(x, length, width, margin = 4) {
+  const half = length / 2 + margin;
+  if (2 * half >= width) return width / 2;
+  return Math.min(Math.max(x, half), width - half);
+}
