@@ -57,6 +57,28 @@ def test_the_people_study_reads_whole():
         ),
         ("seed = 3", 'seed = 3\ndecline_redirect = "javascript:x"', "must be an http(s) URL"),
         ("seed = 3", 'seed = 3\nstudy_param = "a b"', "must be a URL parameter name"),
+        # A placeholder the server does not fill in would reach the platform as written.
+        (
+            "seed = 3",
+            'seed = 3\ncompletion_redirect = "https://p.example/done?cc={cod}"',
+            "study.completion_redirect: {cod} is not filled in; only {code} and {participant}",
+        ),
+        (
+            "seed = 3",
+            'seed = 3\ndecline_redirect = "https://p.example/no?cc={code}"',
+            "study.decline_redirect: {code} is not filled in; only {participant} is",
+        ),
+        # The link's own token, or one parameter read as two ids, would store the wrong id.
+        (
+            "seed = 3",
+            'seed = 3\nparticipant_param = "token"',
+            "study.participant_param: 'token' is the study link's own parameter",
+        ),
+        (
+            "seed = 3",
+            'seed = 3\nparticipant_param = "PID"\nsession_param = "PID"',
+            "study.session_param: 'PID' is already participant_param",
+        ),
         ('at_end = ["sus"]', 'at_end = ["sus"]\nat_start = ["sus"]', "at_start lists [[form]] ids"),
     ],
 )

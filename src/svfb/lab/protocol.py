@@ -364,6 +364,16 @@ class _Reader:
             key: self.url_parameter(study, key)
             for key in ("participant_param", "study_param", "session_param")
         }
+        # Each names its own parameter of the study link, beside the link's own token.
+        named: dict[str, str] = {}
+        for key, value in params.items():
+            if value is None:
+                continue
+            if value == "token":
+                raise self.fail(("study", key), "'token' is the study link's own parameter")
+            if value in named:
+                raise self.fail(("study", key), f"{value!r} is already {named[value]}")
+            named[value] = key
         abandon_after = self.get(study, ("study",), "abandon_after", (int, float), None)
         if abandon_after is not None and not 0 < abandon_after <= 60 * 24 * 30:
             raise self.fail(
@@ -427,8 +437,20 @@ class _Reader:
 
     def redirect(self, study: dict, key: str) -> str | None:
         value = self.get(study, ("study",), key, str, None)
-        if value is not None and not re.match(r"https?://", value):
+        if value is None:
+            return None
+        if not re.match(r"https?://", value):
             raise self.fail(("study", key), f"must be an http(s) URL, got {value!r}")
+        # Only these are filled in; any other {name} would reach the platform as written,
+        # and a participant sent there is not credited.
+        filled = ("{code}", "{participant}") if key == "completion_redirect" else ("{participant}",)
+        for placeholder in re.findall(r"\{[^{}]*\}", value):
+            if placeholder not in filled:
+                raise self.fail(
+                    ("study", key),
+                    f"{placeholder} is not filled in; only "
+                    + (" and ".join(filled) + " are" if len(filled) > 1 else f"{filled[0]} is"),
+                )
         return value
 
     def url_parameter(self, study: dict, key: str) -> str | None:
