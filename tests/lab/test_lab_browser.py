@@ -261,6 +261,7 @@ def answer_scales(page) -> dict:
         "part": page.inner_text("#questionnaire-part"),
         "title": page.inner_text("#questionnaire-title"),
         "anchors": [a.inner_text() for a in page.query_selector_all("#questionnaire-form .anchor")],
+        "note": page.inner_text("#questionnaire-note"),
     }
     sliders = page.query_selector_all("#questionnaire-form input[type=range]")
     if sliders:
@@ -326,6 +327,7 @@ def test_a_participant_through_a_study_with_people_in_a_browser(tmp_path):
 
             at_step(page, "questionnaire")
             assert page.inner_text("#questionnaire-part") == "Before you start"
+            assert "every item marked required" in page.inner_text("#questionnaire-note")
             page.fill("input[name=age]", "34")
             page.check("input[name=check][value=often]")
             submit(page, {"title": page.inner_text("#questionnaire-title")})
@@ -370,6 +372,10 @@ def test_a_participant_through_a_study_with_people_in_a_browser(tmp_path):
         assert tlx["anchors"][:2] == ["Very low", "Very high"]
         assert "Perfect" in tlx["anchors"] and "Failure" in tlx["anchors"]
         assert ease["anchors"][:2] == ["Strongly disagree", "Strongly agree"]
+    # A scale marks no item required: each of its items is.
+    assert {sus["note"], *(s["note"] for _, tlx, ease in seen for s in (tlx, ease))} == {
+        "Please answer every item; nothing is filled in for you."
+    }
     assert sus["part"] == "About the whole study"
     assert sus["anchors"][:2] == ["Strongly disagree", "Strongly agree"]
     assert "two ways of showing" in debrief

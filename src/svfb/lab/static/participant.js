@@ -286,6 +286,10 @@ function drawQuestionnaire(state) {
   form.dataset.key = `${q.id}/${state.condition_id}`;
   $("questionnaire-part").textContent = q.part;
   $("questionnaire-title").textContent = q.title;
+  // A form marks each item required or optional; every item of a scale is required.
+  $("questionnaire-note").textContent = q.kind === "form"
+    ? "Please answer every item marked required; nothing is filled in for you."
+    : "Please answer every item; nothing is filled in for you.";
   form.replaceChildren(...q.items.map((item) => (q.kind === "form" ? formItem(item) : scaleItem(q, item))));
   const submit = document.createElement("button");
   submit.type = "submit";
