@@ -404,3 +404,29 @@ def test_a_participant_through_a_study_with_people_in_a_browser(tmp_path):
         assert ("about-you", "hand") not in responses  # optional, left out: nothing stored
     finally:
         study.close()
+
+
+def test_a_participant_who_declines_is_not_offered_a_link_to_come_back(tmp_path):
+    from playwright.sync_api import sync_playwright
+
+    protocol_file = tmp_path / "small-study.toml"
+    protocol_file.write_text(SMALL_STUDY)
+    with LabServerProcess(protocol_file, tmp_path / "study.db") as server:
+        with sync_playwright() as playwright:
+            browser = playwright.chromium.launch(
+                executable_path=str(CHROMIUM), args=CHROMIUM_ARGS, headless=True
+            )
+            page = browser.new_page()
+            page.set_default_timeout(TIMEOUT_MS)
+            page.goto(f"{server.url}/join")
+            page.click("#join")
+            at_step(page, "consent")
+            assert page.is_visible("#personal-link")  # kept, to come back to the study
+            page.click("#decline")
+            at_step(page, "declined")
+            assert "chose not to take part" in page.inner_text("#declined")
+            assert not page.is_visible("#personal-link")  # nothing to come back to
+            page.reload()  # the link in the address bar shows the same
+            at_step(page, "declined")
+            assert not page.is_visible("#personal-link")
+            browser.close()

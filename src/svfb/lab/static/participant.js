@@ -126,6 +126,8 @@ function show(state) {
   document.body.dataset.step = state.step;
   $("title").textContent = state.title;
   for (const step of STEPS) $(step).hidden = step !== state.step;
+  // After a decline or a timeout there is nothing to come back to by the personal link.
+  if (state.step === "declined" || state.step === "timeout") $("personal-link").hidden = true;
   const n = state.conditions;
   // Only a part's start and its teaching say which part it is: before the first part (the
   // consent, a form) no part has begun, the practice round is none of the counted parts,
