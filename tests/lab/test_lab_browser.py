@@ -261,6 +261,7 @@ def answer_scales(page) -> dict:
         "part": page.inner_text("#questionnaire-part"),
         "title": page.inner_text("#questionnaire-title"),
         "anchors": [a.inner_text() for a in page.query_selector_all("#questionnaire-form .anchor")],
+        "note": page.inner_text("#questionnaire-note"),
     }
     sliders = page.query_selector_all("#questionnaire-form input[type=range]")
     if sliders:
@@ -319,12 +320,14 @@ def test_a_participant_through_a_study_with_people_in_a_browser(tmp_path):
             no_researcher_panel(page)
             page.click("#join")
             at_step(page, "consent")
+            assert page.inner_text("#where") == ""  # no part has begun
             link = page.inner_text("#link")
             assert "/p/" in link and "token=" in link  # the personal link, shown to keep
             page.click("#agree")
 
             at_step(page, "questionnaire")
             assert page.inner_text("#questionnaire-part") == "Before you start"
+            assert "every item marked required" in page.inner_text("#questionnaire-note")
             page.fill("input[name=age]", "34")
             page.check("input[name=check][value=often]")
             submit(page, {"title": page.inner_text("#questionnaire-title")})
@@ -335,6 +338,7 @@ def test_a_participant_through_a_study_with_people_in_a_browser(tmp_path):
             page.click("#begin")
             page.wait_for_selector("body[data-step=teaching]")
             assert "Practice round" in page.inner_text("#teaching-title")
+            assert page.inner_text("#where") == "practice round"  # not "part 1 of 2"
             guides: list = []
             teach_in_the_frame(page, intended, guide=guides)
 
@@ -347,6 +351,7 @@ def test_a_participant_through_a_study_with_people_in_a_browser(tmp_path):
                 page.click("#begin")
                 page.wait_for_selector("body[data-step=teaching]")
                 assert page.inner_text("#teaching-title") == f"Part {part} of 2"
+                assert page.inner_text("#where") == f"part {part} of 2"
                 teach_in_the_frame(page, intended, strokes, guide=guides, undo=not strokes)
                 seen.append((instruction_text, answer_scales(page), answer_scales(page)))
             sus = answer_scales(page)
@@ -367,6 +372,10 @@ def test_a_participant_through_a_study_with_people_in_a_browser(tmp_path):
         assert tlx["anchors"][:2] == ["Very low", "Very high"]
         assert "Perfect" in tlx["anchors"] and "Failure" in tlx["anchors"]
         assert ease["anchors"][:2] == ["Strongly disagree", "Strongly agree"]
+    # A scale marks no item required: each of its items is.
+    assert {sus["note"], *(s["note"] for _, tlx, ease in seen for s in (tlx, ease))} == {
+        "Please answer every item; nothing is filled in for you."
+    }
     assert sus["part"] == "About the whole study"
     assert sus["anchors"][:2] == ["Strongly disagree", "Strongly agree"]
     assert "two ways of showing" in debrief
@@ -395,3 +404,29 @@ def test_a_participant_through_a_study_with_people_in_a_browser(tmp_path):
         assert ("about-you", "hand") not in responses  # optional, left out: nothing stored
     finally:
         study.close()
+
+
+def test_a_participant_who_declines_is_not_offered_a_link_to_come_back(tmp_path):
+    from playwright.sync_api import sync_playwright
+
+    protocol_file = tmp_path / "small-study.toml"
+    protocol_file.write_text(SMALL_STUDY)
+    with LabServerProcess(protocol_file, tmp_path / "study.db") as server:
+        with sync_playwright() as playwright:
+            browser = playwright.chromium.launch(
+                executable_path=str(CHROMIUM), args=CHROMIUM_ARGS, headless=True
+            )
+            page = browser.new_page()
+            page.set_default_timeout(TIMEOUT_MS)
+            page.goto(f"{server.url}/join")
+            page.click("#join")
+            at_step(page, "consent")
+            assert page.is_visible("#personal-link")  # kept, to come back to the study
+            page.click("#decline")
+            at_step(page, "declined")
+            assert "chose not to take part" in page.inner_text("#declined")
+            assert not page.is_visible("#personal-link")  # nothing to come back to
+            page.reload()  # the link in the address bar shows the same
+            at_step(page, "declined")
+            assert not page.is_visible("#personal-link")
+            browser.close()
