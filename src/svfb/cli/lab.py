@@ -12,7 +12,7 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Annotated
 
 import tyro
 
@@ -93,8 +93,8 @@ class SimulateFlags:
 class WithdrawFlags:
     """Flags of ``svfb lab withdraw``."""
 
-    participant: tyro.conf.Positional[str]
-    """The participant's pseudonymous id."""
+    participant: tyro.conf.Positional[Annotated[str, tyro.conf.arg(metavar="ID")]]
+    """The participant's id (p-..., as the admin page and the export give it) or platform id."""
     db: Path = Path("study.db")
     """The study database (SQLite)."""
 
@@ -303,13 +303,14 @@ def simulate(argv: list[str]) -> int:
         if not (math.isfinite(value) and value >= 0):
             raise CommandError(f"--{name.replace('_', '-')} must be a number of seconds, 0 or more")
     delays = HumanDelays(flags.signal_delay, flags.questionnaire_delay, flags.reading_delay)
+    # Checked here, not by SimulatedParticipant.validate, so that the error names the flag.
+    for name in ("wrong_feedback", "missing_guidance", "wrong_guidance"):
+        value = getattr(flags, name)
+        if not 0.0 <= value <= 1.0:
+            raise CommandError(f"--{name.replace('_', '-')} must be a probability from 0 to 1")
     behaviour = SimulatedParticipant(
         flags.wrong_feedback, flags.missing_guidance, flags.wrong_guidance
     )
-    try:
-        behaviour.validate()
-    except ValueError as error:
-        raise CommandError(str(error)) from None
     server = None
     url = flags.url
     if url is None:

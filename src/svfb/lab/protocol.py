@@ -364,6 +364,16 @@ class _Reader:
             key: self.url_parameter(study, key)
             for key in ("participant_param", "study_param", "session_param")
         }
+        # Each names its own parameter of the study link, beside the link's own token.
+        named: dict[str, str] = {}
+        for key, value in params.items():
+            if value is None:
+                continue
+            if value == "token":
+                raise self.fail(("study", key), "'token' is the study link's own parameter")
+            if value in named:
+                raise self.fail(("study", key), f"{value!r} is already {named[value]}")
+            named[value] = key
         abandon_after = self.get(study, ("study",), "abandon_after", (int, float), None)
         if abandon_after is not None and not 0 < abandon_after <= 60 * 24 * 30:
             raise self.fail(
@@ -395,7 +405,7 @@ class _Reader:
         at_end = tuple(q for q in asked_end if q in questionnaires)
         return Protocol(
             name=name,
-            title=self.get(study, ("study",), "title", str, name),
+            title=self.title(study, ("study",), name),
             seed=seed,
             gestures=gestures,
             design=design,
@@ -427,8 +437,20 @@ class _Reader:
 
     def redirect(self, study: dict, key: str) -> str | None:
         value = self.get(study, ("study",), key, str, None)
-        if value is not None and not re.match(r"https?://", value):
+        if value is None:
+            return None
+        if not re.match(r"https?://", value):
             raise self.fail(("study", key), f"must be an http(s) URL, got {value!r}")
+        # Only these are filled in; any other {name} would reach the platform as written,
+        # and a participant sent there is not credited.
+        filled = ("{code}", "{participant}") if key == "completion_redirect" else ("{participant}",)
+        for placeholder in re.findall(r"\{[^{}]*\}", value):
+            if placeholder not in filled:
+                raise self.fail(
+                    ("study", key),
+                    f"{placeholder} is not filled in; only "
+                    + (" and ".join(filled) + " are" if len(filled) > 1 else f"{filled[0]} is"),
+                )
         return value
 
     def url_parameter(self, study: dict, key: str) -> str | None:
@@ -641,6 +663,13 @@ class _Reader:
             raise self.fail((name, "text"), "must not be empty")
         return text.strip()
 
+    def title(self, entry: dict, path: tuple[str | int, ...], default: str) -> str:
+        """A study's or questionnaire's title: a heading of the participant's page, never blank."""
+        title = self.get(entry, path, "title", str, default)
+        if not title.strip():
+            raise self.fail((*path, "title"), f"must not be empty (left out, it is {default!r})")
+        return title.strip()
+
     def likert(self, root: dict) -> dict[str, Questionnaire]:
         scales: dict[str, Questionnaire] = {}
         for i, entry in enumerate(self.get(root, (), "likert", list, [])):
@@ -657,8 +686,11 @@ class _Reader:
             anchors = self.get(
                 entry, path, "anchors", list, ["Strongly disagree", "Strongly agree"]
             )
-            if len(anchors) != 2 or not all(isinstance(a, str) for a in anchors):
-                raise self.fail((*path, "anchors"), "must be two strings: the lowest and highest")
+            # A blank anchor leaves one end of the scale unnamed on the participant's page.
+            if len(anchors) != 2 or not all(isinstance(a, str) and a.strip() for a in anchors):
+                raise self.fail(
+                    (*path, "anchors"), "must be two non-empty strings: the lowest and highest"
+                )
             items: list[LikertItem] = []
             raw_items = self.get(entry, path, "items", list)
             if not raw_items:
@@ -683,7 +715,7 @@ class _Reader:
                 items.append(LikertItem(item_id, item_text.strip(), reverse))
             scales[scale_id] = LikertScale(
                 id=scale_id,
-                title=self.get(entry, path, "title", str, scale_id),
+                title=self.title(entry, path, scale_id),
                 items=tuple(items),
                 low=1,
                 high=points,
@@ -712,8 +744,7 @@ class _Reader:
                 if any(other.id == item.id for other in items):
                     raise self.fail((*path, "items"), f"item id {item.id!r} is used twice")
                 items.append(item)
-            title = self.get(entry, path, "title", str, form_id)
-            forms[form_id] = Form(form_id, title, tuple(items))
+            forms[form_id] = Form(form_id, self.title(entry, path, form_id), tuple(items))
         return forms
 
     def form_item(self, path: tuple[str | int, ...], j: int, raw: Any) -> FormItem:

@@ -126,9 +126,14 @@ function show(state) {
   document.body.dataset.step = state.step;
   $("title").textContent = state.title;
   for (const step of STEPS) $(step).hidden = step !== state.step;
+  // After a decline or a timeout there is nothing to come back to by the personal link.
+  if (state.step === "declined" || state.step === "timeout") $("personal-link").hidden = true;
   const n = state.conditions;
-  // The questionnaires name their own part; elsewhere the header says where the participant is.
-  $("where").textContent = ["done", "declined", "timeout", "questionnaire"].includes(state.step) ? "" : `part ${Math.min(state.position + 1, n)} of ${n}`;
+  // Only a part's start and its teaching say which part it is: before the first part (the
+  // consent, a form) no part has begun, the practice round is none of the counted parts,
+  // and the questionnaires name their own part.
+  const inPart = state.step === "start" || state.step === "teaching";
+  $("where").textContent = !inPart ? "" : state.practice ? "practice round" : `part ${Math.min(state.position + 1, n)} of ${n}`;
   if (state.step === "consent") $("consent-text").textContent = state.text ?? "";
   if (state.step === "start") showStart(state);
   if (state.step === "teaching") showTeaching(state);
@@ -283,6 +288,10 @@ function drawQuestionnaire(state) {
   form.dataset.key = `${q.id}/${state.condition_id}`;
   $("questionnaire-part").textContent = q.part;
   $("questionnaire-title").textContent = q.title;
+  // A form marks each item required or optional; every item of a scale is required.
+  $("questionnaire-note").textContent = q.kind === "form"
+    ? "Please answer every item marked required; nothing is filled in for you."
+    : "Please answer every item; nothing is filled in for you.";
   form.replaceChildren(...q.items.map((item) => (q.kind === "form" ? formItem(item) : scaleItem(q, item))));
   const submit = document.createElement("button");
   submit.type = "submit";

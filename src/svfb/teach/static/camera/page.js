@@ -14,6 +14,7 @@ import { HeadGestures, calibrate, noseOffset } from "./head_gestures.js";
 import { HoldSegmenter, handsFromMediaPipe } from "./hand_poses.js";
 
 /** @typedef {import("../state.js").View} View */
+/** @typedef {import("../state.js").PosePicture} PosePicture */
 /** @typedef {import("./head_gestures.js").NoseSample} NoseSample */
 
 const VENDOR = "/static/vendor/mediapipe";
@@ -164,19 +165,82 @@ function onHands(results) {
   send({ type: "pose", hands: pose.hands });
 }
 
+/** Longest wait (ms) for the camera's next frame before the loop looks again: a camera
+ * that stalls, or a browser without frame callbacks, never stops the loop for long. */
+const FRAME_WAIT_MS = 250;
+
+/**
+ * The camera's frames as they come (requestVideoFrameCallback): how many have come, how
+ * many the loop has taken, and the loop's wake-up while it waits for one.
+ * @type {{came: number, taken: number, wake: (() => void) | null, handle: number | null}}
+ */
+const frames = { came: 0, taken: 0, wake: null, handle: null };
+
+/** @param {HTMLVideoElement} video */
+function watchFrames(video) {
+  if (!("requestVideoFrameCallback" in video)) return;
+  if (frames.handle !== null) video.cancelVideoFrameCallback(frames.handle);
+  const came = () => {
+    frames.came += 1;
+    frames.wake?.();
+    frames.handle = camera.running ? video.requestVideoFrameCallback(came) : null;
+  };
+  frames.handle = video.requestVideoFrameCallback(came);
+}
+
+/**
+ * Resolves once a frame has come that the loop has not taken (at once if one came while
+ * a tracker ran), so each frame is given to a tracker once: looking again before a new
+ * frame would run the model on the same picture, taking a core from the rest of the page.
+ * @returns {Promise<void>}
+ */
+function nextFrame() {
+  return new Promise((resolve) => {
+    const take = () => {
+      clearTimeout(timer);
+      frames.wake = null;
+      frames.taken = frames.came;
+      resolve();
+    };
+    const timer = setTimeout(take, FRAME_WAIT_MS);
+    if (frames.came > frames.taken) take();
+    else frames.wake = take;
+  });
+}
+
+/** Frames given to the face tracker, counted to show its rate. */
+const rate = { since: 0, frames: 0 };
+
+/** Count a frame given to the face tracker, and each second show the rate as text. */
+function countFaceFrame() {
+  const now = performance.now();
+  if (rate.frames === 0) rate.since = now;
+  rate.frames += 1;
+  if (now - rate.since < 1000) return;
+  const fps = ((rate.frames - 1) * 1000) / (now - rate.since);
+  const shown = element("camera-rate");
+  shown.textContent = `Face tracked at ${fps.toFixed(1)} frames a second.`;
+  shown.hidden = false;
+  rate.frames = 0;
+}
+
 /** Frame by frame: the face while feedback is wanted (or calibrating), hands while guidance is. */
 async function track() {
   const video = /** @type {HTMLVideoElement} */ (element("camera-video"));
   const input = camera.input;
   const context = input.getContext("2d");
+  watchFrames(video);
   while (camera.running) {
+    await nextFrame();
+    if (!camera.running) break;
     const phase = state.view?.phase;
     const tracking = !camera.head || phase === "feedback" || phase === "guidance";
     if (tracking && context) context.drawImage(video, 0, 0, input.width, input.height);
-    if (!camera.head || phase === "feedback") await camera.face.send({ image: input });
-    else if (phase === "guidance") await camera.hands.send({ image: input });
+    if (!camera.head || phase === "feedback") {
+      countFaceFrame();
+      await camera.face.send({ image: input });
+    } else if (phase === "guidance") await camera.hands.send({ image: input });
     else camera.poses.push([]);  // no pose is held across a step
-    await new Promise((resolve) => setTimeout(resolve, 0));
   }
 }
 
@@ -208,6 +272,7 @@ async function start() {
     camera.step = 0;
     camera.stepSince = performance.now() / 1000;
     camera.head = null;
+    rate.frames = 0;
     element("camera-calibration").textContent = STEPS[0][2];
     camera.running = true;
     await track();
@@ -226,10 +291,47 @@ function stop() {
   element("camera-preview-toggle").hidden = true;
   element("camera-preview").hidden = true;
   camera.preview = false;
+  element("camera-rate").textContent = "";
+  element("camera-rate").hidden = true;
   const button = /** @type {HTMLButtonElement} */ (element("camera-start"));
   button.hidden = false;
   button.disabled = false;
   element("camera-calibration").textContent = "The camera is off.";
+}
+
+/** MediaPipe's hand landmarks joined as the hand's bones: the fingers from the wrist, the palm. */
+const BONES = [[0, 1, 2, 3, 4], [0, 5, 6, 7, 8], [9, 10, 11, 12], [13, 14, 15, 16],
+  [0, 17, 18, 19, 20], [5, 9, 13, 17]];
+
+/**
+ * A picture of a pose (its hands side by side, y down as seen), fitted into a box
+ * `size` high; each hand's bones are one polyline, for a reader's check as well.
+ * @param {PosePicture} hands
+ * @param {number} size
+ * @param {string} label  its accessible name
+ */
+function posePicture(hands, size, label) {
+  // Each hand moved right of the one before, half a palm radius apart.
+  /** @type {Array<Array<[number, number]>>} */
+  const placed = [];
+  let right = -Infinity;
+  for (const hand of hands) {
+    const xs = hand.map((p) => p[0]);
+    const shift = right === -Infinity ? 0 : right + 0.5 - Math.min(...xs);
+    placed.push(hand.map(([x, y]) => [x + shift, y]));
+    right = Math.max(...xs) + shift;
+  }
+  const points = placed.flat();
+  const xs = points.map((p) => p[0]), ys = points.map((p) => p[1]);
+  const minX = Math.min(...xs), minY = Math.min(...ys);
+  const span = Math.max(Math.max(...ys) - minY, 1e-9);
+  const margin = size * 0.1, scale = (size - 2 * margin) / span;
+  const width = Math.ceil((Math.max(...xs) - minX) * scale + 2 * margin);
+  const lines = placed.flatMap((hand) => BONES.map((bone) => bone.map((i) =>
+    `${(margin + (hand[i][0] - minX) * scale).toFixed(1)},${(margin + (hand[i][1] - minY) * scale).toFixed(1)}`,
+  ).join(" ")));
+  return html`<svg class="pose-picture" viewBox="0 0 ${width} ${size}" width="${width}" height="${size}" role="img" aria-label="${label}" fill="none" stroke="currentColor" stroke-width="1.5">${
+    lines.map((points) => html`<polyline points="${points}"></polyline>`)}</svg>`;
 }
 
 /**
@@ -246,6 +348,8 @@ export function build(view) {
     <span id="camera-indicator" class="camera-on" role="status" hidden>● Camera on</span>
     <p id="camera-calibration" class="note" aria-live="polite">The camera is off.</p>
     <div id="camera-seen" role="status" aria-live="polite">Nothing seen yet.</div>
+    <div id="camera-reading" role="status" aria-live="polite" data-seq="-1" data-gesture="-1" data-new="">No pose read yet.</div>
+    <p id="camera-rate" class="note" hidden></p>
     <button id="camera-preview-toggle" type="button" aria-pressed="false" hidden>Show the landmarks</button>
     <canvas id="camera-preview" width="${PREVIEW_WIDTH}" height="144" data-points="0" hidden
       aria-label="What the trackers see: the camera's frame with the landmarks found, drawn in this page only"></canvas>
@@ -268,12 +372,22 @@ export function draw(view) {
   list.replaceChildren(...part.gestures.map((g) => {
     const item = document.createElement("li");
     item.dataset.gesture = String(g.gesture);
-    item.textContent = `pose gesture ${g.gesture + 1}: ${g.poses} pose(s), means ${names[g.meaning] ?? "nothing yet"}`;
+    setMarkup(item, html`${posePicture(g.picture, 40, `pose gesture ${g.gesture + 1}, its latest pose`)} <span>${
+      `pose gesture ${g.gesture + 1}: ${g.poses} pose(s), means ${names[g.meaning] ?? "nothing yet"}`}</span>`);
     return item;
   }));
   const reading = part.last_reading;
-  element("camera-seen").dataset.gesture = reading ? String(reading.gesture) : "-1";
-  if (reading && !camera.running) {
-    seen(`The latest pose was read as pose gesture ${reading.gesture + 1}${reading.new ? " (new)" : ""}.`);
+  const box = element("camera-reading");
+  if (!reading) {
+    box.dataset.seq = "-1";
+    box.dataset.gesture = "-1";
+    box.textContent = "No pose read yet.";
+    return;
   }
+  if (box.dataset.seq === String(reading.seq)) return;
+  box.dataset.seq = String(reading.seq);
+  box.dataset.gesture = String(reading.gesture);
+  box.dataset.new = String(reading.new);
+  setMarkup(box, html`${posePicture(reading.picture, 48, "the pose last read")} <span>Read as ${
+    reading.new ? `a new gesture (pose gesture ${reading.gesture + 1})` : `pose gesture ${reading.gesture + 1}`}.</span>`);
 }
