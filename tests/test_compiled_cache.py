@@ -99,39 +99,3 @@ def test_only_cache_folders_long_unused_are_pruned(tmp_path):
 def test_prune_with_no_root_does_nothing(tmp_path):
     _prune(tmp_path / "missing", tmp_path / "missing" / "0123456789abcdef", unused_days=0)
     assert not (tmp_path / "missing").exists()
-
-
-def test_compile_ahead_with_replay_runs_each_learners_replay_in_its_child(tmp_path, monkeypatch):
-    import numba
-
-    import svfb.policy
-    from svfb.compiled import compile_ahead
-    from svfb.engine import Experiment
-    from svfb.learners import make_learner
-    from svfb.tasks.sorting import make_sorting_task
-
-    monkeypatch.setattr(numba.config, "CACHE_DIR", str(tmp_path))
-    replayed = tmp_path / "replayed"
-    replayed.mkdir()
-    replay = svfb.policy.off_policy_states
-
-    def noting_replay(record, experiment, *args):
-        # Runs in the forked child: a file says which learner's replay it compiled.
-        (replayed / experiment.learner.name).touch()
-        return replay(record, experiment, *args)
-
-    monkeypatch.setattr(svfb.policy, "off_policy_states", noting_replay)
-    task = make_sorting_task(condition="small", take_picture=True)
-    experiments = [Experiment(task, make_learner(name), n_trials=3) for name in ("fb", "svfb")]
-    compile_ahead(experiments, replay=True)
-    assert sorted(p.name for p in replayed.iterdir()) == ["fb", "svfb"]
-    assert sorted(p.name for p in tmp_path.glob("svfb-*.compiled")) == [
-        "svfb-engine-FeedbackConfig._params.compiled",
-        "svfb-engine-SVFBConfig._params.compiled",
-        "svfb-replay-FeedbackConfig._params.compiled",
-        "svfb-replay-SVFBConfig._params.compiled",
-    ]
-    for path in replayed.iterdir():
-        path.unlink()
-    compile_ahead(experiments, replay=True)  # compiled before: nothing runs again
-    assert list(replayed.iterdir()) == []

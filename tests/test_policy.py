@@ -149,10 +149,62 @@ def test_the_replayed_values_are_the_oracles(monkeypatch, learner, teacher, pict
             )
         )
     assert off_policy_states(record, experiment, setup.starts).tolist() == expected
+    # The engine's own count, from the learner's final values, on both of its paths.
+    assert record.off_policy_states is not None
+    assert record.off_policy_states.tolist() == expected
+    summary = simulate(experiment, n_runs, seed=5, workers=1, record=False)
+    assert summary.off_policy.tolist() == expected
     # Without the starts, a trial cut short (the robot photographing an object it never
     # identified, at its 100th step) leaves the next state unknown; every other run agrees.
     without = off_policy_states(record, experiment)
     assert all(got in (want, UNKNOWN) for got, want in zip(without, expected, strict=True))
+
+
+@pytest.mark.parametrize("name", list(LEARNERS))
+def test_the_engine_counts_only_where_there_is_a_greedy_policy_to_check(name):
+    task = make_sorting_task(condition="small", take_picture=True)
+    experiment = Experiment(task, make_learner(name), n_trials=5)
+    record = simulate(experiment, 3, seed=2, workers=1)
+    summary = simulate(experiment, 3, seed=2, workers=1, record=False)
+    if has_greedy_policy(experiment):
+        assert record.off_policy_states is not None
+        assert record.off_policy_states.tolist() == summary.off_policy.tolist()
+        assert (
+            record.off_policy_states.tolist()
+            == off_policy_states(
+                record, experiment, deal_runs(task, experiment.teacher, 3, 5, 2).starts
+            ).tolist()
+        )
+    else:
+        assert record.off_policy_states is None
+        assert summary.off_policy.tolist() == [UNKNOWN] * 3
+
+
+def test_a_changed_task_gets_no_count():
+    task = make_sorting_task(condition="small", take_picture=True)
+    experiment = Experiment(
+        task, make_learner("svfb"), n_trials=6, changed_task=task, switch_trial=3
+    )
+    assert simulate(experiment, 2, seed=1, workers=1).off_policy_states is None
+
+
+def test_the_papers_studies_take_the_engines_count_without_a_replay(monkeypatch):
+    import svfb.policy
+    from svfb.studies.paper import (
+        RobotConfig,
+        RobotProtocolStudy,
+        SimulationConfig,
+        SimulationStudy,
+    )
+
+    def no_replay(*args):
+        raise AssertionError("the engine's count should have served")
+
+    monkeypatch.setattr(svfb.policy, "off_policy_states", no_replay)
+    simulation = SimulationStudy(SimulationConfig(runs=2, trials=5)).run()
+    assert set(simulation.off_policy) == set(simulation.config.models)
+    robot = RobotProtocolStudy(RobotConfig(replicates=1)).run()
+    assert all(set(counts) == set(robot.config.models) for counts in robot.off_policy.values())
 
 
 @pytest.mark.parametrize("name", list(LEARNERS))

@@ -158,12 +158,11 @@ def step_function(function: Callable[..., object]) -> Any:
     return njit(**options)(function)
 
 
-def compile_ahead(experiments: Iterable[Experiment], replay: bool = False) -> None:
+def compile_ahead(experiments: Iterable[Experiment]) -> None:
     """Compile the engine for every distinct learner of ``experiments`` at once, in
     processes side by side, into numba's cache, so that the first run of many learners
-    does not compile them one after another; with ``replay``, each learner's replay of a
-    step record (:func:`svfb.policy.off_policy_states`) too, in the same process as its
-    engine, which compiles the learner's own functions for both.
+    does not compile them one after another. (The engine counts each run's final greedy
+    policy itself, so the paper's studies need no replay of a step record compiled.)
 
     A learner compiled this way before (a marker beside the cache says so), one from
     outside the package (never cached) and a single learner (as fast here) are skipped,
@@ -180,28 +179,23 @@ def compile_ahead(experiments: Iterable[Experiment], replay: bool = False) -> No
     others = [t for t in threading.enumerate() if t is not threading.main_thread()]
     if not folder or any(not t.daemon for t in others):
         return
-    todo: dict[str, tuple[Experiment, list[Path]]] = {}
+    todo: dict[str, tuple[Experiment, Path]] = {}
     for experiment in experiments:
         params_type = type(experiment.learner.params())
         name = params_type.__qualname__
         if not params_type.__module__.startswith("svfb.") or name in todo:
             continue
-        markers = [Path(folder) / f"svfb-engine-{name}.compiled"]
-        if replay:
-            markers.append(Path(folder) / f"svfb-replay-{name}.compiled")
-        if not all(marker.exists() for marker in markers):
-            todo[name] = (experiment, markers)
+        marker = Path(folder) / f"svfb-engine-{name}.compiled"
+        if not marker.exists():
+            todo[name] = (experiment, marker)
     if len(todo) < 2:
         return
     _AHEAD.clear()
     _AHEAD.extend(
-        (
-            replace(
-                experiment,
-                n_trials=1,
-                switch_trial=None if experiment.changed_task is None else 1,
-            ),
-            replay,
+        replace(
+            experiment,
+            n_trials=1,
+            switch_trial=None if experiment.changed_task is None else 1,
         )
         for experiment, _ in todo.values()
     )
@@ -217,27 +211,16 @@ def compile_ahead(experiments: Iterable[Experiment], replay: bool = False) -> No
             pool.map(_compile_one, range(len(_AHEAD)))
     finally:
         _AHEAD.clear()
-    for _, markers in todo.values():
-        for marker in markers:
-            with contextlib.suppress(OSError):
-                marker.touch()
+    for _, marker in todo.values():
+        with contextlib.suppress(OSError):
+            marker.touch()
 
 
-_AHEAD: list[tuple[Experiment, bool]] = []
-"""What :func:`compile_ahead` hands its forked children, by index: an experiment, and
-whether its replay is compiled too."""
+_AHEAD: list[Experiment] = []
+"""What :func:`compile_ahead` hands its forked children, by index."""
 
 
 def _compile_one(index: int) -> None:
-    from svfb.engine import deal_runs, simulate
+    from svfb.engine import simulate
 
-    experiment, replay = _AHEAD[index]
-    if not replay:
-        simulate(experiment, 1, workers=1, record=False)
-        return
-    from svfb.policy import has_greedy_policy, off_policy_states
-
-    record = simulate(experiment, 1, workers=1)
-    if has_greedy_policy(experiment):
-        dealt = deal_runs(experiment.task, experiment.teacher, 1, experiment.n_trials, 0)
-        off_policy_states(record, experiment, dealt.starts)
+    simulate(_AHEAD[index], 1, workers=1, record=False)

@@ -23,6 +23,7 @@ import numpy as np
 from svfb.errors import ConfigError
 from svfb.kernel import RunPlan, kernel_for, start_guide
 from svfb.learners.base import LearnerConfig, LearnerParams
+from svfb.policy import has_greedy_policy, intended_path_states
 from svfb.record import (
     STEP_FIELDS,
     RunOutputs,
@@ -276,6 +277,7 @@ def simulate(
         run_offsets=offsets,
         q_values_learned=summary.values_learned,
         n_trials=experiment.n_trials,
+        off_policy_states=summary.off_policy if job.plan.policy_states.shape[0] else None,
         **dict(zip(STEP_FIELDS, assembly.columns(int(offsets[-1])), strict=True)),
     )
 
@@ -414,6 +416,10 @@ class _Job:
         task = experiment.task
         learner = experiment.learner
         start_cumulative = np.cumsum(task.start_probability)
+        intended = experiment.intended_actions()
+        policy_states = np.zeros(0, np.int64)
+        if has_greedy_policy(experiment):
+            policy_states = np.flatnonzero(intended_path_states(task, intended[0]))
         plan = RunPlan(
             streams=np.zeros(0, np.uint64),
             start_keys=np.zeros(0, np.uint64),
@@ -425,7 +431,7 @@ class _Job:
             signal_tables=np.zeros((0, task.n_actions, 1), np.int32),
             n_signals=experiment.n_signals,
             observation=task.observation,
-            intended=experiment.intended_actions(),
+            intended=intended,
             switch_trial=(
                 experiment.switch_trial
                 if experiment.changed_task is not None and experiment.switch_trial is not None
@@ -435,6 +441,7 @@ class _Job:
             told_meanings=learner.told_signal_meanings,
             uses_feedback=learner.uses_feedback,
             undesired=task.undesired,
+            policy_states=policy_states.astype(np.int64),
         )
         return cls(
             experiment,

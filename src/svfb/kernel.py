@@ -52,6 +52,8 @@ class RunPlan(NamedTuple):
     told_meanings: bool  # the learner is told what each signal means
     uses_feedback: bool  # the learner's reward is the teacher's feedback
     undesired: np.ndarray  # bool [S]: the task's undesired states, for the run summary
+    policy_states: np.ndarray  # int64 [K]: the intended paths' states whose final greedy
+    # action is checked (svfb.policy.off_policy_states); none: no greedy policy to check
 
 
 @step_function
@@ -110,7 +112,8 @@ def _simulate_runs(
 
     With ``recording``, run ``i``'s steps go end to end into the 1-D step buffers ``out``
     from their start; otherwise ``out`` is not touched. Either way ``runs`` gets each
-    run's steps, values learned and summary (see RunSummary). Returns how many runs were
+    run's steps, values learned, summary and, where the plan has states to check, final
+    greedy policy's states off the intended one (see RunSummary). Returns how many runs were
     completed: fewer where ``out`` has no room for the next run's steps, whose row of
     ``runs`` is then left as it was.
     """
@@ -120,6 +123,8 @@ def _simulate_runs(
     observation = plan.observation
     intended = plan.intended
     undesired = plan.undesired
+    policy_states = plan.policy_states
+    checks_policy = policy_states.shape[0] > 0
     time_limit = plan.time_limit
     n_states = intended.shape[1]
     n_actions = tables.next_world.shape[2]
@@ -250,6 +255,8 @@ def _simulate_runs(
         store_counts(runs.counts[run], counts, before, n_correct)
         runs.steps[run] = t
         runs.values_learned[run] = dispatch.values_learned(learner, state)
+        if checks_policy:
+            runs.off_policy[run] = dispatch.off_intended_states(state, policy_states, intended[0])
         position += t
     return plan.streams.shape[0]
 

@@ -7,7 +7,10 @@ per run, in how many of the states on the intended paths from every start the gr
 policy of the run's final values is not the intended action (0: the run ends on the
 intended policy).
 
-The final values are rebuilt from the step record: a learner's learning is a function of
+The engine counts this itself at the end of each run, from the learner's own final
+values (``StepRecord.off_policy_states``, ``RunSummary.off_policy``), with the same
+function (``svfb.learners.dispatch.off_intended_states``). Here a step record alone is
+counted again, its final values rebuilt from it: a learner's learning is a function of
 what the record holds (the state, the guidance given, the action taken, the feedback or
 reward, the next state), so the very learner functions the engine calls
 (``svfb.learners.dispatch``) are replayed over the recorded steps; only the choice of
@@ -19,18 +22,20 @@ from __future__ import annotations
 
 import contextlib
 import typing
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numba import njit
 
-from svfb.engine import Experiment
 from svfb.errors import ConfigError
 from svfb.learners import dispatch
 from svfb.learners.base import LearnerParams
 from svfb.record import StepRecord
 from svfb.tasks.finite import FiniteTask
 from svfb.world import Outcome
+
+if TYPE_CHECKING:
+    from svfb.engine import Experiment
 
 UNKNOWN = -1
 """The count of a run whose final values cannot be rebuilt from its record."""
@@ -57,7 +62,9 @@ def _state_fields(params: LearnerParams, n_actions: int) -> tuple[str, ...]:
     Python, a second or so on a fresh cache, for this question alone)."""
     builder = dispatch.spec_of(type(params)).new_state
     with contextlib.suppress(NameError, TypeError):
-        declared = typing.get_type_hints(builder.py_func).get("return")
+        # A numba dispatcher's Python function, or the function itself where numba's
+        # compiling is switched off (NUMBA_DISABLE_JIT).
+        declared = typing.get_type_hints(getattr(builder, "py_func", builder)).get("return")
         if isinstance(getattr(declared, "_fields", None), tuple):
             return declared._fields  # type: ignore[union-attr]
     meanings = np.full(1, -1, np.int32)
@@ -268,14 +275,5 @@ def _off_policy_states(
         if not known:
             result[run] = UNKNOWN
             continue
-        values = learner.task_values  # type: ignore[attr-defined]  # every learner state has them
-        off = 0
-        for j in range(path_states.shape[0]):
-            s = path_states[j]
-            wanted = values[s, intended[s]]
-            for a in range(n_actions):
-                if a != intended[s] and values[s, a] >= wanted:
-                    off += 1
-                    break
-        result[run] = off
+        result[run] = dispatch.off_intended_states(learner, path_states, intended)
     return result

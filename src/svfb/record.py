@@ -65,7 +65,9 @@ class RunSummary:
     ``steps_to_convergence`` counts steps through the end of the run's last incorrect
     trial (0 if none, NaN if its last trial is incorrect); ``counts[:, c]`` is the
     :class:`SummaryCount` ``c``. :func:`svfb.metrics.summary_metrics` turns it into
-    ``RunMetrics``.
+    ``RunMetrics``. ``off_policy[i]`` is :func:`svfb.policy.off_policy_states`'s count
+    for run ``i``, from its final values; -1 where the experiment has no greedy policy
+    to check (:func:`svfb.policy.has_greedy_policy`).
     """
 
     steps: np.ndarray  # int64 [R]: steps of each run
@@ -73,6 +75,7 @@ class RunSummary:
     steps_to_convergence: np.ndarray  # float64 [R]
     counts: np.ndarray  # int64 [R, len(SummaryCount)]
     n_trials: int
+    off_policy: np.ndarray  # int64 [R]
 
     @property
     def n_runs(self) -> int:
@@ -86,6 +89,7 @@ class RunSummary:
             np.zeros(n_runs),
             np.zeros((n_runs, len(SummaryCount)), np.int64),
             n_trials,
+            np.full(n_runs, -1, np.int64),
         )
 
     def rows(self, first: int, last: int) -> RunOutputs:
@@ -95,6 +99,7 @@ class RunSummary:
             self.values_learned[first:last],
             self.steps_to_convergence[first:last],
             self.counts[first:last],
+            self.off_policy[first:last],
         )
 
 
@@ -105,6 +110,7 @@ class RunOutputs(NamedTuple):
     values_learned: np.ndarray
     steps_to_convergence: np.ndarray
     counts: np.ndarray
+    off_policy: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -116,6 +122,9 @@ class StepRecord:
     ``q_values_learned`` counts, per run, the learner's values that moved from their
     initial value; what a "value" is, each learner's spec says (``value_meaning``):
     Q-values for most, COACH's preferences, Advise's label counts.
+    ``off_policy_states`` is, per run, :func:`svfb.policy.off_policy_states`'s count
+    that the engine took from the run's final values (None: not counted, or no greedy
+    policy to check).
     """
 
     run_offsets: np.ndarray  # int64 [R+1]
@@ -130,6 +139,7 @@ class StepRecord:
     outcome: np.ndarray
     q_values_learned: np.ndarray  # int32 [R]
     n_trials: int
+    off_policy_states: np.ndarray | None = None  # int64 [R]
 
     @property
     def n_runs(self) -> int:

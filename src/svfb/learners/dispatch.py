@@ -15,6 +15,7 @@ from types import FunctionType
 from typing import Any, Protocol, TypeVar
 
 import numpy as np
+from numba import njit
 from numba.core.types import Type as NumbaType
 from numba.extending import overload
 
@@ -182,3 +183,38 @@ def _recalled_signal_compiled(state: NumbaType, s: NumbaType) -> Callable[..., i
     if "recalled_signal" in getattr(state, "fields", ()):
         return lambda state, s: state.recalled_signal[s]
     return lambda state, s: -1
+
+
+def off_intended_states(state: LearnerState, path_states: np.ndarray, intended: np.ndarray) -> int:
+    """In how many of ``path_states`` the intended action is not the only one of highest
+    Task Model value (``task_values``): a tie counts, since the learner may break it
+    either way (see :func:`svfb.policy.off_policy_states`). -1 for a learner without task
+    values, which has no such greedy policy to check."""
+    if "task_values" not in getattr(type(state), "_fields", ()):
+        return -1
+    return int(_off_intended(state.task_values, path_states, intended))  # type: ignore[attr-defined]
+
+
+@overload(off_intended_states)
+@_unannotated
+def _off_intended_states_compiled(
+    state: NumbaType, path_states: NumbaType, intended: NumbaType
+) -> Callable[..., int]:
+    if "task_values" in getattr(state, "fields", ()):
+        return lambda state, path_states, intended: _off_intended(
+            state.task_values, path_states, intended
+        )
+    return lambda state, path_states, intended: -1
+
+
+@njit(cache=True, nogil=True)
+def _off_intended(values: np.ndarray, path_states: np.ndarray, intended: np.ndarray) -> int:
+    off = 0
+    for j in range(path_states.shape[0]):
+        s = path_states[j]
+        wanted = values[s, intended[s]]
+        for a in range(values.shape[1]):
+            if a != intended[s] and values[s, a] >= wanted:
+                off += 1
+                break
+    return off

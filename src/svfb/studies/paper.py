@@ -14,11 +14,10 @@ import numpy as np
 
 from svfb import readings
 from svfb.compiled import compile_ahead
-from svfb.engine import Experiment, deal_runs, simulate
+from svfb.engine import Experiment, simulate
 from svfb.errors import ConfigError
 from svfb.learners import LEARNERS, make_learner
 from svfb.metrics import RunMetrics, cumulative_by_step, run_metrics
-from svfb.policy import has_greedy_policy, off_policy_states
 from svfb.readings import (
     CONVERGENCE_READINGS,
     DEFAULT_CONVERGENCE_READING,
@@ -392,7 +391,7 @@ class SimulationStudy(Study[SimulationConfig, SimulationResult]):
             model: Experiment(task, make_learner(model), teacher, n_trials=config.trials)
             for model in config.models
         }
-        compile_ahead(experiments.values(), replay=True)
+        compile_ahead(experiments.values())
         for model, experiment in experiments.items():
             record = simulate(experiment, config.runs, seed=config.seed, progress=progress)
             result.convergence[model] = {
@@ -402,9 +401,8 @@ class SimulationStudy(Study[SimulationConfig, SimulationResult]):
             result.metrics[model] = readings.metrics_under_reading(
                 record, task, config.convergence, result.convergence[model][config.convergence]
             )
-            if has_greedy_policy(experiment):
-                dealt = deal_runs(task, teacher, config.runs, config.trials, config.seed)
-                result.off_policy[model] = off_policy_states(record, experiment, dealt.starts)
+            if record.off_policy_states is not None:
+                result.off_policy[model] = record.off_policy_states
         return result
 
 
@@ -575,9 +573,7 @@ class RobotProtocolStudy(Study[RobotConfig, RobotResult]):
         result = RobotResult(config, orders)
         teacher = TeacherConfig(guidance=GuidanceProtocol.NEW_OR_WRONG)
         small = make_sorting_task(condition=CONDITIONS[0], take_picture=True)
-        compile_ahead(
-            (Experiment(small, make_learner(m), teacher) for m in config.models), replay=True
-        )
+        compile_ahead(Experiment(small, make_learner(m), teacher) for m in config.models)
         for condition in CONDITIONS:
             task = make_sorting_task(condition=condition, take_picture=True)
             schedules = []
@@ -600,10 +596,8 @@ class RobotProtocolStudy(Study[RobotConfig, RobotResult]):
                 result.metrics[condition][model] = run_metrics(record, task.undesired)
                 result.table_runs[condition][model] = table_one_runs(record, task, model)
                 result.curves[condition][model] = fig6_curves(record)
-                if has_greedy_policy(experiment):
-                    result.off_policy[condition][model] = off_policy_states(
-                        record, experiment, starts
-                    )
+                if record.off_policy_states is not None:
+                    result.off_policy[condition][model] = record.off_policy_states
         return result
 
 
