@@ -329,8 +329,14 @@ def _pose_section(result: RawSignalsResult) -> list[str]:
         "noise whose signal quality, by the same estimator (leave-one-out 1-NN accuracy, "
         f"{config.quality_sessions} sessions of {config.quality_strokes_per_action} signals "
         f"per action), is nearest each drawing level's; searched over posing levels "
-        f"{min(config.pose_levels):g} to {max(config.pose_levels):g}. Both groundings keep "
-        "the strokes' thresholds. Medians with 95% bootstrap CIs.",
+        f"{min(config.pose_levels):g} to {max(config.pose_levels):g}. Each kind has its "
+        "thresholds by one rule (the strokes' quantiles of between-meaning distances at "
+        "level-1 noise, svfb.signals.thresholds): for poses clustering "
+        f"{config.pose_clustering_threshold:g}, feedback reading "
+        f"{config.pose_feedback_threshold:g}, merge {config.pose_merge_threshold:g}, widest "
+        f"reading {config.pose_max_threshold:g} (strokes {config.clustering_threshold:g}, "
+        f"{config.feedback_threshold:g}, {config.merge_threshold:g}, 1.2). "
+        "Medians with 95% bootstrap CIs.",
         "",
         "| drawing noise | stroke quality | posing noise | pose quality | grounding "
         "| steps: strokes / poses | teaching signals: strokes / poses | final ARI: strokes / poses |",

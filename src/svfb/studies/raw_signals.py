@@ -112,6 +112,19 @@ class RawSignalsConfig:
     """Also run hand poses, at the posing noise whose quality matches each stroke level."""
     pose_levels: tuple[float, ...] = POSE_LEVELS
     """The posing-noise levels searched for the match (PosingNoise's defaults are level 1)."""
+    # The pose thresholds come from the rule of svfb.signals.thresholds, the one that gives
+    # back the stroke thresholds above (0.450, 0.499, 1.194 against 0.45, 0.5, 1.2): the
+    # strokes' quantiles of between-meaning distances, applied to the poses' own distances.
+    # tests/signals/test_thresholds.py recomputes them.
+    pose_clustering_threshold: float = 0.83
+    """Online clustering of hand poses: as clustering_threshold, by the thresholds rule."""
+    pose_feedback_threshold: float = 0.87
+    """Feedback-informed grounding of hand poses: as feedback_threshold, by the rule."""
+    pose_merge_threshold: float = 1.66
+    """Feedback-informed grounding of hand poses: as merge_threshold, by the rule."""
+    pose_max_threshold: float = 1.66
+    """Feedback-informed grounding of hand poses: the widest its adaptive reading distance
+    may become (the strokes keep FeedbackGrounding's 1.2), by the rule."""
 
     def validate(self) -> None:
         if self.runs < 1 or self.trials < 1:
@@ -140,6 +153,17 @@ class RawSignalsConfig:
             )
         if self.check_runs < 0:
             raise ConfigError("check_runs must be non-negative")
+        for name in (
+            "clustering_threshold",
+            "feedback_threshold",
+            "merge_threshold",
+            "pose_clustering_threshold",
+            "pose_feedback_threshold",
+            "pose_merge_threshold",
+            "pose_max_threshold",
+        ):
+            if not getattr(self, name) > 0:
+                raise ConfigError(f"{name} must be positive, got {getattr(self, name)}")
         if self.hand_poses and (
             not self.pose_levels or any(not level >= 0 for level in self.pose_levels)
         ):
@@ -261,11 +285,23 @@ def _teacher(
 def _make_grounding(
     config: RawSignalsConfig, name: str, n_actions: int, poses: bool = False
 ) -> OnlineClustering:
-    # One threshold for both kinds: strokes and hand poses are both measured in RMS
-    # distances of normalised points (the stroke's radius, the palm's).
+    # Each kind its own thresholds, by one rule (svfb.signals.thresholds): a distance of
+    # 0.45 between strokes and between hand poses admits different shares of pairs of
+    # different meanings, though both are RMS distances of normalised points.
     kind = _kind(poses, name)
     if name == "clustering":
-        return OnlineClustering(kind, config.clustering_threshold, config.max_gestures)
+        threshold = config.pose_clustering_threshold if poses else config.clustering_threshold
+        return OnlineClustering(kind, threshold, config.max_gestures)
+    if poses:
+        return FeedbackGrounding(
+            kind,
+            n_actions,
+            config.pose_feedback_threshold,
+            config.pose_merge_threshold,
+            config.max_gestures,
+            max_threshold=config.pose_max_threshold,
+            reading=config.feedback_reading,
+        )
     return FeedbackGrounding(
         kind,
         n_actions,
