@@ -154,6 +154,10 @@ def test_a_whole_session_through_the_page_with_undo_a_kill_and_the_summary(tmp_p
             assert "read-only" in viewer.inner_text("#message")
             assert viewer.is_disabled("#pace-apply") and viewer.is_disabled("#nod")
 
+            # Before any trial ends, each row says so rather than "0 of 0 trials".
+            rows = page.inner_text("#progress")
+            assert "no trial finished yet" in rows and " 0 of 0 " not in rows
+
             undone = killed = False
             seen_noop = seen_move = False
             digest_before_nod = None

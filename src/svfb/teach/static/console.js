@@ -459,8 +459,10 @@ function drawProgress(view) {
   if (count) count.textContent = view.phase === "ended" ? "This part has ended."
     : view.counters.trial === 0 ? "No trial yet." : `Trial ${view.counters.trial}.`;
   const goal = isSorting(view) ? "sorted" : "reached the goal";
+  // A row counts finished trials; before the first ends, it says so rather than "0 of 0".
   setMarkup(element("progress"), html`${view.progress.map((p) => html`<li data-object="${p.object}" data-alone="${p.alone}">${
-    p.alone ? "✓" : "·"} ${p.label}: ${p.sorted} of ${p.trials} trial${p.trials === 1 ? "" : "s"} ${goal}${
+    p.alone ? "✓" : "·"} ${p.label}: ${p.trials === 0 ? "no trial finished yet"
+    : `${p.sorted} of ${p.trials} trial${p.trials === 1 ? "" : "s"} ${goal}`}${
     p.alone ? ", last one on its own" : ""}</li>`)}`);
   const learned = optional("learned");
   if (!learned) return;
