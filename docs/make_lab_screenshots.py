@@ -95,6 +95,12 @@ def photograph_teaching(page) -> None:
     frame.wait_for_selector("body[data-phase=guidance][data-busy=false]")
     frame.click("#act-now")
     frame.wait_for_selector("body[data-phase=feedback][data-busy=false]")
+    # The study page learns of the placement when it next asks the server: wait for it to
+    # announce the second presentation, so the picture shows one moment throughout.
+    page.wait_for_function(
+        "document.getElementById('next-object').textContent.includes('presentation 2 of')",
+        timeout=30_000,
+    )
     page.wait_for_timeout(600)  # the hands' move (a CSS transition) has ended
     page.evaluate("document.getElementById('console').style.height = '880px'")
     out = IMAGES / "lab-participant-teaching.png"
