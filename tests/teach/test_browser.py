@@ -200,6 +200,21 @@ def test_a_whole_session_through_the_page_with_undo_a_kill_and_the_summary(tmp_p
                     resumed = api_view(port)
                     assert resumed["digest"] == digest and resumed["phase"] == "feedback"
                     killed = True
+                    # A page loaded while feedback is wanted offers no gesture: the mode's
+                    # buttons, made after the first view is drawn, follow the phase too.
+                    page.reload()
+                    page.wait_for_function(
+                        "document.body.dataset.role === 'teacher'"
+                        " && document.body.dataset.busy === 'false'"
+                        " && document.querySelectorAll('#palette button').length > 0",
+                        polling=100,  # not by animation frames: the viewer's tab is in front
+                        timeout=TIMEOUT_MS,
+                    )
+                    assert page.evaluate(
+                        "[...document.querySelectorAll('#palette button')].every(b => b.disabled)"
+                    )
+                    if page.is_visible("#guide"):
+                        page.keyboard.press("Escape")
                     viewer.wait_for_selector("body[data-role=viewer]", timeout=TIMEOUT_MS)
                 send(page, message)
             else:

@@ -240,6 +240,7 @@ function drawMode(view) {
     if (page.builtFor !== view.session) {
       page.module.build(view);
       page.builtFor = view.session;
+      drawControls(view);  // the mode's controls are new: on or off as the phase says
     }
     page.module.draw(view);
     return;
