@@ -154,6 +154,10 @@ def test_a_whole_session_through_the_page_with_undo_a_kill_and_the_summary(tmp_p
             assert "read-only" in viewer.inner_text("#message")
             assert viewer.is_disabled("#pace-apply") and viewer.is_disabled("#nod")
 
+            # Before any trial ends, each row says so rather than "0 of 0 trials".
+            rows = page.inner_text("#progress")
+            assert "no trial finished yet" in rows and " 0 of 0 " not in rows
+
             undone = killed = False
             seen_noop = seen_move = False
             digest_before_nod = None
@@ -196,6 +200,21 @@ def test_a_whole_session_through_the_page_with_undo_a_kill_and_the_summary(tmp_p
                     resumed = api_view(port)
                     assert resumed["digest"] == digest and resumed["phase"] == "feedback"
                     killed = True
+                    # A page loaded while feedback is wanted offers no gesture: the mode's
+                    # buttons, made after the first view is drawn, follow the phase too.
+                    page.reload()
+                    page.wait_for_function(
+                        "document.body.dataset.role === 'teacher'"
+                        " && document.body.dataset.busy === 'false'"
+                        " && document.querySelectorAll('#palette button').length > 0",
+                        polling=100,  # not by animation frames: the viewer's tab is in front
+                        timeout=TIMEOUT_MS,
+                    )
+                    assert page.evaluate(
+                        "[...document.querySelectorAll('#palette button')].every(b => b.disabled)"
+                    )
+                    if page.is_visible("#guide"):
+                        page.keyboard.press("Escape")
                     viewer.wait_for_selector("body[data-role=viewer]", timeout=TIMEOUT_MS)
                 send(page, message)
             else:
