@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import signal
+import time
 import urllib.request
 
 import pytest
@@ -92,6 +93,47 @@ def send(page, message: dict) -> None:
         page.keyboard.press("y" if message["value"] == 1 else "n")
     settle(page)
     assert page.inner_text("#message") in ("", "Reconnected."), page.inner_text("#message")
+
+
+def test_a_page_loaded_while_feedback_is_wanted_offers_no_gesture(tmp_path):
+    """The mode's buttons are made once its module has loaded, after the first view is
+    drawn; they must follow the phase all the same."""
+    from playwright.sync_api import sync_playwright
+
+    flags = ("--db", str(tmp_path / "teaching.db"), "--condition", "small", "--pace", "teacher")
+    server = Server(*flags, "--resume", "no")
+    try:
+        with sync_playwright() as playwright:
+            browser = playwright.chromium.launch(
+                executable_path=str(CHROMIUM), args=CHROMIUM_ARGS, headless=True
+            )
+            page = browser.new_page(viewport={"width": 1440, "height": 900})
+            page.goto(f"http://127.0.0.1:{server.port}/")
+            page.wait_for_selector("body[data-role=teacher][data-busy=false]")
+            page.keyboard.press("Escape")  # the first-run guide
+            send(page, {"type": "place", "object": 0})
+            send(page, {"type": "act"})
+            assert page.evaluate(READ_PAGE)["phase"] == "feedback"
+            page.reload()
+            # The reloaded tab teaches once the server has seen its old connection go.
+            ready = (
+                "document.body.dataset.role === 'teacher'"
+                " && document.body.dataset.busy === 'false'"
+                " && document.querySelectorAll('#palette button').length > 0"
+            )
+            deadline = time.monotonic() + TIMEOUT_MS / 1000
+            while not page.evaluate(ready):
+                assert time.monotonic() < deadline, page.evaluate(
+                    "JSON.stringify(document.body.dataset)"
+                )
+                page.wait_for_timeout(100)
+            assert page.evaluate(
+                "[...document.querySelectorAll('#palette button')].every(b => b.disabled)"
+            )
+            assert page.is_enabled("#nod")
+            browser.close()
+    finally:
+        server.stop()
 
 
 def test_a_whole_session_through_the_page_with_undo_a_kill_and_the_summary(tmp_path):
@@ -200,21 +242,6 @@ def test_a_whole_session_through_the_page_with_undo_a_kill_and_the_summary(tmp_p
                     resumed = api_view(port)
                     assert resumed["digest"] == digest and resumed["phase"] == "feedback"
                     killed = True
-                    # A page loaded while feedback is wanted offers no gesture: the mode's
-                    # buttons, made after the first view is drawn, follow the phase too.
-                    page.reload()
-                    page.wait_for_function(
-                        "document.body.dataset.role === 'teacher'"
-                        " && document.body.dataset.busy === 'false'"
-                        " && document.querySelectorAll('#palette button').length > 0",
-                        polling=100,  # not by animation frames: the viewer's tab is in front
-                        timeout=TIMEOUT_MS,
-                    )
-                    assert page.evaluate(
-                        "[...document.querySelectorAll('#palette button')].every(b => b.disabled)"
-                    )
-                    if page.is_visible("#guide"):
-                        page.keyboard.press("Escape")
                     viewer.wait_for_selector("body[data-role=viewer]", timeout=TIMEOUT_MS)
                 send(page, message)
             else:
