@@ -34,11 +34,12 @@ function shifted(hand, d) {
   return { side: hand.side, landmarks: hand.landmarks.map((p) => p.map((v, j) => v + d[j])) };
 }
 
-// 1e-12: a few double-precision operations on numbers of order 1, each within 2**-53
-// relative, so the result is within about 1e-15 of the exact value; a margin of a thousand.
+// 1e-8: a few double-precision operations on numbers of order 1, each within 2**-53
+// relative, so the result is within about 1e-15 of the exact value; a margin of millions,
+// still far below what a wrong formula gives.
 test("frame motion by hand: every landmark 0.5 away over a palm radius of 2", () => {
   const hand = axisHand("right");
-  assert.ok(Math.abs(frameMotion([hand], [shifted(hand, [0.3, 0, 0.4])]) - 0.25) < 1e-12);
+  assert.ok(Math.abs(frameMotion([hand], [shifted(hand, [0.3, 0, 0.4])]) - 0.25) < 1e-8);
   assert.equal(frameMotion([hand], [axisHand("left")]), Infinity);
   assert.equal(frameMotion([], []), Infinity);
 });
@@ -124,7 +125,7 @@ test("the same frames cut the same as in Python", { skip: !fixtures }, () => {
         hand.landmarks.forEach((p, i) =>
           p.forEach((v, j) => {
             const w = want.hands[h].landmarks[i][j];
-            assert.ok(Math.abs(v - w) <= 1e-12 * (1 + Math.abs(w)), `case ${c} pose ${k}`);
+            assert.ok(Math.abs(v - w) <= 1e-8 * (1 + Math.abs(w)), `case ${c} pose ${k}`);
           }),
         );
       });

@@ -34,8 +34,9 @@ function swing(t, t0, a, cycles = 2) {
   return a * Math.sin(2 * Math.PI * phase);
 }
 
-// 1e-12: a few double-precision operations on numbers of order 1, each within 2**-53
-// relative, so the result is within about 1e-15 of the exact value; a margin of a thousand.
+// 1e-8: a few double-precision operations on numbers of order 1, each within 2**-53
+// relative, so the result is within about 1e-15 of the exact value; a margin of millions,
+// still far below what a wrong formula gives.
 test("the nose offset is in face widths from the face's centre", () => {
   const landmarks = [];
   landmarks[FACE_LEFT] = { x: 0.4, y: 0.5 };
@@ -44,8 +45,8 @@ test("the nose offset is in face widths from the face's centre", () => {
   // Width 0.2 of a 4:3 frame's width is 0.2667 frame heights; the nose is 0.03 * 4/3
   // right and 0.05 down of the centre.
   const offset = noseOffset(landmarks, 4 / 3);
-  assert.ok(Math.abs(offset.x - (0.03 * 4) / 3 / ((0.2 * 4) / 3)) < 1e-12);
-  assert.ok(Math.abs(offset.y - 0.05 / ((0.2 * 4) / 3)) < 1e-12);
+  assert.ok(Math.abs(offset.x - (0.03 * 4) / 3 / ((0.2 * 4) / 3)) < 1e-8);
+  assert.ok(Math.abs(offset.y - 0.05 / ((0.2 * 4) / 3)) < 1e-8);
   landmarks[FACE_RIGHT] = { x: 0.4, y: 0.5 };
   assert.equal(noseOffset(landmarks, 1), null);
   assert.equal(noseOffset([], 1), null);

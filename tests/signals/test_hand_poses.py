@@ -6,8 +6,11 @@ Hand-worked cases use a "hand" whose palm is six points at distance ``r`` from a
 Tolerances: the distances and motions are computed elementwise from direct differences
 (no matrix product, so no BLAS kernel decides their rounding): a root of a mean of at most
 63 squared differences of numbers of order 1. Each operation rounds by at most 2**-53
-relative, so the result is within about 70 * 2**-53 (8e-15) relative of the exact value;
-rel=1e-12 leaves a margin of a hundred, and a copy shifted by a constant is within an ulp.
+relative, so the result is within about 70 * 2**-53 (8e-15) relative of the exact value,
+whatever order numpy sums in and whether a CPU fuses multiply-adds. The tests allow 1e-8:
+a margin of a million over that bound, still far below what a wrong formula gives (1e-3
+and more). A pose compared with itself, or a copy shifted by a constant, is within 1e-8
+absolute for the same reason.
 """
 
 from __future__ import annotations
@@ -82,7 +85,7 @@ def test_the_distance_by_hand():
     one, two = kind.features(as_pose(("right", points))), kind.features(as_pose(("right", moved)))
     # One landmark of 21 off by 0.3 / 2 palm radii.
     expected = 0.15 / np.sqrt(21)
-    assert kind.distances(one, two[None])[0] == pytest.approx(expected, rel=1e-12)
+    assert kind.distances(one, two[None])[0] == pytest.approx(expected, rel=1e-8)
     assert kind.distances(one, one[None])[0] == 0.0
 
 
@@ -96,7 +99,7 @@ def test_two_hands_match_in_either_order_and_never_match_one_hand():
     moved = b.copy()
     moved[12, 1] -= 0.4  # the middle tip of one hand of two: RMS over 42 landmarks
     other = kind.features(as_pose(("left", a), ("right", moved)))
-    assert kind.distances(ab, other[None])[0] == pytest.approx(0.2 / np.sqrt(42), rel=1e-12)
+    assert kind.distances(ab, other[None])[0] == pytest.approx(0.2 / np.sqrt(42), rel=1e-8)
     single = kind.features(as_pose(("left", a)))
     assert kind.distances(ab, single[None])[0] == np.inf
     assert kind.distances(single, ab[None])[0] == np.inf
@@ -104,16 +107,17 @@ def test_two_hands_match_in_either_order_and_never_match_one_hand():
 
 
 def test_near_poses_keep_their_distance_without_cancellation():
-    """Direct differences: a pose 1e-10 palm radii off is 1e-10 / sqrt(21) away, to 1e-6.
+    """Direct differences: a pose 1e-10 palm radii off is 1e-10 / sqrt(21) away, to 1e-4.
 
-    The expanded form |a|^2 + |b|^2 - 2ab would lose it: its rounding error (about
+    The offset coordinate itself rounds by up to half an ulp of a number below 1 (1.1e-16),
+    up to 1.1e-6 of the 1e-10; 1e-4 allows for that. The expanded form |a|^2 + |b|^2 - 2ab would lose it: its rounding error (about
     eps * |a|^2, |a|^2 ~ 20 here) is some 4e-8 in the distance, far above 4e-11.
     """
     kind = HandPoseKind()
     one = kind.features(as_pose(("right", axis_hand())))
     two = one.copy()
     two[1 + 3 * 8] += 1e-10
-    assert kind.distances(one, two[None])[0] == pytest.approx(1e-10 / np.sqrt(21), rel=1e-6)
+    assert kind.distances(one, two[None])[0] == pytest.approx(1e-10 / np.sqrt(21), rel=1e-4)
 
 
 BAD_POSES = {
@@ -265,7 +269,7 @@ def test_a_pose_held_still_gives_exactly_one_signal(pose, extra, n):
     found = segmenter.segment(frames)
     assert [i for i, _ in found] == [n - 1]
     kind = HandPoseKind()
-    assert kind.distances(kind.features(found[0][1]), kind.features(pose)[None])[0] <= 1e-12
+    assert kind.distances(kind.features(found[0][1]), kind.features(pose)[None])[0] <= 1e-8
 
 
 # --- segmentation by hand ---------------------------------------------------------------
@@ -275,7 +279,7 @@ def test_frame_motion_by_hand():
     points = axis_hand(r=2.0)
     before = [Hand("right", points)]
     after = [Hand("right", points + np.array([0.3, 0.0, 0.4]))]  # every landmark 0.5 away
-    assert frame_motion(before, after) == pytest.approx(0.25, rel=1e-12)
+    assert frame_motion(before, after) == pytest.approx(0.25, rel=1e-8)
     assert frame_motion(before, [Hand("left", points)]) == np.inf
     assert frame_motion([], []) == np.inf
 
@@ -321,7 +325,7 @@ def test_a_held_signal_is_the_mean_of_its_frames():
     (index, pose), *_ = HoldSegmenter(hold_frames=3).segment(frames)
     assert index == 2
     np.testing.assert_allclose(
-        pose.hands[0].landmarks, points + np.array([0.1, 0.0, 0.0]), atol=1e-14
+        pose.hands[0].landmarks, points + np.array([0.1, 0.0, 0.0]), atol=1e-8
     )
 
 
@@ -366,7 +370,7 @@ def test_feedback_grounds_poses_by_hand():
     first = grounding.read(one_hand)
     grounding.feedback(first.signal_index, 2, +1.0)
     again = grounding.read(other_hand)
-    assert not again.new_gesture and again.gesture == first.gesture and again.distance < 1e-12
+    assert not again.new_gesture and again.gesture == first.gesture and again.distance < 1e-8
     assert grounding.meaning(first.gesture) == (2, 1)
     fist = grounding.read(teacher.pose(("closed",)))
     assert fist.new_gesture

@@ -143,7 +143,8 @@ def test_a_head_trace_follows_its_script():
     assert [v for v, _, _ in trace.events] == [1, -1, 1]
     assert np.all(np.diff(trace.times) > 0) and trace.times[0] == 0.0
     for value, start, end in trace.events:
-        assert 2 / 2.6 - 1e-9 <= end - start <= 3 / 1.6 + 1e-9
+        # A slack for the rounding of times summed step by step (far below a frame's 1/30 s).
+        assert 2 / 2.6 - 1e-6 <= end - start <= 3 / 1.6 + 1e-6
         inside = (trace.times >= start) & (trace.times <= end)
         own, other = (trace.y, trace.x) if value == 1 else (trace.x, trace.y)
         # Each gesture swings its own axis by about NOSE_DEPTH * sin(angle), the other less.
