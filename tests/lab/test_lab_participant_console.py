@@ -7,33 +7,11 @@ import json
 
 import pytest
 from lab_protocols import SMALL_STUDY
+from participant_view import RESEARCHERS_ONLY, keys_of
 from test_lab_server import bearer, greeted, join, make_client, send, to_teaching
 
 from svfb.lab.database import StudyDatabase
 from svfb.lab.protocol import ProtocolError, parse_protocol
-
-RESEARCHERS_ONLY = {
-    "learner",
-    "condition",
-    "pace",
-    "teaching",
-    "values",
-    "meanings",
-    "meaning",
-    "history",
-    "summary",
-    "digest",
-    "task_reward",
-    "learned",
-}
-
-
-def keys_of(value) -> set[str]:
-    if isinstance(value, dict):
-        return set(value) | {k for v in value.values() for k in keys_of(v)}
-    if isinstance(value, list):
-        return {k for v in value for k in keys_of(v)}
-    return set()
 
 
 def with_transparency(study: str | None = None, first: str | None = None) -> str:

@@ -13,42 +13,13 @@ import json
 import pytest
 from conftest import Tab, svfb
 from fastapi.testclient import TestClient
+from participant_view import RESEARCHERS_ONLY, keys_of
 
 from svfb.teach import modes
 from svfb.teach.access import AccessPolicy
 from svfb.teach.audience import Audience
 from svfb.teach.server import create_app
 from svfb.teach.settings import SessionSettings
-
-RESEARCHERS_ONLY = {
-    "learner",
-    "condition",
-    "picture",
-    "pace",
-    "teaching",
-    "values",
-    "meanings",
-    "meaning",
-    "history",
-    "summary",
-    "digest",
-    "task_reward",
-    "learned",
-    "alone",
-    "state",  # a state number (the sorting task's frame has none)
-    "guidance",
-    "negative_feedback",
-}
-"""Keys of the researcher's view that no part of a participant's view may hold."""
-
-
-def keys_of(value) -> set[str]:
-    """Every key at any depth of a JSON value."""
-    if isinstance(value, dict):
-        return set(value) | {k for v in value.values() for k in keys_of(v)}
-    if isinstance(value, list):
-        return {k for v in value for k in keys_of(v)}
-    return set()
 
 
 def participant_client(store, transparency="none", **settings):
