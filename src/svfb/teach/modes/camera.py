@@ -30,7 +30,12 @@ from svfb.errors import SignalError
 from svfb.session import Phase
 from svfb.signals.hand_poses import HAND_FEATURES, N_LANDMARKS, HandPose, HandPoseKind
 from svfb.teach.live import CommandError, LiveSession
-from svfb.teach.modes.grounded import SignalGrounder, check_can_guide, grounding_digest
+from svfb.teach.modes.grounded import (
+    SignalGrounder,
+    check_can_guide,
+    gestures_and_reading,
+    grounding_digest,
+)
 from svfb.teach.modes.mode import SignalMode
 from svfb.teach.settings import MAX_GESTURES, SessionSettings
 from svfb.teach.store import Event
@@ -159,38 +164,10 @@ class CameraSession(LiveSession):
     def view(self) -> dict[str, Any]:
         view = super().view()
         grounding = self.grounder.grounding
-        made = grounding.n_gestures_made
-        meanings = view["teaching"]["meanings"][:made]
-        labels = grounding.labels
-        gestures = []
-        for g in range(made):
-            members = np.flatnonzero(labels == g)
-            if members.size == 0:
-                continue  # merged into another, or all its poses moved out
-            gestures.append(
-                {
-                    "gesture": g,
-                    "poses": int(members.size),
-                    "meaning": meanings[g],
-                    "picture": self._picture(int(members[-1])),
-                }
-            )
-        reading = None
-        if self.grounder.readings:
-            seq, r = self.grounder.readings[-1]
-            reading = {
-                "seq": seq,
-                "gesture": r.gesture,
-                "now": grounding.gesture_of(r.signal_index),
-                "new": r.new_gesture,
-                "picture": self._picture(r.signal_index),
-            }
+        gestures, reading = gestures_and_reading(
+            view, self.grounder, "poses", "picture", self._picture
+        )
         view["gestures"] = 0  # no palette: the gesture keys stay off
-        view["teaching"] = {
-            **view["teaching"],
-            "values": view["teaching"]["values"][:made],
-            "meanings": meanings,
-        }
         view["camera"] = {
             "grounding": grounding.name,
             "gestures": gestures,

@@ -12,6 +12,7 @@ payload becomes a raw signal (:meth:`SignalGrounder.parse`) and which kind reads
 from __future__ import annotations
 
 import hashlib
+from collections.abc import Callable
 from typing import Any, ClassVar
 
 import numpy as np
@@ -61,6 +62,51 @@ def check_can_guide(live: LiveSession) -> None:
         raise CommandError(
             f"the {live.run.learner.name} learner takes no guidance; give feedback only"
         )
+
+
+def gestures_and_reading(
+    view: dict[str, Any],
+    grounder: SignalGrounder,
+    count_key: str,
+    picture_key: str,
+    picture: Callable[[int], Any],
+) -> tuple[list[dict[str, Any]], dict[str, Any] | None]:
+    """What a raw-signal mode's view shows of its grounding: the robot's gestures (how many
+    signals each holds, as ``count_key``; its believed meaning; ``picture`` of its latest
+    signal, as ``picture_key``) and the last reading. The view's Teaching Model is cut to
+    the gestures made."""
+    grounding = grounder.grounding
+    made = grounding.n_gestures_made
+    meanings = view["teaching"]["meanings"][:made]
+    gestures = []
+    for g in range(made):
+        members = np.flatnonzero(grounding.labels == g)
+        if members.size == 0:
+            continue  # merged into another, or all its signals moved out
+        gestures.append(
+            {
+                "gesture": g,
+                count_key: int(members.size),
+                "meaning": meanings[g],
+                picture_key: picture(int(members[-1])),
+            }
+        )
+    reading = None
+    if grounder.readings:
+        seq, r = grounder.readings[-1]
+        reading = {
+            "seq": seq,
+            "gesture": r.gesture,
+            "now": grounding.gesture_of(r.signal_index),
+            "new": r.new_gesture,
+            picture_key: picture(r.signal_index),
+        }
+    view["teaching"] = {
+        **view["teaching"],
+        "values": view["teaching"]["values"][:made],
+        "meanings": meanings,
+    }
+    return gestures, reading
 
 
 class SignalGrounder:

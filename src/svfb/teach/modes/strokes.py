@@ -25,7 +25,12 @@ from svfb.signals.shapes import SHAPES
 from svfb.signals.strokes import Stroke, StrokeKind, resample
 from svfb.teach.live import CommandError, LiveSession
 from svfb.teach.modes import palette
-from svfb.teach.modes.grounded import SignalGrounder, check_can_guide, grounding_digest
+from svfb.teach.modes.grounded import (
+    SignalGrounder,
+    check_can_guide,
+    gestures_and_reading,
+    grounding_digest,
+)
 from svfb.teach.modes.mode import SignalMode
 from svfb.teach.settings import MAX_GESTURES, SessionSettings
 from svfb.teach.store import Event
@@ -148,38 +153,10 @@ class StrokeSession(LiveSession):
     def view(self) -> dict[str, Any]:
         view = super().view()
         grounding = self.grounder.grounding
-        made = grounding.n_gestures_made
-        labels = grounding.labels
-        meanings = view["teaching"]["meanings"][:made]
-        gestures = []
-        for g in range(made):
-            members = np.flatnonzero(labels == g)
-            if members.size == 0:
-                continue  # merged into another, or all its strokes moved out
-            gestures.append(
-                {
-                    "gesture": g,
-                    "strokes": int(members.size),
-                    "meaning": meanings[g],
-                    "thumbnail": self._thumbnail(int(members[-1])),
-                }
-            )
-        reading = None
-        if self.grounder.readings:
-            seq, r = self.grounder.readings[-1]
-            reading = {
-                "seq": seq,
-                "gesture": r.gesture,
-                "now": grounding.gesture_of(r.signal_index),
-                "new": r.new_gesture,
-                "thumbnail": self._thumbnail(r.signal_index),
-            }
+        gestures, reading = gestures_and_reading(
+            view, self.grounder, "strokes", "thumbnail", self._thumbnail
+        )
         view["gestures"] = len(STAMPS)  # the palette: one key per stamp
-        view["teaching"] = {
-            **view["teaching"],
-            "values": view["teaching"]["values"][:made],
-            "meanings": meanings,
-        }
         view["strokes"] = {
             "grounding": grounding.name,
             "gestures": gestures,
